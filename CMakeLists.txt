@@ -1,0 +1,60 @@
+cmake_minimum_required(VERSION 3.25)
+project(vclay VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(VCLAY_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(VCLAY_TESTS "Build the test suite" ON)
+
+# Every stage reproduces bit-identical results on every machine: no fused multiply-add contraction.
+add_compile_options(-Wall -Wextra -ffp-contract=off)
+if(VCLAY_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(TBB REQUIRED)
+find_package(glm REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
+find_package(OpenVDB REQUIRED)
+
+# ---- core library: the clay model, no GUI dependency ----
+add_library(vclay_core
+  src/core/grid.cpp
+  src/core/tool.cpp
+  src/core/params.cpp
+  src/core/state.cpp
+  src/core/measure.cpp
+  src/core/region.cpp
+  src/sim/step.cpp
+  src/sim/material_tools.cpp
+  src/sim/pseudo_distance.cpp
+  src/sim/deform.cpp
+  src/sim/transport.cpp
+  src/sim/conserve.cpp
+  src/sim/tension.cpp
+)
+target_include_directories(vclay_core PUBLIC include PRIVATE src)
+target_link_libraries(vclay_core PUBLIC glm::glm TBB::tbb)
+
+# ---- file formats: scenes (JSON) and documents (OpenVDB) ----
+add_library(vclay_io
+  src/io/scene.cpp
+  src/io/document.cpp
+)
+target_include_directories(vclay_io PUBLIC include PRIVATE src)
+target_link_libraries(vclay_io PUBLIC vclay_core PRIVATE nlohmann_json::nlohmann_json OpenVDB::openvdb)
+
+# ---- the command line ----
+add_executable(vclay cli/main.cpp cli/run.cpp)
+target_link_libraries(vclay PRIVATE vclay_io CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+if(VCLAY_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,51 @@
+// vclay/grid.h — the regular cell grid and its 8³ blocks.
+//
+// Cell (i,j,k) has its centre at h·(i+½, j+½, k+½) in world units; the origin is world (0,0,0).
+// Cells are stored x-fastest: index = i + nx·(j + ny·k). The grid is tiled by blocks of
+// kBlock³ cells (the last block of an axis may be partial); stages process only the blocks
+// where something can change (see docs/architecture.md).
+#pragma once
+#include <cstdint>
+#include <cstddef>
+#include <vector>
+#include <glm/vec3.hpp>
+
+namespace vclay {
+
+inline constexpr int kBlock = 8;  // block edge (cells)
+
+struct GridSpec {
+  glm::ivec3 size{0};  // cells per axis (nx, ny, nz), each ≥ 1
+  double cell = 1.0;   // cell edge h (world units), > 0
+
+  std::size_t cells() const { return std::size_t(size.x) * size.y * size.z; }
+  std::size_t index(int i, int j, int k) const {
+    return std::size_t(i) + std::size_t(size.x) * (std::size_t(j) + std::size_t(size.y) * k);
+  }
+  bool inside(int i, int j, int k) const {
+    return i >= 0 && j >= 0 && k >= 0 && i < size.x && j < size.y && k < size.z;
+  }
+  glm::dvec3 centre(int i, int j, int k) const { return cell * (glm::dvec3(i, j, k) + 0.5); }
+  glm::ivec3 blocks() const {
+    return {(size.x + kBlock - 1) / kBlock, (size.y + kBlock - 1) / kBlock, (size.z + kBlock - 1) / kBlock};
+  }
+  std::size_t block_count() const { glm::ivec3 b = blocks(); return std::size_t(b.x) * b.y * b.z; }
+};
+
+// The cell range [lo, hi) of block b (block index x-fastest).
+struct BlockRange { glm::ivec3 lo, hi; };
+BlockRange block_range(const GridSpec& g, std::size_t b);
+
+// The 26 neighbour offsets, with their length ℓ (1, √2, √3) and the isotropic stencil weight
+// s (14, 3, 1 for face, edge and corner neighbours).
+struct Neighbour { int di, dj, dk; double length; double stencil; };
+const Neighbour* neighbours26();  // 26 entries, fixed order
+
+// A set of blocks, kept as a flag per block plus a sorted list (the order stages visit them in).
+struct BlockSet {
+  std::vector<std::uint8_t> flag;  // block_count entries, 1 = in the set
+  std::vector<std::uint32_t> list; // indices of flagged blocks, ascending
+  void rebuild_list();
+};
+
+}  // namespace vclay

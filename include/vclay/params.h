@@ -1,0 +1,25 @@
+// vclay/params.h — the model's parameters (MODEL.md §5b), each with its unit and default.
+#pragma once
+#include <optional>
+#include <string>
+
+namespace vclay {
+
+struct Params {
+  double max_motion = 0.5;        // cells: a sub-step moves no tool point or displaced clay further
+  double rho_empty = 1e-3;        // density: below this a cell is empty
+  int volume_iterations = 16;     // iterations: layer 2's budget per sub-step
+  double volume_tolerance = 1e-4; // fraction of the mass: total excess below this (and…)
+  double excess_tolerance = 1e-4; // density: …every cell's excess below this stops layer 2
+  double tension = 1.0;           // fraction per step: τ, share of a fog cell's clay moved by layer 3
+  bool dilation = true;           // layer 2 also pours void outward (MODEL.md §3, decision)
+  double dilation_sigma = 1.0;    // cells: σ of the blur that orients the dilation correction
+  double dilation_tolerance = 1e-3;  // density: under-full cells with a smaller deficit are left as they are
+  double dilation_margin = 0.02;  // density: a neighbour is "outer" when its blurred density is lower by more
+  int max_substeps = 256;         // sub-steps: the most one step is split into
+};
+
+// The first problem with `p`, as "name: expected …", or nothing when every value is valid.
+std::optional<std::string> validate(const Params& p);
+
+}  // namespace vclay

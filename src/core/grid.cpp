@@ -1,0 +1,45 @@
+// Grid geometry: blocks and the 26-neighbourhood.
+#include "vclay/grid.h"
+
+#include <algorithm>
+#include <cmath>
+#include <glm/common.hpp>
+
+namespace vclay {
+
+BlockRange block_range(const GridSpec& g, std::size_t b) {
+  glm::ivec3 nb = g.blocks();
+  int bx = int(b % nb.x), by = int((b / nb.x) % nb.y), bz = int(b / (std::size_t(nb.x) * nb.y));
+  glm::ivec3 lo{bx * kBlock, by * kBlock, bz * kBlock};
+  glm::ivec3 hi = glm::min(lo + kBlock, g.size);
+  return {lo, hi};
+}
+
+namespace {
+struct Table {
+  Neighbour n[26];
+  Table() {
+    int c = 0;
+    for (int dk = -1; dk <= 1; ++dk)
+      for (int dj = -1; dj <= 1; ++dj)
+        for (int di = -1; di <= 1; ++di) {
+          int order = std::abs(di) + std::abs(dj) + std::abs(dk);
+          if (order == 0) continue;
+          double len = std::sqrt(double(order));
+          double s = order == 1 ? 14.0 : order == 2 ? 3.0 : 1.0;
+          n[c++] = {di, dj, dk, len, s};
+        }
+  }
+};
+const Table kTable;
+}  // namespace
+
+const Neighbour* neighbours26() { return kTable.n; }
+
+void BlockSet::rebuild_list() {
+  list.clear();
+  for (std::size_t b = 0; b < flag.size(); ++b)
+    if (flag[b]) list.push_back(std::uint32_t(b));
+}
+
+}  // namespace vclay

@@ -1,0 +1,260 @@
+// Documents (include/vclay/document.h): the clay state as an OpenVDB file, saved atomically
+// (temporary file + rename) and loaded back bit-exactly, with every problem a message.
+#include "vclay/document.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <mutex>
+#include <unistd.h>
+#include <nlohmann/json.hpp>
+#include <openvdb/openvdb.h>
+#include <openvdb/io/File.h>
+
+namespace vclay {
+
+std::vector<std::string> channel_grid_names(const Channel& c) {
+  if (c.components == 1 || c.components == 3) return {c.name};
+  std::vector<std::string> names;
+  for (int k = 0; k < c.components; ++k) names.push_back(c.name + "_" + std::to_string(k));
+  return names;
+}
+
+namespace {
+
+using openvdb::Coord;
+using openvdb::FloatGrid;
+using openvdb::Vec3SGrid;
+using openvdb::math::Transform;
+
+constexpr int kMaxAxis = 512;        // cells per axis a document may declare
+constexpr int kMaxComponents = 64;   // components an extra channel may declare
+
+void initialize_openvdb() {
+  static std::once_flag once;
+  std::call_once(once, [] { openvdb::initialize(); });
+}
+
+// Voxel size h, index (i,j,k) at world h·(i+½, j+½, k+½): the cell centres.
+Transform::Ptr cell_transform(double h) {
+  Transform::Ptr t = Transform::createLinearTransform(h);
+  t->postTranslate(openvdb::Vec3d(0.5 * h));
+  return t;
+}
+
+// ---- saving ----
+
+// A grid holding value_of(cell) at every cell with ρ > 0, `background` elsewhere.
+template <class GridT, class F>
+typename GridT::Ptr clay_grid(const State& s, const std::string& name, typename GridT::ValueType background, F value_of) {
+  typename GridT::Ptr grid = GridT::create(background);
+  grid->setName(name);
+  grid->setTransform(cell_transform(s.grid.cell));
+  typename GridT::Accessor acc = grid->getAccessor();
+  const GridSpec& g = s.grid;
+  for (int k = 0; k < g.size.z; ++k)
+    for (int j = 0; j < g.size.y; ++j)
+      for (int i = 0; i < g.size.x; ++i) {
+        std::size_t c = g.index(i, j, k);
+        if (s.density[c] > 0.0f) acc.setValue(Coord(i, j, k), value_of(c));
+      }
+  return grid;
+}
+
+openvdb::GridCPtrVec document_grids(const State& s) {
+  openvdb::GridCPtrVec grids;
+  FloatGrid::Ptr density = clay_grid<FloatGrid>(s, "density", 0.0f, [&](std::size_t c) { return s.density[c]; });
+  density->setGridClass(openvdb::GRID_FOG_VOLUME);
+  grids.push_back(density);
+  for (const Channel& ch : s.channels) {
+    const std::vector<std::string> names = channel_grid_names(ch);
+    const std::vector<float>* p = &s.props[ch.first];
+    if (ch.components == 3) {
+      openvdb::Vec3s background(ch.default_value[0], ch.default_value[1], ch.default_value[2]);
+      grids.push_back(clay_grid<Vec3SGrid>(s, names[0], background, [&](std::size_t c) {
+        return openvdb::Vec3s(p[0][c], p[1][c], p[2][c]);
+      }));
+      continue;
+    }
+    for (int k = 0; k < ch.components; ++k)
+      grids.push_back(clay_grid<FloatGrid>(s, names[k], ch.default_value[k], [&](std::size_t c) { return p[k][c]; }));
+  }
+  return grids;
+}
+
+openvdb::MetaMap document_metadata(const State& s) {
+  nlohmann::json extra = nlohmann::json::array();
+  for (std::size_t c = 2; c < s.channels.size(); ++c)
+    extra.push_back({{"name", s.channels[c].name}, {"components", s.channels[c].components}});
+  openvdb::MetaMap meta;
+  meta.insertMeta("vclay_step", openvdb::Int32Metadata(s.step));
+  meta.insertMeta("vclay_cell", openvdb::FloatMetadata(float(s.grid.cell)));
+  meta.insertMeta("vclay_grid_size", openvdb::Vec3IMetadata(openvdb::Vec3i(s.grid.size.x, s.grid.size.y, s.grid.size.z)));
+  meta.insertMeta("vclay_initial_mass", openvdb::DoubleMetadata(s.initial_mass));
+  meta.insertMeta("vclay_added", openvdb::DoubleMetadata(s.added));
+  meta.insertMeta("vclay_removed", openvdb::DoubleMetadata(s.removed));
+  meta.insertMeta("vclay_extra_channels", openvdb::StringMetadata(extra.dump()));
+  return meta;
+}
+
+// ---- loading ----
+
+// A problem with the document; load_document turns it into an InputError.
+struct Problem {
+  std::string message;
+};
+
+template <class MetaT>
+auto metadata(const openvdb::MetaMap& meta, const std::string& name) {
+  auto m = meta.getMetadata<MetaT>(name);
+  if (!m) throw Problem{"missing or mistyped metadata '" + name + "' (expected " + MetaT::staticTypeName() +
+                        "; is this a vclay document?)"};
+  return m->value();
+}
+
+template <class GridT>
+typename GridT::Ptr read_grid(openvdb::io::File& file, const std::string& name, const Transform& expected) {
+  if (!file.hasGrid(name)) throw Problem{"missing grid '" + name + "'"};
+  typename GridT::Ptr grid = openvdb::gridPtrCast<GridT>(file.readGrid(name));
+  if (!grid) throw Problem{"grid '" + name + "' is not of type " + GridT::gridType()};
+  if (grid->transform() != expected) throw Problem{"grid '" + name + "' does not map index (i,j,k) to the cell centres"};
+  return grid;
+}
+
+bool finite(float v) { return std::isfinite(v); }
+bool finite(const openvdb::Vec3s& v) { return finite(v[0]) && finite(v[1]) && finite(v[2]); }
+
+// Calls set(cell, value) for every active value of `grid`, which must lie inside the cell grid.
+template <class GridT, class F>
+void read_active(const GridT& grid, const GridSpec& g, F set) {
+  const openvdb::CoordBBox cells(Coord(0), Coord(g.size.x - 1, g.size.y - 1, g.size.z - 1));
+  for (auto it = grid.cbeginValueOn(); it; ++it) {
+    const openvdb::CoordBBox box = it.getBoundingBox();
+    if (!cells.isInside(box)) throw Problem{"grid '" + grid.getName() + "' has active values outside the cell grid"};
+    if (!finite(*it)) throw Problem{"grid '" + grid.getName() + "' holds a non-finite value"};
+    for (int k = box.min().z(); k <= box.max().z(); ++k)
+      for (int j = box.min().y(); j <= box.max().y(); ++j)
+        for (int i = box.min().x(); i <= box.max().x(); ++i) set(g.index(i, j, k), *it);
+  }
+}
+
+std::vector<Channel> extra_channels(const std::string& text) {
+  const Problem bad{"metadata 'vclay_extra_channels' is not a list of {\"name\", \"components\"}"};
+  nlohmann::json list = nlohmann::json::parse(text, nullptr, false);
+  if (!list.is_array()) throw bad;
+  std::vector<Channel> channels;
+  for (const nlohmann::json& c : list) {
+    if (!c.is_object() || !c.contains("name") || !c["name"].is_string() || c["name"].get_ref<const std::string&>().empty() ||
+        !c.contains("components") || !c["components"].is_number_integer())
+      throw bad;
+    int components = c["components"].get<int>();
+    if (components < 1 || components > kMaxComponents) throw bad;
+    channels.push_back(Channel{c["name"].get<std::string>(), components, std::vector<float>(components, 0.0f), 0});
+  }
+  return channels;
+}
+
+// Reads channel `c` of `s` (laid out by make_state); its default becomes the grids' background.
+void read_channel(openvdb::io::File& file, const Transform& t, State& s, Channel& c) {
+  const std::vector<std::string> names = channel_grid_names(c);
+  std::vector<float>* p = &s.props[c.first];
+  if (c.components == 3) {
+    Vec3SGrid::Ptr grid = read_grid<Vec3SGrid>(file, names[0], t);
+    if (!finite(grid->background())) throw Problem{"grid '" + names[0] + "' has a non-finite background"};
+    for (int k = 0; k < 3; ++k) {
+      c.default_value[k] = grid->background()[k];
+      std::fill(p[k].begin(), p[k].end(), c.default_value[k]);
+    }
+    read_active(*grid, s.grid, [&](std::size_t cell, const openvdb::Vec3s& v) {
+      for (int k = 0; k < 3; ++k) p[k][cell] = v[k];
+    });
+    return;
+  }
+  for (int k = 0; k < c.components; ++k) {
+    FloatGrid::Ptr grid = read_grid<FloatGrid>(file, names[k], t);
+    if (!finite(grid->background())) throw Problem{"grid '" + names[k] + "' has a non-finite background"};
+    c.default_value[k] = grid->background();
+    std::fill(p[k].begin(), p[k].end(), c.default_value[k]);
+    read_active(*grid, s.grid, [&](std::size_t cell, float v) { p[k][cell] = v; });
+  }
+}
+
+State read_document(openvdb::io::File& file) {
+  const openvdb::MetaMap::Ptr meta = file.getMetadata();
+  GridSpec g;
+  const openvdb::Vec3i size = metadata<openvdb::Vec3IMetadata>(*meta, "vclay_grid_size");
+  for (int a = 0; a < 3; ++a) {
+    if (size[a] < 1 || size[a] > kMaxAxis)
+      throw Problem{"absurd grid size " + std::to_string(size[0]) + "×" + std::to_string(size[1]) + "×" +
+                    std::to_string(size[2]) + " (1 to " + std::to_string(kMaxAxis) + " cells per axis)"};
+    g.size[a] = size[a];
+  }
+  // the cell edge, exact, is the transform's voxel size; the float metadata must agree with it
+  const float cell_meta = metadata<openvdb::FloatMetadata>(*meta, "vclay_cell");
+  if (!file.hasGrid("density")) throw Problem{"missing grid 'density'"};
+  g.cell = file.readGridMetadata("density")->transform().voxelSize()[0];
+  if (!(std::isfinite(g.cell) && g.cell > 0.0) || float(g.cell) != cell_meta)
+    throw Problem{"the grids' voxel size does not match metadata 'vclay_cell'"};
+  const Transform::Ptr t = cell_transform(g.cell);
+
+  State s = make_state(g, extra_channels(metadata<openvdb::StringMetadata>(*meta, "vclay_extra_channels")));
+  s.step = metadata<openvdb::Int32Metadata>(*meta, "vclay_step");
+  if (s.step < 0) throw Problem{"metadata 'vclay_step' is negative"};
+  s.initial_mass = metadata<openvdb::DoubleMetadata>(*meta, "vclay_initial_mass");
+  s.added = metadata<openvdb::DoubleMetadata>(*meta, "vclay_added");
+  s.removed = metadata<openvdb::DoubleMetadata>(*meta, "vclay_removed");
+
+  FloatGrid::Ptr density = read_grid<FloatGrid>(file, "density", *t);
+  read_active(*density, g, [&](std::size_t cell, float v) {
+    if (v < 0.0f) throw Problem{"grid 'density' holds a negative density"};
+    s.density[cell] = v;
+  });
+  for (Channel& c : s.channels) read_channel(file, *t, s, c);
+  refresh_occupied(s);
+  return s;
+}
+
+}  // namespace
+
+std::string save_document(const State& s, const std::string& path) {
+  initialize_openvdb();
+  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
+  try {
+    openvdb::io::File file(tmp);
+    file.write(document_grids(s), document_metadata(s));
+    file.close();
+  } catch (const std::exception& e) {
+    std::remove(tmp.c_str());
+    return "cannot write " + path + ": " + e.what();
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int err = errno;
+    std::remove(tmp.c_str());
+    return "cannot write " + path + ": " + std::strerror(err);
+  }
+  return {};
+}
+
+Result<State> load_document(const std::string& path) {
+  initialize_openvdb();
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return InputError{path, "", "no such file"};
+  if (!std::filesystem::is_regular_file(path, ec)) return InputError{path, "", "not a regular file"};
+  openvdb::io::File file(path);
+  try {
+    file.open(false);
+  } catch (const std::exception& e) {
+    return InputError{path, "", std::string("not an OpenVDB file (") + e.what() + ")"};
+  }
+  try {
+    return read_document(file);
+  } catch (const Problem& p) {
+    return InputError{path, "", p.message};
+  } catch (const std::exception& e) {
+    return InputError{path, "", std::string("cannot read: ") + e.what()};
+  }
+}
+
+}  // namespace vclay

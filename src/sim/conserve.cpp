@@ -1,0 +1,395 @@
+// Layer 2, volume conservation (MODEL.md §3 layer 2).
+//
+// Capacity: 1 − cov of the deform tools covering a cell (0 inside a tool); excess:
+// max(0, ρ − capacity). Jacobi iterations (read one buffer, write another), each pouring all
+// of a cell's excess into its 26 neighbours:
+//   - excess in tool-covered cells pours away from the tools: weights s·(Φ_n − Φ_c)₊/ℓ,
+//     Φ the smallest signed distance to the deform tools;
+//   - other excess pours into room: weights s·room_n; with no room around, it diffuses to
+//     the neighbours that have any capacity, weights s.
+// Dilation (decision of MODEL.md): under-full cells inside the surface (½ ≤ ρ < 1, no tool)
+// draw their deficit from their outer neighbours, down the gradient of ρ̃ (ρ blurred by a
+// Gaussian of σ = dilation_sigma): weights s·(ρ̃_c − ρ̃_n)₊/ℓ, never more than a neighbour
+// holds. The void so moves outward to the surface and the clay thins instead of swelling.
+// Iterations stop when every cell's excess is ≤ excess_tolerance and the total is
+// ≤ volume_tolerance·mass, or after volume_iterations; what is left waits for the next step.
+//
+// Reads: ρ, ν, cover, phi. Writes: ρ, ν.
+#include <algorithm>
+#include <cmath>
+
+#include "sim/stages.h"
+
+namespace vclay {
+
+// ---- the deform tools' fields at the end pose ----
+
+void update_tool_fields(const Params& p, const SubStep& sub, State& s, Workspace& w) {
+  (void)p;
+  const GridSpec& g = s.grid;
+  for (const CellBox& b : w.tool_boxes)
+    for (int k = b.lo.z; k < b.hi.z; ++k)
+      for (int j = b.lo.y; j < b.hi.y; ++j)
+        for (int i = b.lo.x; i < b.hi.x; ++i) {
+          std::size_t c = g.index(i, j, k);
+          w.cover[c] = 0.0f;
+          w.phi[c] = kInf;
+        }
+  w.tool_boxes.clear();
+  for (const ToolFrame& f : sub.deform) {
+    CellBox box = cells_near_tool(g, *f.tool, f.end, 2.0);
+    w.tool_boxes.push_back(box);
+    tbb::parallel_for(box.lo.z, box.hi.z, [&](int k) {
+      for (int j = box.lo.y; j < box.hi.y; ++j)
+        for (int i = box.lo.x; i < box.hi.x; ++i) {
+          std::size_t c = g.index(i, j, k);
+          double d = tool_sdf(*f.tool, f.end, g.centre(i, j, k)) / g.cell;
+          float cov = float(std::clamp(0.5 - d, 0.0, 1.0));
+          w.phi[c] = std::min(w.phi[c], float(d));
+          w.cover[c] = std::max(w.cover[c], cov);
+        }
+    });
+  }
+}
+
+namespace {
+
+enum : std::uint8_t { kNone = 0, kAway = 1, kRoomInside = 2, kRoom = 3, kToward = 4, kFree = 5 };
+
+// Room a cell offers to poured excess. Cells a tool touches offer none: excess poured there
+// would only be poured away from the tool again.
+inline double room(const State& s, const Workspace& w, std::size_t n) {
+  return w.cover[n] > 0.0f ? 0.0 : std::max(0.0, 1.0 - double(s.density[n]));
+}
+
+// The weight with which a donor in `mode` at cell c pours into neighbour n (table entry q).
+inline double pour_weight(const State& s, const Workspace& w, std::uint8_t mode, std::size_t c, std::size_t n,
+                          const Neighbour& q) {
+  switch (mode) {
+    case kAway: return q.stencil * std::max(0.0, double(w.phi[n]) - double(w.phi[c])) / q.length;
+    case kRoomInside: return s.density[n] >= 0.5f ? q.stencil * room(s, w, n) : 0.0;
+    case kRoom: return q.stencil * room(s, w, n) * std::max(double(s.density[n]), 1e-3);
+    case kToward: return q.stencil * std::max(0.0, double(w.room_dist[c]) - double(w.room_dist[n])) / q.length;
+    case kFree: return w.cover[n] < 1.0f ? q.stencil : 0.0;
+    default: return 0.0;
+  }
+}
+
+// The weight with which a drawer at c draws from neighbour n (dilation), 0 if n is no source.
+inline double draw_weight(const Params& p, const State& s, const Workspace& w, std::size_t c, std::size_t n,
+                          const Neighbour& q) {
+  if (w.cover[n] > 0.0f || s.density[n] < p.rho_empty) return 0.0;
+  double drop = double(w.blur[c]) - double(w.blur[n]);
+  if (drop <= p.dilation_margin) return 0.0;
+  return q.stencil * drop / q.length;
+}
+
+template <class Fn>
+inline void each_neighbour(const GridSpec& g, int i, int j, int k, Fn&& fn) {
+  const Neighbour* nb = neighbours26();
+  for (int q = 0; q < 26; ++q) {
+    int ni = i + nb[q].di, nj = j + nb[q].dj, nk = k + nb[q].dk;
+    if (g.inside(ni, nj, nk)) fn(q, g.index(ni, nj, nk));
+  }
+}
+
+// Write the gathered content of cell c: kept + Σ inflows with their properties.
+inline void write_cell(State& s, Workspace& w, std::size_t c, double out, double in, const std::vector<double>& nu) {
+  const int P = s.components();
+  if (in == 0.0 && out == 0.0) {
+    w.next_density[c] = s.density[c];
+    for (int v = 0; v < P; ++v) w.next_props[v][c] = s.props[v][c];
+    return;
+  }
+  double kept = double(s.density[c]) - out;
+  double nr = kept + in;
+  w.next_density[c] = float(std::max(nr, 0.0));
+  for (int v = 0; v < P; ++v)
+    w.next_props[v][c] = nr > 0.0 ? float((kept * s.props[v][c] + nu[v]) / nr) : s.props[v][c];
+}
+
+bool block_active(const GridSpec& g, const Workspace& w, int i, int j, int k) {
+  glm::ivec3 nb = g.blocks();
+  return w.active.flag[std::size_t(i / kBlock) + std::size_t(nb.x) * (j / kBlock + std::size_t(nb.y) * (k / kBlock))];
+}
+
+// ρ̃ over the active blocks: separable Gaussian, cells outside the active blocks read as 0.
+void blur_density(const Params& p, State& s, Workspace& w) {
+  const GridSpec& g = s.grid;
+  const int R = int(std::ceil(2.0 * p.dilation_sigma));
+  std::vector<double> ker(static_cast<std::size_t>(2 * R + 1));
+  double tot = 0.0;
+  for (int r = -R; r <= R; ++r) tot += ker[r + R] = std::exp(-0.5 * r * r / (p.dilation_sigma * p.dilation_sigma));
+  for (double& v : ker) v /= tot;
+  auto pass = [&](int axis, auto&& read, std::vector<float>& out) {
+    for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
+      for (int k = r.lo.z; k < r.hi.z; ++k)
+        for (int j = r.lo.y; j < r.hi.y; ++j)
+          for (int i = r.lo.x; i < r.hi.x; ++i) {
+            double acc = 0.0;
+            for (int o = -R; o <= R; ++o) {
+              int x[3] = {i, j, k};
+              x[axis] += o;
+              if (x[axis] < 0 || x[axis] >= g.size[axis] || !block_active(g, w, x[0], x[1], x[2])) continue;
+              acc += ker[o + R] * read(g.index(x[0], x[1], x[2]));
+            }
+            out[g.index(i, j, k)] = float(acc);
+          }
+    });
+  };
+  pass(0, [&](std::size_t c) { return double(s.density[c]); }, w.blur_tmp);
+  pass(1, [&](std::size_t c) { return double(w.blur_tmp[c]); }, w.blur);
+  pass(2, [&](std::size_t c) { return double(w.blur[c]); }, w.blur_tmp);
+  std::swap(w.blur, w.blur_tmp);
+}
+
+// Grow the blocks marked in w.block_changed by one and make them the active set.
+void narrow_active(const GridSpec& g, Workspace& w) {
+  std::vector<std::uint8_t> f(w.active.flag.size(), 0);
+  for (std::uint32_t b : w.active.list) f[b] = w.block_changed[b];
+  dilate_blocks(g, f);
+  w.active.flag.swap(f);
+  w.active.rebuild_list();
+}
+
+// Distance (cells, 6-connected) from every cell of the active blocks to the nearest cell with
+// room, through cells with capacity: the way out for excess in full clay.
+void room_distance(const Params& p, State& s, Workspace& w) {
+  const GridSpec& g = s.grid;
+  std::vector<std::uint32_t> queue;
+  for (std::uint32_t b : w.active.list) {
+    BlockRange r = block_range(g, b);
+    for (int k = r.lo.z; k < r.hi.z; ++k)
+      for (int j = r.lo.y; j < r.hi.y; ++j)
+        for (int i = r.lo.x; i < r.hi.x; ++i) {
+          std::size_t c = g.index(i, j, k);
+          bool seed = room(s, w, c) > p.excess_tolerance;
+          w.room_dist[c] = seed ? 0.0f : kInf;
+          if (seed) queue.push_back(std::uint32_t(c));
+        }
+  }
+  const long stride[3] = {1, long(g.size.x), long(g.size.x) * g.size.y};
+  for (std::size_t head = 0; head < queue.size(); ++head) {
+    std::size_t c = queue[head];
+    int x[3] = {int(c % g.size.x), int((c / g.size.x) % g.size.y), int(c / (std::size_t(g.size.x) * g.size.y))};
+    for (int q = 0; q < 6; ++q) {
+      int a = q / 2, d = (q & 1) ? -1 : 1;
+      int m = x[a] + d;
+      if (m < 0 || m >= g.size[a]) continue;
+      std::size_t n = std::size_t(long(c) + d * stride[a]);
+      if (w.room_dist[n] != kInf || w.cover[n] >= 1.0f) continue;
+      int y[3] = {x[0], x[1], x[2]};
+      y[a] = m;
+      if (!block_active(g, w, y[0], y[1], y[2])) continue;
+      w.room_dist[n] = w.room_dist[c] + 1.0f;
+      queue.push_back(std::uint32_t(n));
+    }
+  }
+}
+
+// Pass 1 of pouring: each donor's excess, mode and normaliser, and the excess statistics.
+void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
+  const GridSpec& g = s.grid;
+  const Neighbour* nb = neighbours26();
+  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
+    double mx = 0.0, sum = 0.0;
+    for (int k = r.lo.z; k < r.hi.z; ++k)
+      for (int j = r.lo.y; j < r.hi.y; ++j)
+        for (int i = r.lo.x; i < r.hi.x; ++i) {
+          std::size_t c = g.index(i, j, k);
+          double e = double(s.density[c]) - (1.0 - double(w.cover[c]));
+          w.mode[c] = kNone;
+          if (e <= 0.0) continue;
+          mx = std::max(mx, e);
+          sum += e;
+          // excess in tool cells pours away from the tools; other excess fills the room around
+          // it — inside the surface first, then the densest cells outside it, so that it does
+          // not spread the fog tension has just gathered — and what the room cannot take heads
+          // through the clay for the nearest room
+          std::uint8_t first = kNone;
+          double wsum = 0.0, room_sum = 0.0;
+          for (std::uint8_t m : {kAway, kRoomInside, kRoom}) {
+            if (m == kAway && w.cover[c] <= 0.0f) continue;
+            wsum = room_sum = 0.0;
+            each_neighbour(g, i, j, k, [&](int q, std::size_t n) {
+              double wt = pour_weight(s, w, m, c, n, nb[q]);
+              wsum += wt;
+              if (wt > 0.0) room_sum += room(s, w, n);
+            });
+            if (wsum > 0.0) { first = m; break; }
+          }
+          double primary = first == kAway ? e : std::min(e, room_sum);
+          std::uint8_t mode = 0;
+          if (first != kNone && primary > 0.0) {
+            mode = first;
+            w.norm[c] = float(wsum);
+            w.amount[c] = float(primary);
+          } else {
+            primary = 0.0;
+          }
+          double rest = e - primary;
+          if (rest > 0.0) {
+            for (std::uint8_t m : {kToward, kFree}) {
+              double sum2 = 0.0;
+              each_neighbour(g, i, j, k, [&](int q, std::size_t n) { sum2 += pour_weight(s, w, m, c, n, nb[q]); });
+              if (sum2 > 0.0) {
+                mode |= std::uint8_t(m << 4);
+                w.norm2[c] = float(sum2);
+                w.amount2[c] = float(rest);
+                break;
+              }
+            }
+          }
+          w.mode[c] = mode;
+        }
+    w.block_max[b] = mx;
+    w.block_sum[b] = sum;
+    w.block_changed[b] = sum > 0.0;
+  });
+  max_e = max_active(w);
+  total = sum_active(w);
+}
+
+// Pass 2 of pouring over the blocks near donors: gather. Returns whether any cell changed.
+bool pour_excess(State& s, Workspace& w) {
+  const GridSpec& g = s.grid;
+  const Neighbour* nb = neighbours26();
+  narrow_active(g, w);
+  for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
+    std::vector<double> nu(static_cast<std::size_t>(s.components()));
+    for (int k = r.lo.z; k < r.hi.z; ++k)
+      for (int j = r.lo.y; j < r.hi.y; ++j)
+        for (int i = r.lo.x; i < r.hi.x; ++i) {
+          std::size_t c = g.index(i, j, k);
+          double in = 0.0;
+          std::fill(nu.begin(), nu.end(), 0.0);
+          each_neighbour(g, i, j, k, [&](int q, std::size_t n) {
+            std::uint8_t m = w.mode[n];
+            if (m == kNone || s.density[n] <= 0.0f) return;
+            double f = 0.0;
+            if (m & 15) {
+              double wt = pour_weight(s, w, m & 15, n, c, nb[25 - q]);
+              if (wt > 0.0) f += double(w.amount[n]) * wt / double(w.norm[n]);
+            }
+            if (m >> 4) {
+              double wt = pour_weight(s, w, m >> 4, n, c, nb[25 - q]);
+              if (wt > 0.0) f += double(w.amount2[n]) * wt / double(w.norm2[n]);
+            }
+            if (f <= 0.0) return;
+            in += f;
+            for (std::size_t v = 0; v < nu.size(); ++v) nu[v] += f * s.props[v][n];
+          });
+          double out = 0.0;
+          if (w.mode[c] & 15) out += double(w.amount[c]);
+          if (w.mode[c] >> 4) out += double(w.amount2[c]);
+          write_cell(s, w, c, out, in, nu);
+        }
+  });
+  return commit_next(s, w);
+}
+
+// One dilation iteration. Returns whether any cell changed.
+bool draw_void(const Params& p, State& s, Workspace& w) {
+  const GridSpec& g = s.grid;
+  const Neighbour* nb = neighbours26();
+  // pass 1: drawers — their deficit and normaliser
+  bool any = false;
+  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
+    bool drawers = false;
+    for (int k = r.lo.z; k < r.hi.z; ++k)
+      for (int j = r.lo.y; j < r.hi.y; ++j)
+        for (int i = r.lo.x; i < r.hi.x; ++i) {
+          std::size_t c = g.index(i, j, k);
+          w.mode[c] = kNone;
+          double rho = s.density[c];
+          if (w.cover[c] > 0.0f || rho < 0.5 || 1.0 - rho <= p.dilation_tolerance) continue;
+          double sum = 0.0;
+          each_neighbour(g, i, j, k, [&](int q, std::size_t n) { sum += draw_weight(p, s, w, c, n, nb[q]); });
+          if (sum <= 0.0) continue;
+          w.mode[c] = 1;
+          w.norm[c] = float(sum);
+          w.amount[c] = float(1.0 - rho);
+          drawers = true;
+        }
+    w.block_changed[b] = drawers;
+  });
+  for (std::uint32_t b : w.active.list) any |= w.block_changed[b] != 0;
+  if (!any) return false;
+  narrow_active(g, w);
+
+  // what neighbour drawers ask of cell n (same arithmetic in passes 2 and 3)
+  auto asked_of = [&](int i, int j, int k, std::size_t n) {
+    double req = 0.0;
+    each_neighbour(g, i, j, k, [&](int q, std::size_t c) {
+      if (w.mode[c] == 0 || s.density[c] < 0.5f) return;
+      double wt = draw_weight(p, s, w, c, n, nb[25 - q]);
+      if (wt > 0.0) req += double(w.amount[c]) * wt / double(w.norm[c]);
+    });
+    return req;
+  };
+  // pass 2: each source's limit, so that it never gives more than it holds
+  for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
+    for (int k = r.lo.z; k < r.hi.z; ++k)
+      for (int j = r.lo.y; j < r.hi.y; ++j)
+        for (int i = r.lo.x; i < r.hi.x; ++i) {
+          std::size_t n = g.index(i, j, k);
+          double req = s.density[n] >= p.rho_empty ? asked_of(i, j, k, n) : 0.0;
+          w.limit[n] = req > double(s.density[n]) ? float(double(s.density[n]) / req) : 1.0f;
+        }
+  });
+  // pass 3: gather — drawers take, sources give
+  for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
+    std::vector<double> nu(std::size_t(s.components()));
+    for (int k = r.lo.z; k < r.hi.z; ++k)
+      for (int j = r.lo.y; j < r.hi.y; ++j)
+        for (int i = r.lo.x; i < r.hi.x; ++i) {
+          std::size_t c = g.index(i, j, k);
+          double in = 0.0;
+          std::fill(nu.begin(), nu.end(), 0.0);
+          if (w.mode[c] != 0) {
+            each_neighbour(g, i, j, k, [&](int q, std::size_t n) {
+              double wt = draw_weight(p, s, w, c, n, nb[q]);
+              if (wt <= 0.0) return;
+              double f = double(w.amount[c]) * wt / double(w.norm[c]) * double(w.limit[n]);
+              in += f;
+              for (std::size_t v = 0; v < nu.size(); ++v) nu[v] += f * s.props[v][n];
+            });
+          }
+          double out = 0.0;
+          if (s.density[c] >= p.rho_empty && w.cover[c] == 0.0f) out = asked_of(i, j, k, c) * double(w.limit[c]);
+          write_cell(s, w, c, out, in, nu);
+        }
+  });
+  return commit_next(s, w);
+}
+
+}  // namespace
+
+ConserveResult conserve_volume(const Params& p, State& s, Workspace& w) {
+  ConserveResult res;
+  const double mass = s.initial_mass + s.added - s.removed;
+  bool have_room_distance = false, have_blur = false;
+  for (int it = 0; it < p.volume_iterations; ++it) {
+    update_active(s, w, w.tool_boxes);
+    if (!have_room_distance) { room_distance(p, s, w); have_room_distance = true; }
+    double max_e, total;
+    plan_pour(s, w, max_e, total);
+    bool settled = max_e <= p.excess_tolerance && total <= p.volume_tolerance * std::max(mass, 1.0);
+    bool changed = false;
+    if (!settled) changed |= pour_excess(s, w);
+    if (p.dilation) {
+      update_active(s, w, w.tool_boxes);
+      if (!have_blur) { blur_density(p, s, w); have_blur = true; }
+      changed |= draw_void(p, s, w);
+    }
+    res.changed |= changed;
+    if (!changed) break;
+    res.iterations = it + 1;
+  }
+  update_active(s, w, w.tool_boxes);
+  double max_e;
+  plan_pour(s, w, max_e, res.excess_left);
+  return res;
+}
+
+}  // namespace vclay

@@ -1,0 +1,135 @@
+// Layer 1, pseudo-distance (paper eq. 3 with fluidity, eq. 5; MODEL.md §3 layer 1).
+//
+// For every grabbing tool i, a shortest-path propagation over the 26-neighbourhood from the
+// tool's cells (cov ≥ ½ at the sub-step's start pose, d = 0). Stepping from a into a
+// non-empty neighbour b costs ℓ_ab / ((1 − f_b)·min(ρ_b, 1)); empty and fully liquid cells are
+// never entered. The propagation does not pass through other tools' cells but reaches them
+// at cost ℓ_ab, which gives d_ij, floored at one cell.
+//
+// Reads: ρ, f, grabbing tools' start poses. Writes: owner_slot/owner_list, dist, dist_between.
+// Each tool's propagation is serial (Dijkstra with a binary heap); tools run in parallel.
+#include <algorithm>
+#include <queue>
+#include <tbb/parallel_for.h>
+
+#include "sim/stages.h"
+
+namespace vclay {
+
+namespace {
+
+// Mark the cells each grabbing tool owns (cov ≥ ½ at its start pose).
+void mark_owners(const SubStep& sub, State& s, Workspace& w) {
+  const GridSpec& g = s.grid;
+  for (const CellBox& b : w.owner_boxes)
+    for (int k = b.lo.z; k < b.hi.z; ++k)
+      for (int j = b.lo.y; j < b.hi.y; ++j)
+        for (int i = b.lo.x; i < b.hi.x; ++i) w.owner_slot[g.index(i, j, k)] = 0;
+  w.owner_boxes.clear();
+  w.owner_list.clear();
+  for (std::size_t t = 0; t < sub.grabbers.size(); ++t) {
+    const ToolFrame& f = sub.grabbers[t];
+    CellBox box = cells_near_tool(g, *f.tool, f.start, 1.0);
+    w.owner_boxes.push_back(box);
+    for (int k = box.lo.z; k < box.hi.z; ++k)
+      for (int j = box.lo.y; j < box.hi.y; ++j)
+        for (int i = box.lo.x; i < box.hi.x; ++i) {
+          if (coverage(*f.tool, f.start, g.centre(i, j, k), g.cell) < 0.5) continue;
+          std::int32_t& slot = w.owner_slot[g.index(i, j, k)];
+          if (slot == 0) {
+            w.owner_list.push_back({});
+            slot = std::int32_t(w.owner_list.size());
+          }
+          w.owner_list[std::size_t(slot - 1)].push_back(int(t));
+        }
+  }
+}
+
+bool owns(const Workspace& w, std::size_t c, int tool) {
+  std::int32_t slot = w.owner_slot[c];
+  if (slot == 0) return false;
+  const auto& l = w.owner_list[std::size_t(slot - 1)];
+  return std::find(l.begin(), l.end(), tool) != l.end();
+}
+
+struct Entry {
+  float d;
+  std::uint32_t cell;
+  bool operator>(const Entry& o) const { return d > o.d || (d == o.d && cell > o.cell); }
+};
+
+void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w, int tool) {
+  const GridSpec& g = s.grid;
+  std::vector<float>& dist = w.dist[tool];
+  std::vector<std::uint32_t>& touched = w.touched[tool];
+  for (std::uint32_t c : touched) dist[c] = kInf;
+  touched.clear();
+  std::vector<float>& between = w.dist_between[tool];
+  between.assign(sub.grabbers.size(), kInf);
+
+  std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> heap;
+  const CellBox& box = w.owner_boxes[tool];
+  for (int k = box.lo.z; k < box.hi.z; ++k)
+    for (int j = box.lo.y; j < box.hi.y; ++j)
+      for (int i = box.lo.x; i < box.hi.x; ++i) {
+        std::size_t c = g.index(i, j, k);
+        if (!owns(w, c, tool)) continue;
+        dist[c] = 0.0f;
+        touched.push_back(std::uint32_t(c));
+        heap.push({0.0f, std::uint32_t(c)});
+      }
+
+  const Neighbour* nb = neighbours26();
+  while (!heap.empty()) {
+    Entry e = heap.top();
+    heap.pop();
+    if (e.d > dist[e.cell]) continue;
+    int i = int(e.cell % g.size.x), j = int((e.cell / g.size.x) % g.size.y), k = int(e.cell / (std::size_t(g.size.x) * g.size.y));
+    for (int q = 0; q < 26; ++q) {
+      int ni = i + nb[q].di, nj = j + nb[q].dj, nk = k + nb[q].dk;
+      if (!g.inside(ni, nj, nk)) continue;
+      std::size_t b = g.index(ni, nj, nk);
+      std::int32_t slot = w.owner_slot[b];
+      if (slot != 0) {
+        // a tool cell: own cells are seeds; other tools' cells are reached, never passed
+        const auto& l = w.owner_list[std::size_t(slot - 1)];
+        if (std::find(l.begin(), l.end(), tool) != l.end()) continue;
+        float nd = e.d + float(nb[q].length);
+        for (int other : l) between[other] = std::min(between[other], nd);
+        if (nd < dist[b]) {
+          if (dist[b] == kInf) touched.push_back(std::uint32_t(b));
+          dist[b] = nd;
+        }
+        continue;
+      }
+      float rho = s.density[b];
+      if (rho < p.rho_empty) continue;
+      float dry = 1.0f - s.props[kFluidity][b];
+      if (dry <= 0.0f) continue;  // fully liquid: transmits nothing
+      float nd = e.d + float(nb[q].length / (double(dry) * std::min(double(rho), 1.0)));
+      if (nd < dist[b]) {
+        if (dist[b] == kInf) touched.push_back(std::uint32_t(b));
+        dist[b] = nd;
+        heap.push({nd, std::uint32_t(b)});
+      }
+    }
+  }
+  for (std::size_t j = 0; j < between.size(); ++j)
+    if (int(j) != tool && between[j] < 1.0f) between[j] = 1.0f;
+  between[tool] = kInf;
+}
+
+}  // namespace
+
+void pseudo_distances(const Params& p, const SubStep& sub, State& s, Workspace& w) {
+  mark_owners(sub, s, w);
+  const std::size_t n = sub.grabbers.size();
+  if (w.dist.size() < n) {
+    w.dist.resize(n, std::vector<float>(s.grid.cells(), kInf));
+    w.touched.resize(n);
+  }
+  w.dist_between.resize(n);
+  tbb::parallel_for(std::size_t(0), n, [&](std::size_t t) { propagate(p, sub, s, w, int(t)); });
+}
+
+}  // namespace vclay

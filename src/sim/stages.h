@@ -1,0 +1,33 @@
+// Internal: the stages of one sub-step, in pipeline order (see step.cpp and
+// docs/architecture.md for what each reads and writes).
+#pragma once
+#include "sim/workspace.h"
+
+namespace vclay {
+
+// material_tools.cpp — add, remove, paint (MODEL.md §2). Reads tool end poses; writes ρ, ν,
+// State::added/removed. Returns whether any cell changed.
+bool apply_material_tools(const Params& p, const SubStep& sub, State& s, Workspace& w);
+
+// conserve.cpp — capacity field: cover (max deform coverage) and phi at the end pose.
+void update_tool_fields(const Params& p, const SubStep& sub, State& s, Workspace& w);
+
+// pseudo_distance.cpp — layer 1, eq. 3/5: per grabbing tool, distances over the clay from its
+// cells at the start pose; d_ij between tools. Reads ρ, f; writes dist, dist_between, owners.
+void pseudo_distances(const Params& p, const SubStep& sub, State& s, Workspace& w);
+
+// deform.cpp — layer 1, eq. 6/7 and (1 − f): the displacement δ of every reached clay cell.
+void displacement_field(const Params& p, const SubStep& sub, State& s, Workspace& w);
+
+// transport.cpp — layer 1: donor-cell, mass-conserving transport of ρ and ρν by δ.
+// Writes ρ, ν and `fed` (cells whose inflow exceeded their outflow). Returns whether any changed.
+bool transport(const Params& p, State& s, Workspace& w);
+
+// tension.cpp — layer 3: clay of cells with ρ < ½ moves to denser neighbours.
+bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed);
+
+// conserve.cpp — layer 2: pour excess out of tools and full cells, draw dilation void outward.
+struct ConserveResult { int iterations = 0; double excess_left = 0.0; bool changed = false; };
+ConserveResult conserve_volume(const Params& p, State& s, Workspace& w);
+
+}  // namespace vclay

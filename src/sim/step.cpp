@@ -1,0 +1,285 @@
+// One step of the layered clay model (Dewaele & Cani 2004; MODEL.md §3).
+//
+//   sub-steps   split the step so no tool point or displaced clay moves more than max_motion
+//   per sub-step:
+//     materials   add, remove, paint
+//     layer 1     pseudo-distances (eq. 3, 5), weights (eq. 6), rigid displacement (eq. 7),
+//                 (1 − f) scaling, mass-conserving transport
+//     layer 3     surface tension (before layer 2, so layer 2 absorbs what it piles up)
+//     layer 2     pour excess away from tools and out of full cells; pour void outward
+#include "vclay/step.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <glm/geometric.hpp>
+
+#include "sim/stages.h"
+
+namespace vclay {
+
+// ---- workspace plumbing ----
+
+WorkspaceHandle::WorkspaceHandle() = default;
+WorkspaceHandle::~WorkspaceHandle() { delete p; }
+WorkspaceHandle::WorkspaceHandle(const WorkspaceHandle&) {}
+WorkspaceHandle& WorkspaceHandle::operator=(const WorkspaceHandle& o) {
+  if (this != &o) { delete p; p = nullptr; }
+  return *this;
+}
+WorkspaceHandle::WorkspaceHandle(WorkspaceHandle&& o) noexcept : p(o.p) { o.p = nullptr; }
+WorkspaceHandle& WorkspaceHandle::operator=(WorkspaceHandle&& o) noexcept {
+  if (this != &o) { delete p; p = o.p; o.p = nullptr; }
+  return *this;
+}
+Workspace& WorkspaceHandle::ensure() {
+  if (!p) p = new Workspace();
+  return *p;
+}
+
+void Workspace::prepare(const State& s) {
+  const std::size_t n = s.grid.cells();
+  if (cover.size() == n && next_props.size() == s.props.size()) return;
+  cover.assign(n, 0.0f);
+  phi.assign(n, kInf);
+  tool_boxes.clear();
+  owner_slot.assign(n, 0);
+  owner_boxes.clear();
+  disp.assign(n, glm::vec3(0.0f));
+  reached.assign(n, 0);
+  fed.assign(n, 0);
+  amount.assign(n, 0.0f);
+  norm.assign(n, 0.0f);
+  limit.assign(n, 0.0f);
+  amount2.assign(n, 0.0f);
+  norm2.assign(n, 0.0f);
+  room_dist.assign(n, kInf);
+  mode.assign(n, 0);
+  blur.assign(n, 0.0f);
+  blur_tmp.assign(n, 0.0f);
+  next_density.assign(n, 0.0f);
+  next_props.assign(s.props.size(), std::vector<float>(n, 0.0f));
+  block_sum.assign(s.grid.block_count(), 0.0);
+  block_max.assign(s.grid.block_count(), 0.0);
+  block_changed.assign(s.grid.block_count(), 0);
+  active.flag.assign(s.grid.block_count(), 0);
+  dist.clear();
+  touched.clear();
+  dist_between.clear();
+}
+
+Workspace& workspace(State& s) {
+  Workspace& w = s.work.ensure();
+  w.prepare(s);
+  return w;
+}
+
+void update_active(State& s, Workspace& w, const std::vector<CellBox>& extra) {
+  w.active.flag = s.occupied.flag;
+  for (const CellBox& b : extra) flag_blocks(s.grid, b, w.active.flag);
+  dilate_blocks(s.grid, w.active.flag);
+  w.active.rebuild_list();
+}
+
+bool commit_next(State& s, Workspace& w) {
+  const GridSpec& g = s.grid;
+  const int P = s.components();
+  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
+    bool changed = false, occupied = false;
+    for (int k = r.lo.z; k < r.hi.z; ++k)
+      for (int j = r.lo.y; j < r.hi.y; ++j) {
+        std::size_t c0 = g.index(r.lo.x, j, k);
+        for (std::size_t c = c0; c < c0 + std::size_t(r.hi.x - r.lo.x); ++c) {
+          float rho = w.next_density[c];
+          if (rho != s.density[c]) { s.density[c] = rho; changed = true; }
+          for (int q = 0; q < P; ++q) {
+            float v = w.next_props[q][c];
+            if (v != s.props[q][c]) { s.props[q][c] = v; changed = true; }
+          }
+          occupied |= rho > 0.0f;
+        }
+      }
+    s.occupied.flag[b] = occupied;
+    w.block_changed[b] = changed;
+  });
+  s.occupied.rebuild_list();
+  bool any = false;
+  for (std::uint32_t b : w.active.list) any |= w.block_changed[b] != 0;
+  return any;
+}
+
+double sum_active(const Workspace& w) {
+  double t = 0.0;
+  for (std::uint32_t b : w.active.list) t += w.block_sum[b];
+  return t;
+}
+double max_active(const Workspace& w) {
+  double t = 0.0;
+  for (std::uint32_t b : w.active.list) t = std::max(t, w.block_max[b]);
+  return t;
+}
+
+// ---- sub-steps ----
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+// Largest displacement (cells) of the affine map x ↦ M(x) − x over a world box: attained at a corner.
+double max_motion_over(const RigidMotion& m, glm::dvec3 lo, glm::dvec3 hi, double h) {
+  double best = 0.0;
+  for (int c = 0; c < 8; ++c) {
+    glm::dvec3 x{(c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z};
+    best = std::max(best, glm::length(m.apply(x) - x) / h);
+  }
+  return best;
+}
+
+// World bounding box of the occupied blocks.
+bool clay_bounds(const State& s, glm::dvec3& lo, glm::dvec3& hi) {
+  if (s.occupied.list.empty()) return false;
+  glm::ivec3 a(std::numeric_limits<int>::max()), b(0);
+  for (std::uint32_t blk : s.occupied.list) {
+    BlockRange r = block_range(s.grid, blk);
+    a = glm::min(a, r.lo);
+    b = glm::max(b, r.hi);
+  }
+  lo = glm::dvec3(a) * s.grid.cell;
+  hi = glm::dvec3(b) * s.grid.cell;
+  return true;
+}
+
+// How many sub-steps step n needs (MODEL.md §3.0).
+int substep_count(const Params& p, const std::vector<Tool>& tools, const State& s, int n) {
+  glm::dvec3 clo, chi;
+  bool clay = clay_bounds(s, clo, chi);
+  double worst = 0.0;
+  for (const Tool& t : tools) {
+    if (!t.active_at(n)) continue;
+    Pose a = pose_at(t, n), b = pose_at(t, n + 1);
+    RigidMotion m = motion_between(a, b);
+    if (m.identity()) continue;
+    glm::dvec3 he = shape_half_extent(t.shape);
+    double r = glm::length(he);  // the rotated shape lies within a ball of this radius
+    worst = std::max(worst, max_motion_over(m, a.pos - r, a.pos + r, s.grid.cell));
+    if (clay && t.is_deform() && t.grab) worst = std::max(worst, max_motion_over(m, clo, chi, s.grid.cell));
+  }
+  int count = int(std::ceil(worst / p.max_motion - 1e-9));
+  return std::clamp(count, 1, p.max_substeps);
+}
+
+SubStep make_substep(const std::vector<Tool>& tools, int n, int sub, int count) {
+  SubStep ss;
+  ss.fraction = 1.0 / count;
+  double t0 = n + double(sub) / count, t1 = n + double(sub + 1) / count;
+  for (std::size_t i = 0; i < tools.size(); ++i) {
+    const Tool& t = tools[i];
+    if (!t.active_at(n)) continue;
+    ToolFrame f;
+    f.index = int(i);
+    f.tool = &t;
+    f.start = pose_at(t, t0);
+    f.end = pose_at(t, t1);
+    f.motion = motion_between(f.start, f.end);
+    f.moving = !f.motion.identity();
+    if (t.is_deform()) {
+      ss.deform.push_back(f);
+      if (t.grab) {
+        ss.grabbers.push_back(f);
+        ss.any_grabber_moving |= f.moving;
+      }
+    } else {
+      ss.material.push_back(f);
+    }
+  }
+  return ss;
+}
+
+std::vector<int> active_deform_tools(const std::vector<Tool>& tools, int n) {
+  std::vector<int> out;
+  for (std::size_t i = 0; i < tools.size(); ++i)
+    if (tools[i].active_at(n) && tools[i].is_deform()) out.push_back(int(i));
+  return out;
+}
+
+bool step_is_idle(const std::vector<Tool>& tools, int n) {
+  for (const Tool& t : tools) {
+    if (!t.active_at(n)) continue;
+    if (!t.is_deform()) return false;
+    if (!motion_between(pose_at(t, n), pose_at(t, n + 1)).identity()) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+void step(const Params& p, const std::vector<Tool>& tools, State& s) {
+  const auto t_step = Clock::now();
+  const int n = s.step;
+  StepReport rep;
+
+  // rest: the previous step changed nothing and this one has the same static deform tools
+  std::vector<int> deform_now = active_deform_tools(tools, n);
+  if (s.settled && step_is_idle(tools, n) && deform_now == s.settled_tools) {
+    rep.at_rest = true;
+    rep.excess_left = s.last.excess_left;
+    rep.ms.total = ms_since(t_step);
+    s.last = rep;
+    ++s.step;
+    return;
+  }
+
+  Workspace& w = workspace(s);
+  bool changed = false;
+  rep.substeps = substep_count(p, tools, s, n);
+  for (int sub = 0; sub < rep.substeps; ++sub) {
+    const SubStep ss = make_substep(tools, n, sub, rep.substeps);
+
+    // materials: add, remove, paint
+    auto t0 = Clock::now();
+    changed |= apply_material_tools(p, ss, s, w);
+    rep.ms.materials += ms_since(t0);
+
+    // layer 1: large-scale plastic deformation, only when a grabbing tool moves
+    bool moved = false;
+    if (ss.any_grabber_moving) {
+      t0 = Clock::now();
+      pseudo_distances(p, ss, s, w);
+      displacement_field(p, ss, s, w);
+      rep.ms.pseudo_distance += ms_since(t0);
+      t0 = Clock::now();
+      moved = transport(p, s, w);
+      changed |= moved;
+      rep.ms.transport += ms_since(t0);
+    }
+
+    // the deform tools' cells at the end pose: layer 2's capacity
+    t0 = Clock::now();
+    update_tool_fields(p, ss, s, w);
+    rep.ms.conserve += ms_since(t0);
+
+    // layer 3: surface tension; the front that transport is advancing is not fog
+    t0 = Clock::now();
+    changed |= surface_tension(p, s, w, moved);
+    rep.ms.tension += ms_since(t0);
+
+    // layer 2: volume conservation
+    t0 = Clock::now();
+    ConserveResult cr = conserve_volume(p, s, w);
+    changed |= cr.changed;
+    rep.conserve_iterations += cr.iterations;
+    rep.excess_left = cr.excess_left;
+    rep.ms.conserve += ms_since(t0);
+  }
+
+  s.settled = !changed && step_is_idle(tools, n);
+  s.settled_tools = std::move(deform_now);
+  rep.ms.total = ms_since(t_step);
+  s.last = rep;
+  ++s.step;
+}
+
+}  // namespace vclay

@@ -1,0 +1,114 @@
+// Layer 3, surface tension (MODEL.md §3 layer 3).
+//
+// Cells with 0 < ρ < ½ lie outside the visible surface. A share τ of their clay moves to the
+// denser neighbours, with weights s·(ρ_n − ρ_c)₊ (s = 14, 3, 1), carrying its properties.
+// Dust with no denser neighbour joins its densest neighbour, ties broken by the order
+// (ρ, cell index) so that two equal cells never trade clay back and forth. A remainder
+// below ρ_empty goes too, so settled clay keeps no fog. Receivers may pass capacity;
+// layer 2, which runs next, pours that back. Cells a deform tool touches receive nothing:
+// layer 2 would pour it straight back out, and the two layers would trade it forever.
+//
+// The advancing front: while transport is carrying clay into empty space, the partly
+// filled cells at the front are not fog but clay on its way. Cells transport fed this
+// sub-step (inflow > outflow) are exempt (docs/model.md, "the advancing front").
+//
+// Reads: ρ, ν, fed. Writes: ρ, ν.
+#include <algorithm>
+
+#include "sim/stages.h"
+
+namespace vclay {
+
+namespace {
+enum : std::uint8_t { kKeep = 0, kSpread = 1, kJoin = 2 };  // w.mode per cell; kJoin + q: join neighbour q
+
+inline bool denser(float rn, std::size_t n, float rc, std::size_t c) {
+  return rn > rc || (rn == rc && n > c);
+}
+}  // namespace
+
+bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
+  if (p.tension <= 0.0) return false;
+  const GridSpec& g = s.grid;
+  const int P = s.components();
+  const Neighbour* nb = neighbours26();
+  update_active(s, w, {});
+
+  // pass 1: what each fog cell gives and to whom
+  for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
+    for (int k = r.lo.z; k < r.hi.z; ++k)
+      for (int j = r.lo.y; j < r.hi.y; ++j)
+        for (int i = r.lo.x; i < r.hi.x; ++i) {
+          std::size_t c = g.index(i, j, k);
+          float rc = s.density[c];
+          w.mode[c] = kKeep;
+          w.amount[c] = 0.0f;
+          if (!(rc > 0.0f && rc < 0.5f) || (exempt_fed && w.fed[c])) continue;
+          double wsum = 0.0;
+          int best = -1;
+          float best_rho = rc;
+          std::size_t best_idx = c;
+          for (int q = 0; q < 26; ++q) {
+            int ni = i + nb[q].di, nj = j + nb[q].dj, nk = k + nb[q].dk;
+            if (!g.inside(ni, nj, nk)) continue;
+            std::size_t n = g.index(ni, nj, nk);
+            if (w.cover[n] > 0.0f) continue;  // layer 2 would pour it straight back out of the tool
+            float rn = s.density[n];
+            if (rn > rc) wsum += nb[q].stencil * (double(rn) - rc);
+            if (rn > 0.0f && denser(rn, n, best_rho, best_idx)) { best = q; best_rho = rn; best_idx = n; }
+          }
+          double give = p.tension * rc;
+          if (double(rc) - give < p.rho_empty) give = rc;
+          if (wsum > 0.0) { w.mode[c] = kSpread; w.norm[c] = float(wsum); }
+          else if (best >= 0) w.mode[c] = std::uint8_t(kJoin + best);
+          else continue;
+          w.amount[c] = float(give);
+        }
+  });
+
+  // pass 2: gather
+  for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
+    std::vector<double> nu(static_cast<std::size_t>(P));
+    for (int k = r.lo.z; k < r.hi.z; ++k)
+      for (int j = r.lo.y; j < r.hi.y; ++j)
+        for (int i = r.lo.x; i < r.hi.x; ++i) {
+          std::size_t c = g.index(i, j, k);
+          const float rc = s.density[c];
+          double in = 0.0;
+          std::fill(nu.begin(), nu.end(), 0.0);
+          for (int q = 0; q < 26; ++q) {
+            int ni = i + nb[q].di, nj = j + nb[q].dj, nk = k + nb[q].dk;
+            if (!g.inside(ni, nj, nk)) continue;
+            std::size_t n = g.index(ni, nj, nk);
+            std::uint8_t m = w.mode[n];
+            if (m == kKeep || s.density[n] <= 0.0f || w.cover[c] > 0.0f) continue;  // (stale modes outside the active blocks)
+            double f;
+            if (m == kSpread) {
+              float rn = s.density[n];
+              if (!(rc > rn)) continue;
+              // the neighbour q of c sees c as its neighbour 25 − q (the table is symmetric)
+              f = double(w.amount[n]) * (nb[25 - q].stencil * (double(rc) - rn)) / double(w.norm[n]);
+            } else {
+              if (m - kJoin != 25 - q) continue;
+              f = w.amount[n];
+            }
+            in += f;
+            for (int v = 0; v < P; ++v) nu[v] += f * s.props[v][n];
+          }
+          double out = w.mode[c] == kKeep ? 0.0 : double(w.amount[c]);
+          if (in == 0.0 && out == 0.0) {
+            w.next_density[c] = rc;
+            for (int v = 0; v < P; ++v) w.next_props[v][c] = s.props[v][c];
+            continue;
+          }
+          double kept = double(rc) - out;
+          double nr = kept + in;
+          w.next_density[c] = float(std::max(nr, 0.0));
+          for (int v = 0; v < P; ++v)
+            w.next_props[v][c] = nr > 0.0 ? float((kept * s.props[v][c] + nu[v]) / nr) : s.props[v][c];
+        }
+  });
+  return commit_next(s, w);
+}
+
+}  // namespace vclay

@@ -1,0 +1,104 @@
+// Layer 1, moving matter (MODEL.md §3, decision: finite-volume donor-cell transport).
+//
+// On the face between cells a and b the displacement is u = ½(δ_a + δ_b), or the clay side's
+// δ alone when the other cell is empty. The flux is the upwind cell's clay times u·n, limited
+// so that no cell gives more than it holds; properties travel with their clay (eq. 4, by
+// property mass ρν). Each cell gathers from its own six faces, so the pass is deterministic.
+// The grid boundary is a wall: no flux crosses it.
+//
+// Reads: ρ, ν, disp. Writes: ρ, ν, fed.
+#include <algorithm>
+
+#include "sim/stages.h"
+
+namespace vclay {
+
+namespace {
+
+const int kFace[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+
+// Outward displacement through face q of cell c (toward neighbour n), in cells.
+inline double face_out(const State& s, const Workspace& w, double empty, std::size_t c, std::size_t n, int q) {
+  int axis = q / 2;
+  double sign = (q & 1) ? -1.0 : 1.0;
+  bool fc = s.density[c] >= empty, fn = s.density[n] >= empty;
+  double u;
+  if (fc && fn) u = 0.5 * (double(w.disp[c][axis]) + double(w.disp[n][axis]));
+  else if (fc) u = w.disp[c][axis];
+  else if (fn) u = w.disp[n][axis];
+  else return 0.0;
+  return sign * u;
+}
+
+}  // namespace
+
+bool transport(const Params& p, State& s, Workspace& w) {
+  const GridSpec& g = s.grid;
+  const int P = s.components();
+  const double empty = p.rho_empty;
+  const long stride[3] = {1, long(g.size.x), long(g.size.x) * g.size.y};
+  update_active(s, w, {});
+
+  // pass 1: each cell's limiter, so that it never gives more than it holds
+  for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
+    for (int k = r.lo.z; k < r.hi.z; ++k)
+      for (int j = r.lo.y; j < r.hi.y; ++j)
+        for (int i = r.lo.x; i < r.hi.x; ++i) {
+          std::size_t c = g.index(i, j, k);
+          double out = 0.0;
+          if (s.density[c] > 0.0f) {
+            const int ijk[3] = {i, j, k};
+            for (int q = 0; q < 6; ++q) {
+              int a = q / 2, d = kFace[q][a];
+              int m = ijk[a] + d;
+              if (m < 0 || m >= g.size[a]) continue;
+              out += std::max(0.0, face_out(s, w, empty, c, std::size_t(long(c) + d * stride[a]), q));
+            }
+          }
+          w.norm[c] = out > 1.0 ? float(1.0 / out) : 1.0f;
+        }
+  });
+
+  // pass 2: gather — new content = old − outflows + inflows
+  for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
+    std::vector<double> nu(static_cast<std::size_t>(P));
+    for (int k = r.lo.z; k < r.hi.z; ++k)
+      for (int j = r.lo.y; j < r.hi.y; ++j)
+        for (int i = r.lo.x; i < r.hi.x; ++i) {
+          std::size_t c = g.index(i, j, k);
+          const double rho = s.density[c];
+          double out = 0.0, in = 0.0;
+          std::fill(nu.begin(), nu.end(), 0.0);
+          const int ijk[3] = {i, j, k};
+          for (int q = 0; q < 6; ++q) {
+            int a = q / 2, d = kFace[q][a];
+            int m = ijk[a] + d;
+            if (m < 0 || m >= g.size[a]) continue;
+            std::size_t n = std::size_t(long(c) + d * stride[a]);
+            double u = face_out(s, w, empty, c, n, q);
+            if (u > 0.0) {
+              out += rho * double(w.norm[c]) * u;
+            } else if (u < 0.0) {
+              double f = double(s.density[n]) * double(w.norm[n]) * -u;
+              if (f <= 0.0) continue;
+              in += f;
+              for (int v = 0; v < P; ++v) nu[v] += f * s.props[v][n];
+            }
+          }
+          w.fed[c] = in > out;
+          if (out == 0.0 && in == 0.0) {
+            w.next_density[c] = s.density[c];
+            for (int v = 0; v < P; ++v) w.next_props[v][c] = s.props[v][c];
+            continue;
+          }
+          double kept = rho - out;
+          double nr = kept + in;
+          w.next_density[c] = float(std::max(nr, 0.0));
+          for (int v = 0; v < P; ++v)
+            w.next_props[v][c] = nr > 0.0 ? float((kept * s.props[v][c] + nu[v]) / nr) : s.props[v][c];
+        }
+  });
+  return commit_next(s, w);
+}
+
+}  // namespace vclay

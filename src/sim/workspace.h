@@ -1,0 +1,105 @@
+// Internal: the step's scratch memory and the per-sub-step view of the tools.
+//
+// Every buffer is cells() long (dense, x-fastest) and is valid wherever the stage that
+// reads it looks: stages visit only the active blocks (occupied blocks grown by one), and
+// tool-dependent buffers are cleared over the boxes they were last written in.
+#pragma once
+#include <cstdint>
+#include <limits>
+#include <vector>
+#include <glm/vec3.hpp>
+
+#include "core/region.h"
+#include "vclay/params.h"
+#include "vclay/state.h"
+#include "vclay/tool.h"
+
+namespace vclay {
+
+inline constexpr float kInf = std::numeric_limits<float>::infinity();
+
+// A tool during one sub-step: its poses at the sub-step's start and end.
+struct ToolFrame {
+  int index = 0;              // into the scene's tool list
+  const Tool* tool = nullptr;
+  Pose start, end;
+  RigidMotion motion;         // start → end
+  bool moving = false;
+};
+
+struct SubStep {
+  double fraction = 1.0;              // share of the step's rates this sub-step applies
+  std::vector<ToolFrame> deform;      // deform tools (grabbing and pressing)
+  std::vector<ToolFrame> grabbers;    // grabbing deform tools: the tools of layer 1
+  std::vector<ToolFrame> material;    // add, remove, paint
+  bool any_grabber_moving = false;
+};
+
+struct Workspace {
+  // which blocks the current pass visits: occupied blocks grown by one, plus tool blocks
+  BlockSet active;
+
+  // deform-tool fields at the sub-step's end pose (layer 2)
+  std::vector<float> cover;      // max coverage by any deform tool; capacity = 1 − cover
+  std::vector<float> phi;        // smallest signed distance to a deform tool (cells), +inf far away
+  std::vector<CellBox> tool_boxes;  // boxes where cover/phi were written (cleared next time)
+
+  // layer 1
+  std::vector<std::int32_t> owner_slot;      // 0: no tool cell; else 1 + index into owner_list
+  std::vector<std::vector<int>> owner_list;  // grabbing tools (sub-step order) owning the cell
+  std::vector<CellBox> owner_boxes;
+  std::vector<std::vector<float>> dist;      // pseudo-distance per grabbing tool (cells), +inf unreached
+  std::vector<std::vector<std::uint32_t>> touched;  // cells each distance field set (to reset)
+  std::vector<std::vector<float>> dist_between;     // d_ij (cells), floored at 1, +inf unreachable
+  std::vector<glm::vec3> disp;               // δ per cell (cells), valid on reached clay cells
+  std::vector<std::uint8_t> reached;         // 1 where δ was set this sub-step
+  std::vector<std::uint8_t> fed;             // 1 where transport brought in more than it took out
+
+  // shared per-cell scratch of the gather passes
+  std::vector<float> amount;     // what a cell gives this pass (density)
+  std::vector<float> norm;       // its weight normaliser Σw (or limiter)
+  std::vector<float> amount2, norm2;  // a second share with its own weights (layer 2)
+  std::vector<float> room_dist;  // distance (cells) to the nearest cell with room (layer 2)
+  std::vector<float> limit;      // a source's share of what it is asked for (dilation)
+  std::vector<std::uint8_t> mode;
+  std::vector<float> blur, blur_tmp;  // ρ̃: density blurred by a Gaussian (dilation)
+
+  // next state of the active blocks
+  std::vector<float> next_density;
+  std::vector<std::vector<float>> next_props;
+
+  // per-block reductions (summed in block order: deterministic)
+  std::vector<double> block_sum;
+  std::vector<double> block_max;
+  std::vector<std::uint8_t> block_changed;
+
+  void prepare(const State& s);
+};
+
+Workspace& workspace(State& s);
+
+// Recompute the active block set: occupied blocks grown by one block, plus `extra`.
+void update_active(State& s, Workspace& w, const std::vector<CellBox>& extra);
+
+// Copy next_density / next_props into the state over the active blocks, refresh the
+// occupancy of those blocks, and return whether any cell changed.
+bool commit_next(State& s, Workspace& w);
+
+}  // namespace vclay
+
+#include <tbb/parallel_for.h>
+namespace vclay {
+// Run fn(block, range) for every active block, in parallel. Each call may write only the
+// cells of its own block (a gather), so the result does not depend on the thread count.
+template <class Fn>
+void for_active_blocks(const GridSpec& g, const Workspace& w, Fn&& fn) {
+  const auto& list = w.active.list;
+  tbb::parallel_for(std::size_t(0), list.size(), [&](std::size_t n) {
+    std::size_t b = list[n];
+    fn(b, block_range(g, b));
+  });
+}
+// Sum of w.block_sum over the active blocks, in block order.
+double sum_active(const Workspace& w);
+double max_active(const Workspace& w);
+}  // namespace vclay
