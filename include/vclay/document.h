@@ -1,9 +1,10 @@
 // vclay/document.h — the clay as an OpenVDB file (.vdb): float grids `density` and
 // `fluidity`, a Vec3f grid `colour`, one grid per extra channel, one active voxel per cell
 // with ρ > 0, a transform mapping index (i,j,k) to the cell centre, and file metadata
-// `vclay_step` (int), `vclay_cell` (float), `vclay_grid_size` (Vec3i), `vclay_initial_mass`,
-// `vclay_added`, `vclay_removed` (double) and `vclay_extra_channels` (string: a JSON list of
-// {"name", "components"}). Layout in full: docs/scene-format.md, "Documents".
+// `vclay_step` (int), `vclay_cell` (float), `vclay_cell_exact` (double), `vclay_grid_size`
+// (Vec3i), `vclay_initial_mass`, `vclay_added`, `vclay_removed` (double) and
+// `vclay_extra_channels` (string: a JSON list of {"name", "components"}).
+// Layout in full: docs/scene-format.md, "Documents".
 #pragma once
 #include <string>
 #include <vector>

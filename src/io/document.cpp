@@ -91,6 +91,7 @@ openvdb::MetaMap document_metadata(const State& s) {
   openvdb::MetaMap meta;
   meta.insertMeta("vclay_step", openvdb::Int32Metadata(s.step));
   meta.insertMeta("vclay_cell", openvdb::FloatMetadata(float(s.grid.cell)));
+  meta.insertMeta("vclay_cell_exact", openvdb::DoubleMetadata(s.grid.cell));
   meta.insertMeta("vclay_grid_size", openvdb::Vec3IMetadata(openvdb::Vec3i(s.grid.size.x, s.grid.size.y, s.grid.size.z)));
   meta.insertMeta("vclay_initial_mass", openvdb::DoubleMetadata(s.initial_mass));
   meta.insertMeta("vclay_added", openvdb::DoubleMetadata(s.added));
@@ -191,12 +192,10 @@ State read_document(openvdb::io::File& file) {
                     std::to_string(size[2]) + " (1 to " + std::to_string(kMaxAxis) + " cells per axis)"};
     g.size[a] = size[a];
   }
-  // the cell edge, exact, is the transform's voxel size; the float metadata must agree with it
-  const float cell_meta = metadata<openvdb::FloatMetadata>(*meta, "vclay_cell");
-  if (!file.hasGrid("density")) throw Problem{"missing grid 'density'"};
-  g.cell = file.readGridMetadata("density")->transform().voxelSize()[0];
-  if (!(std::isfinite(g.cell) && g.cell > 0.0) || float(g.cell) != cell_meta)
-    throw Problem{"the grids' voxel size does not match metadata 'vclay_cell'"};
+  // the cell edge: exact in vclay_cell_exact, rounded to float in vclay_cell (for other readers)
+  g.cell = metadata<openvdb::DoubleMetadata>(*meta, "vclay_cell_exact");
+  if (!(std::isfinite(g.cell) && g.cell > 0.0) || float(g.cell) != metadata<openvdb::FloatMetadata>(*meta, "vclay_cell"))
+    throw Problem{"metadata 'vclay_cell_exact' is not a positive cell size matching 'vclay_cell'"};
   const Transform::Ptr t = cell_transform(g.cell);
 
   State s = make_state(g, extra_channels(metadata<openvdb::StringMetadata>(*meta, "vclay_extra_channels")));

@@ -9,7 +9,6 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <limits>
 #include <map>
 #include <optional>
 #include <set>
@@ -39,6 +38,7 @@ constexpr int kMaxAxis = 512;                 // cells per grid axis: bounds a s
 static_assert(std::size_t(kMaxAxis) * kMaxAxis * kMaxAxis <= (std::size_t(1) << 27),
               "a scene grid holds at most 2^27 cells");
 constexpr int kMaxExtraComponents = 16;       // extra property floats per cell, all channels together
+constexpr double kMaxMagnitude = 1e9;         // of any number: keeps every derived quantity finite
 
 // A problem found while reading; parse_scene turns it into an InputError.
 struct Problem {
@@ -86,7 +86,7 @@ std::string describe(const json& v) {
 double number(const json& v, const std::string& where) {
   if (!v.is_number()) expected(where, "a number", v);
   double x = v.get<double>();
-  if (!std::isfinite(x)) fail(where, "expected a finite number");
+  if (!(std::abs(x) <= kMaxMagnitude)) expected(where, "a number of magnitude at most 1e9", v);
   return x;
 }
 double positive(const json& v, const std::string& where) {
@@ -104,20 +104,17 @@ double fraction(const json& v, const std::string& where) {
   if (x < 0.0 || x > 1.0) expected(where, "a number in [0, 1]", v);
   return x;
 }
-float single(const json& v, const std::string& where) {  // a value stored as a 32-bit float
-  double x = number(v, where);
-  if (std::abs(x) > double(std::numeric_limits<float>::max())) fail(where, "number out of range for a 32-bit float: " + v.dump());
-  return float(x);
-}
+float single(const json& v, const std::string& where) { return float(number(v, where)); }  // stored as a float
 int integer(const json& v, const std::string& where, int lo = INT_MIN, int hi = INT_MAX) {
   std::string what = lo == INT_MIN && hi == INT_MAX ? "an integer"
                      : hi == INT_MAX                ? "an integer ≥ " + std::to_string(lo)
                                                     : "an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
   if (!v.is_number_integer()) expected(where, what, v);
-  if (v.is_number_unsigned() ? v.get<std::uint64_t>() > std::uint64_t(hi)
-                             : v.get<std::int64_t>() < lo || v.get<std::int64_t>() > hi)
-    expected(where, what, v);
-  return int(v.get<std::int64_t>());
+  // non-negative literals parse as unsigned; anything above INT_MAX is out of range anyway
+  std::int64_t x = v.is_number_unsigned() ? std::int64_t(std::min<std::uint64_t>(v.get<std::uint64_t>(), INT_MAX + 1ull))
+                                          : v.get<std::int64_t>();
+  if (x < lo || x > hi) expected(where, what, v);
+  return int(x);
 }
 bool boolean(const json& v, const std::string& where) {
   if (!v.is_boolean()) expected(where, "true or false", v);
@@ -199,13 +196,13 @@ class Fields {
 
 // ---- JSON text ----
 
-// "line L, column C" of a byte offset (0-based) in `text`.
+// "line L, column C" (both from 1, columns in bytes) of a byte offset (from 0) in `text`.
 std::string line_column(const std::string& text, std::size_t offset) {
   offset = std::min(offset, text.size());
   std::size_t line = 1 + std::count(text.begin(), text.begin() + offset, '\n');
-  std::size_t line_start = text.rfind('\n', offset == 0 ? std::string::npos : offset - 1);
-  std::size_t column = offset - (line_start == std::string::npos || offset == 0 ? 0 : line_start + 1) + 1;
-  return "line " + std::to_string(line) + ", column " + std::to_string(column);
+  std::size_t newline = offset == 0 ? std::string::npos : text.rfind('\n', offset - 1);
+  std::size_t line_start = newline == std::string::npos ? 0 : newline + 1;
+  return "line " + std::to_string(line) + ", column " + std::to_string(offset - line_start + 1);
 }
 
 // Parses JSON, reporting syntax errors by line and column and repeated fields by JSON path.

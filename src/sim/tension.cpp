@@ -9,8 +9,9 @@
 // layer 2 would pour it straight back out, and the two layers would trade it forever.
 //
 // The advancing front: while transport is carrying clay into empty space, the partly
-// filled cells at the front are not fog but clay on its way. Cells transport fed this
-// sub-step (inflow > outflow) are exempt (docs/model.md, "the advancing front").
+// filled cells at the front are not fog but clay on its way. Cells that transport fed this
+// sub-step (inflow > outflow) and that touch the surface (a neighbour with ρ ≥ ½) are exempt;
+// fed dust away from the surface is not (docs/model.md, "the advancing front").
 //
 // Reads: ρ, ν, fed. Writes: ρ, ν.
 #include <algorithm>
@@ -43,20 +44,23 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
           float rc = s.density[c];
           w.mode[c] = kKeep;
           w.amount[c] = 0.0f;
-          if (!(rc > 0.0f && rc < 0.5f) || (exempt_fed && w.fed[c])) continue;
+          if (!(rc > 0.0f && rc < 0.5f)) continue;
           double wsum = 0.0;
           int best = -1;
           float best_rho = rc;
           std::size_t best_idx = c;
+          bool touches_surface = false;
           for (int q = 0; q < 26; ++q) {
             int ni = i + nb[q].di, nj = j + nb[q].dj, nk = k + nb[q].dk;
             if (!g.inside(ni, nj, nk)) continue;
             std::size_t n = g.index(ni, nj, nk);
+            touches_surface |= s.density[n] >= 0.5f;
             if (w.cover[n] > 0.0f) continue;  // layer 2 would pour it straight back out of the tool
             float rn = s.density[n];
             if (rn > rc) wsum += nb[q].stencil * (double(rn) - rc);
             if (rn > 0.0f && denser(rn, n, best_rho, best_idx)) { best = q; best_rho = rn; best_idx = n; }
           }
+          if (exempt_fed && w.fed[c] && touches_surface) continue;  // the advancing front
           double give = p.tension * rc;
           if (double(rc) - give < p.rho_empty) give = rc;
           if (wsum > 0.0) { w.mode[c] = kSpread; w.norm[c] = float(wsum); }

@@ -1,0 +1,13 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One test program; each test_*.cpp mirrors a source file or a behaviour of MODEL.md §6.
+file(GLOB VCLAY_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+add_executable(vclay_tests ${VCLAY_TEST_SOURCES} support.cpp)
+target_include_directories(vclay_tests PRIVATE ${PROJECT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(vclay_tests PRIVATE vclay_io GTest::gtest_main nlohmann_json::nlohmann_json)
+target_compile_definitions(vclay_tests PRIVATE
+  VCLAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  VCLAY_BINARY="$<TARGET_FILE:vclay>")
+add_dependencies(vclay_tests vclay)
+gtest_discover_tests(vclay_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)

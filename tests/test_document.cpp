@@ -1,0 +1,224 @@
+// Documents (src/io/document.cpp): save → load is bit-exact for the density and every
+// property channel, saving is atomic, bad files are errors, and OpenVDB's own Python module
+// reads the layout docs/scene-format.md describes.
+#include <array>
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <sys/stat.h>
+#include <unistd.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "temp_dir.h"
+#include "vclay/document.h"
+#include "vclay/scene.h"
+
+namespace vclay {
+namespace {
+
+// A state with channels of 1, 2 and 3 components, a cell size with no exact decimal, mass
+// accounting, and property values of arbitrary bits (a denormal density among them).
+State sample_state() {
+  Result<Scene> r = parse_scene(R"({"grid": {"size": [10, 7, 5], "cell": 0.1},
+    "channels": [{"name": "temperature", "default": 0.5}, {"name": "wet", "default": [1, 2]},
+                 {"name": "velocity", "default": [0, -1, 0.25]}],
+    "clay": [{"shape": "sphere", "center": [0.5, 0.35, 0.25], "radius": 0.22, "colour": [0.3, 0.6, 0.9], "fluidity": 0.4,
+              "channels": {"temperature": 0.75}},
+             {"shape": "box", "min": [0.05, 0.05, 0.05], "max": [0.3, 0.2, 0.15]}]})",
+                                "sample.json");
+  State s = build_state(std::get<Scene>(r));
+  for (std::size_t c = 0; c < s.density.size(); ++c) {
+    for (int k = 0; k < s.components(); ++k) s.props[k][c] = float(std::sin(0.37 * double(c) + k));  // also in empty cells
+    if (s.density[c] > 0.0f) s.density[c] *= float(1.0 + 1e-3 * std::cos(double(c)));
+  }
+  s.density[s.grid.index(9, 6, 4)] = 1e-40f;  // denormal, still clay
+  s.step = 7;
+  s.initial_mass = 12.345678901234567;
+  s.added = 0.1;
+  s.removed = 1.0 / 3.0;
+  return s;
+}
+
+std::size_t clay_cells(const State& s) {
+  std::size_t n = 0;
+  for (float v : s.density) n += v > 0.0f;
+  return n;
+}
+
+float default_of(const State& s, int comp) {
+  for (const Channel& ch : s.channels)
+    if (comp >= ch.first && comp < ch.first + ch.components) return ch.default_value[comp - ch.first];
+  return NAN;
+}
+
+State load_ok(const std::string& path) {
+  Result<State> r = load_document(path);
+  if (const InputError* e = std::get_if<InputError>(&r)) ADD_FAILURE() << e->text();
+  return std::holds_alternative<State>(r) ? std::get<State>(r) : State{};
+}
+
+TEST(DocumentRoundTrip, BitExact) {
+  test::TempDir dir;
+  State s = sample_state();
+  ASSERT_EQ(save_document(s, dir / "doc.vdb"), "");
+  State t = load_ok(dir / "doc.vdb");
+
+  EXPECT_EQ(t.grid.size, s.grid.size);
+  EXPECT_EQ(t.grid.cell, s.grid.cell);
+  EXPECT_EQ(t.step, 7);
+  EXPECT_EQ(t.initial_mass, s.initial_mass);
+  EXPECT_EQ(t.added, s.added);
+  EXPECT_EQ(t.removed, s.removed);
+  ASSERT_EQ(t.channels.size(), s.channels.size());
+  for (std::size_t c = 0; c < s.channels.size(); ++c) {
+    EXPECT_EQ(t.channels[c].name, s.channels[c].name);
+    EXPECT_EQ(t.channels[c].components, s.channels[c].components);
+    EXPECT_EQ(t.channels[c].first, s.channels[c].first);
+    EXPECT_EQ(t.channels[c].default_value, s.channels[c].default_value);
+  }
+  ASSERT_EQ(t.density.size(), s.density.size());
+  ASSERT_EQ(t.components(), s.components());
+  std::size_t mismatches = 0;
+  for (std::size_t c = 0; c < s.density.size(); ++c) {
+    mismatches += std::bit_cast<std::uint32_t>(t.density[c]) != std::bit_cast<std::uint32_t>(s.density[c]);
+    for (const Channel& ch : s.channels)
+      for (int k = 0; k < ch.components; ++k) {
+        // empty cells hold no matter: their properties come back at the channel default
+        float want = s.density[c] > 0.0f ? s.props[ch.first + k][c] : ch.default_value[k];
+        mismatches += std::bit_cast<std::uint32_t>(t.props[ch.first + k][c]) != std::bit_cast<std::uint32_t>(want);
+      }
+  }
+  EXPECT_EQ(mismatches, 0u);
+  EXPECT_EQ(t.density[t.grid.index(9, 6, 4)], 1e-40f);
+  EXPECT_EQ(t.occupied.list, [&] { State u = s; refresh_occupied(u); return u.occupied.list; }());
+  EXPECT_GT(clay_cells(s), 50u);
+}
+
+TEST(DocumentSave, AtomicAndOverwrites) {
+  test::TempDir dir;
+  State s = sample_state();
+  ASSERT_EQ(save_document(s, dir / "doc.vdb"), "");
+  s.step = 8;
+  ASSERT_EQ(save_document(s, dir / "doc.vdb"), "");  // replaces the old one
+  std::vector<std::string> names;
+  for (const auto& e : std::filesystem::directory_iterator(dir.path())) names.push_back(e.path().filename().string());
+  EXPECT_EQ(names, std::vector<std::string>{"doc.vdb"});
+  EXPECT_EQ(load_ok(dir / "doc.vdb").step, 8);
+}
+
+TEST(DocumentSave, FailuresAreMessages) {
+  test::TempDir dir;
+  State s = sample_state();
+  const std::string missing_dir = dir / "no/such/dir/doc.vdb";
+  std::string e = save_document(s, missing_dir);
+  EXPECT_EQ(e.rfind("cannot write " + missing_dir + ": ", 0), 0u) << e;
+
+  // the rename fails (the target is a directory): the temporary file is removed
+  std::filesystem::create_directory(dir / "taken.vdb");
+  e = save_document(s, dir / "taken.vdb");
+  EXPECT_EQ(e, "cannot write " + (dir / "taken.vdb") + ": Is a directory");
+  EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir.path()), std::filesystem::directory_iterator{}), 1);
+
+  if (::geteuid() != 0) {  // root writes anywhere
+    std::filesystem::create_directory(dir / "locked");
+    ::chmod((dir / "locked").c_str(), 0500);
+    e = save_document(s, dir / "locked/doc.vdb");
+    EXPECT_EQ(e.rfind("cannot write " + (dir / "locked/doc.vdb") + ": ", 0), 0u) << e;
+    ::chmod((dir / "locked").c_str(), 0700);
+  }
+}
+
+TEST(DocumentLoad, BadFilesAreErrors) {
+  test::TempDir dir;
+  auto error_of = [](const std::string& path) {
+    Result<State> r = load_document(path);
+    return std::holds_alternative<InputError>(r) ? std::get<InputError>(r) : InputError{"", "", "loaded"};
+  };
+  InputError e = error_of(dir / "none.vdb");
+  EXPECT_EQ(e.text(), dir / "none.vdb" + ": no such file");
+  test::write_text(dir / "garbage.vdb", "this is not an OpenVDB file, just some text");
+  e = error_of(dir / "garbage.vdb");
+  EXPECT_EQ(e.file, dir / "garbage.vdb");
+  EXPECT_EQ(e.message.rfind("not an OpenVDB file", 0), 0u) << e.text();
+  test::write_text(dir / "empty.vdb", "");
+  EXPECT_EQ(error_of(dir / "empty.vdb").message.rfind("not an OpenVDB file", 0), 0u);
+  EXPECT_EQ(error_of(dir.path().string()).message, "not a regular file");
+}
+
+// OpenVDB's Python module reads the saved file: grids, active voxels, values, transform,
+// metadata; and a VDB that is not a vclay document is refused with a clear message.
+const char* kPythonCheck = R"(
+import json, sys
+import pyopenvdb as vdb
+doc, expect_path, foreign = sys.argv[1], sys.argv[2], sys.argv[3]
+e = json.load(open(expect_path))
+grids, meta = vdb.readAll(doc)
+g = {x.name: x for x in grids}
+names = ['density', 'fluidity', 'colour', 'temperature', 'wet_0', 'wet_1', 'velocity']
+assert sorted(g) == sorted(names), sorted(g)
+assert type(g['density']).__name__ == 'FloatGrid' and type(g['colour']).__name__ == 'Vec3SGrid'
+assert type(g['velocity']).__name__ == 'Vec3SGrid' and type(g['wet_1']).__name__ == 'FloatGrid'
+for n in names:
+    assert g[n].activeVoxelCount() == e['active'], (n, g[n].activeVoxelCount(), e['active'])
+    origin = g[n].transform.indexToWorld((0, 0, 0))
+    assert all(abs(o - e['h'] / 2) < 1e-15 for o in origin), origin
+    assert abs(g[n].transform.voxelSize()[0] - e['h']) < 1e-15
+assert g['density'].background == 0.0
+assert g['colour'].background == tuple(e['clay_colour']), g['colour'].background
+assert g['wet_1'].background == 2.0
+for i, j, k, rho, f, r, gr, b, t in e['cells']:
+    assert g['density'].getAccessor().getValue((i, j, k)) == rho, (i, j, k)
+    assert g['density'].getAccessor().isValueOn((i, j, k)) == (rho > 0)
+    assert g['fluidity'].getAccessor().getValue((i, j, k)) == f
+    assert g['colour'].getAccessor().getValue((i, j, k)) == (r, gr, b)
+    assert g['temperature'].getAccessor().getValue((i, j, k)) == t
+assert meta['vclay_step'] == e['step'], meta
+assert tuple(meta['vclay_grid_size']) == tuple(e['size']), meta
+assert abs(meta['vclay_cell'] - e['h']) < 1e-7
+assert meta['vclay_initial_mass'] == e['initial_mass'] and meta['vclay_added'] == e['added']
+assert meta['vclay_removed'] == e['removed']
+assert json.loads(meta['vclay_extra_channels']) == [{'name': 'temperature', 'components': 1},
+    {'name': 'wet', 'components': 2}, {'name': 'velocity', 'components': 3}], meta['vclay_extra_channels']
+plain = vdb.FloatGrid()
+plain.name = 'density'
+vdb.write(foreign, grids=[plain])
+print('ok')
+)";
+
+TEST(DocumentLayout, ReadableByPyOpenVDB) {
+  if (std::system("/usr/bin/python3 -c 'import pyopenvdb' >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "/usr/bin/python3 cannot import pyopenvdb";
+  test::TempDir dir;
+  State s = sample_state();
+  ASSERT_EQ(save_document(s, dir / "doc.vdb"), "");
+
+  nlohmann::json cells = nlohmann::json::array();
+  for (auto [i, j, k] : {std::array{5, 3, 2}, std::array{9, 6, 4}, std::array{1, 1, 1}, std::array{0, 0, 0}, std::array{9, 0, 0}}) {
+    std::size_t c = s.grid.index(i, j, k);
+    // what the file holds: the cell's values where there is clay, the channel defaults elsewhere
+    auto value = [&](int comp) { return s.density[c] > 0.0f ? s.props[comp][c] : default_of(s, comp); };
+    cells.push_back({i, j, k, s.density[c], value(kFluidity), value(kColour), value(kColour + 1), value(kColour + 2), value(4)});
+  }
+  nlohmann::json expect = {{"h", s.grid.cell},          {"active", clay_cells(s)},  {"step", s.step},
+                           {"size", {10, 7, 5}},        {"initial_mass", s.initial_mass}, {"added", s.added},
+                           {"removed", s.removed},      {"cells", cells},
+                           {"clay_colour", {kClayColour[0], kClayColour[1], kClayColour[2]}}};
+  test::write_text(dir / "expect.json", expect.dump());
+  test::write_text(dir / "check.py", kPythonCheck);
+  const std::string cmd = "/usr/bin/python3 '" + (dir / "check.py") + "' '" + (dir / "doc.vdb") + "' '" + (dir / "expect.json") +
+                          "' '" + (dir / "foreign.vdb") + "' >'" + (dir / "py.txt") + "' 2>&1";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << test::read_text(dir / "py.txt");
+  EXPECT_EQ(test::read_text(dir / "py.txt"), "ok\n");
+
+  Result<State> foreign = load_document(dir / "foreign.vdb");
+  ASSERT_TRUE(std::holds_alternative<InputError>(foreign));
+  EXPECT_EQ(std::get<InputError>(foreign).message,
+            "missing or mistyped metadata 'vclay_grid_size' (expected vec3i; is this a vclay document?)");
+}
+
+}  // namespace
+}  // namespace vclay
