@@ -1,0 +1,169 @@
+// The step as a whole and its stages on tiny grids: exact values, determinism, rest, and
+// mass over a long run (MODEL.md §6.1, 6.6, 6.7).
+#include <gtest/gtest.h>
+#include <cstring>
+#include <tbb/global_control.h>
+
+#include "sim/stages.h"
+#include "support.h"
+
+namespace vclay::test {
+namespace {
+
+Tool sphere(double r, std::vector<Key> path, bool grab = true) {
+  Tool t;
+  t.shape.kind = ShapeKind::Sphere;
+  t.shape.radius = r;
+  t.path = std::move(path);
+  t.grab = grab;
+  return t;
+}
+Key key(int step, glm::dvec3 pos) { Key k; k.step = step; k.pose.pos = pos; return k; }
+
+bool same_state(const State& a, const State& b) {
+  if (a.density.size() != b.density.size()) return false;
+  if (std::memcmp(a.density.data(), b.density.data(), a.density.size() * sizeof(float)) != 0) return false;
+  for (std::size_t q = 0; q < a.props.size(); ++q)
+    if (std::memcmp(a.props[q].data(), b.props[q].data(), a.props[q].size() * sizeof(float)) != 0) return false;
+  return true;
+}
+
+TEST(Step, DeterministicForAnyThreadCount) {
+  Scene sc = scene_file("twist");
+  auto run_with = [&](int threads) {
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+    State s = build_state(sc);
+    for (int i = 0; i < 30; ++i) step(sc.params, sc.tools, s);
+    return s;
+  };
+  State one = run_with(1), two = run_with(2);
+  EXPECT_TRUE(same_state(one, two));
+  EXPECT_FALSE(same_state(one, build_state(sc))) << "the run changed nothing";
+}
+
+TEST(Step, RestChangesNothing) {
+  // a box of clay on a static base: it settles, then steps are skipped and bit-identical
+  Scene sc = scene_file("press");
+  sc.tools.resize(1);  // the base only
+  State s = build_state(sc);
+  int settled_at = -1;
+  for (int i = 0; i < 50 && settled_at < 0; ++i) {
+    step(sc.params, sc.tools, s);
+    if (s.last.at_rest) settled_at = s.step;
+  }
+  ASSERT_GT(settled_at, 0) << "never came to rest";
+  State before = s;
+  for (int i = 0; i < 5; ++i) step(sc.params, sc.tools, s);
+  EXPECT_TRUE(same_state(before, s));
+  EXPECT_TRUE(s.last.at_rest);
+  EXPECT_EQ(s.step, before.step + 5);
+}
+
+TEST(Step, MassConservedOverAThousandSteps) {
+  // a finger pressing in and out of a ball, 1,000 steps
+  GridSpec g;
+  g.size = {32, 32, 32};
+  State s = make_state(g);
+  blend_shape(s, sphere(9, {key(0, {16, 16, 16})}), {});
+  reset_accounting(s);
+  std::vector<Key> path;
+  for (int k = 0; k <= 1000; k += 50) path.push_back(key(k, {16, 16, (k / 50) % 2 ? 22.0 : 28.0}));
+  std::vector<Tool> tools = {sphere(3, path, false)};
+  Params p;
+  for (int i = 0; i < 1000; ++i) step(p, tools, s);
+  double mass = total_mass(s);
+  RecordProperty("relative_drift", std::to_string((mass - s.initial_mass) / s.initial_mass));
+  EXPECT_NEAR(mass, s.initial_mass, 1e-5 * s.initial_mass);
+}
+
+TEST(Step, SubStepsKeepMotionBelowMaxMotion) {
+  GridSpec g;
+  g.size = {32, 16, 16};
+  State s = make_state(g);
+  Tool bar;
+  bar.shape.kind = ShapeKind::Box;
+  bar.shape.half = {10, 4, 4};
+  bar.path = {key(0, {16, 8, 8})};
+  blend_shape(s, bar, {});
+  reset_accounting(s);
+  // a tool moving 3 cells in one step needs ceil(3 / 0.5) = 6 sub-steps
+  std::vector<Tool> tools = {sphere(2, {key(0, {4, 8, 8}), key(1, {7, 8, 8})})};
+  Params p;
+  step(p, tools, s);
+  EXPECT_EQ(s.last.substeps, 6);
+}
+
+// ---- stages on tiny grids ----
+
+TEST(Stages, TensionMovesFogIntoItsDenserNeighbour) {
+  GridSpec g;
+  g.size = {3, 1, 1};
+  State s = make_state(g);
+  s.density = {0.0f, 0.8f, 0.2f};
+  s.props[kColour][1] = 1.0f;
+  s.props[kColour][2] = 0.0f;
+  refresh_occupied(s);
+  Workspace& w = workspace(s);
+  Params p;
+  EXPECT_TRUE(surface_tension(p, s, w, false));
+  EXPECT_FLOAT_EQ(s.density[1], 1.0f);
+  EXPECT_FLOAT_EQ(s.density[2], 0.0f);
+  EXPECT_FLOAT_EQ(s.props[kColour][1], 0.8f);  // eq. 4: (0.8·1 + 0.2·0) / 1
+}
+
+TEST(Stages, PseudoDistanceGrowsWithFluidityAndThinness) {
+  GridSpec g;
+  g.size = {8, 1, 1};
+  State s = make_state(g);
+  for (int i = 0; i < 8; ++i) s.density[i] = 1.0f;
+  s.density[5] = 0.5f;              // thin cell: costs 2
+  s.props[kFluidity][6] = 0.75f;    // wet cell: costs 4
+  refresh_occupied(s);
+  Tool t;
+  t.shape.kind = ShapeKind::Box;
+  t.shape.half = {0.5, 0.5, 0.5};
+  t.path = {key(0, {0.5, 0.5, 0.5}), key(1, {1.5, 0.5, 0.5})};
+  std::vector<Tool> tools = {t};
+  Workspace& w = workspace(s);
+  SubStep sub;
+  ToolFrame f;
+  f.tool = &tools[0];
+  f.start = pose_at(t, 0);
+  f.end = pose_at(t, 1);
+  f.motion = motion_between(f.start, f.end);
+  f.moving = true;
+  sub.grabbers = {f};
+  pseudo_distances(Params{}, sub, s, w);
+  const float expected[8] = {0, 1, 2, 3, 4, 6, 10, 11};
+  for (int i = 0; i < 8; ++i) EXPECT_FLOAT_EQ(w.dist[0][i], expected[i]) << "cell " << i;
+}
+
+TEST(Stages, ExcessPoursWithTheIsotropicStencil) {
+  GridSpec g;
+  g.size = {3, 3, 3};
+  State s = make_state(g);
+  s.density[g.index(1, 1, 1)] = 1.5f;
+  refresh_occupied(s);
+  Workspace& w = workspace(s);
+  Params p;
+  p.dilation = false;
+  p.volume_iterations = 1;
+  conserve_volume(p, s, w);
+  // 0.5 of excess over 6·14 + 12·3 + 8·1 = 128 weight units
+  EXPECT_FLOAT_EQ(s.density[g.index(1, 1, 1)], 1.0f);
+  EXPECT_FLOAT_EQ(s.density[g.index(2, 1, 1)], float(0.5 * 14 / 128));
+  EXPECT_FLOAT_EQ(s.density[g.index(2, 2, 1)], float(0.5 * 3 / 128));
+  EXPECT_FLOAT_EQ(s.density[g.index(2, 2, 2)], float(0.5 * 1 / 128));
+}
+
+TEST(Stages, CoverageIsFractionalAtTheBorder) {
+  Tool t = sphere(2.0, {key(0, {0, 0, 0})});
+  Pose p = pose_at(t, 0);
+  EXPECT_DOUBLE_EQ(coverage(t, p, {0, 0, 0}, 1.0), 1.0);
+  EXPECT_DOUBLE_EQ(coverage(t, p, {2.0, 0, 0}, 1.0), 0.5);
+  EXPECT_DOUBLE_EQ(coverage(t, p, {2.25, 0, 0}, 1.0), 0.25);
+  EXPECT_DOUBLE_EQ(coverage(t, p, {3.0, 0, 0}, 1.0), 0.0);
+}
+
+}  // namespace
+}  // namespace vclay::test
