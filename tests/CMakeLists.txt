@@ -10,4 +10,7 @@ target_compile_definitions(vclay_tests PRIVATE
   VCLAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   VCLAY_BINARY="$<TARGET_FILE:vclay>")
 add_dependencies(vclay_tests vclay)
-gtest_discover_tests(vclay_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+# Two processes: the scene runs are cached within a process, so their tests share one run.
+add_test(NAME behaviour COMMAND vclay_tests --gtest_filter=Scenes*:Behaviour*)
+add_test(NAME units COMMAND vclay_tests --gtest_filter=-Scenes*:Behaviour*)
+set_tests_properties(behaviour units PROPERTIES TIMEOUT 1200)

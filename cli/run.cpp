@@ -1,0 +1,172 @@
+// `vclay run SCENE.json`: builds a scene's clay, steps it, and writes per-step statistics
+// (JSON lines) and documents (.vdb). Contract: docs/scene-format.md, "Running a scene".
+#include <cerrno>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <optional>
+#include <unistd.h>
+#include <nlohmann/json.hpp>
+#include <tbb/global_control.h>
+
+#include "commands.h"
+#include "vclay/document.h"
+#include "vclay/measure.h"
+#include "vclay/scene.h"
+#include "vclay/step.h"
+
+namespace vclay::cli {
+namespace {
+
+struct RunOptions {
+  std::string scene;
+  std::optional<int> steps;  // default: the scene's
+  int threads = 0;           // 0: as many as TBB likes
+  std::string stats;         // JSON lines, one per step
+  std::string save;          // the final state
+  int save_every = 0;        // 0: no snapshots
+  std::string out;           // directory of the snapshots
+};
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+// One line of the --stats file: what the state holds after a step.
+nlohmann::ordered_json step_stats(const State& s, const std::vector<Tool>& tools) {
+  const std::vector<double> pm = property_mass(s);
+  nlohmann::ordered_json props = nlohmann::ordered_json::object();
+  for (const Channel& c : s.channels)
+    props[c.name] = c.components == 1 ? nlohmann::ordered_json(pm[c.first])
+                                      : nlohmann::ordered_json(std::vector<double>(pm.begin() + c.first, pm.begin() + c.first + c.components));
+  const StageTimes& ms = s.last.ms;
+  return {{"step", s.step},
+          {"mass", total_mass(s)},
+          {"added", s.added},
+          {"removed", s.removed},
+          {"property_mass", props},
+          {"max_density", max_density_outside_tools(s, tools)},
+          {"tool_mass", tool_mass(s, tools)},
+          {"fog_mass", fog_mass(s)},
+          {"excess", s.last.excess_left},
+          {"substeps", s.last.substeps},
+          {"conserve_iterations", s.last.conserve_iterations},
+          {"ms", {{"materials", ms.materials}, {"deform", ms.pseudo_distance + ms.transport}, {"conserve", ms.conserve},
+                  {"tension", ms.tension}, {"total", ms.total}}}};
+}
+
+std::string snapshot_path(const std::string& dir, int step) {
+  char name[32];
+  std::snprintf(name, sizeof name, "state_%06d.vdb", step);
+  return (std::filesystem::path(dir) / name).string();
+}
+
+// A progress line on stderr, redrawn at most ten times a second, only on a terminal.
+class Progress {
+ public:
+  explicit Progress(int total) : total_(total), shown_(::isatty(STDERR_FILENO)) {}
+  void update(int done, double step_ms) {
+    if (!shown_ || ms_since(last_) < 100.0) return;
+    last_ = Clock::now();
+    std::fprintf(stderr, "\rvclay: step %d/%d, %.2f ms/step ", done, total_, step_ms / done);
+  }
+  void finish() const {
+    if (shown_) std::fputs("\r\033[K", stderr);
+  }
+
+ private:
+  int total_;
+  bool shown_;
+  Clock::time_point last_ = Clock::now();
+};
+
+int run(const RunOptions& o) {
+  Result<Scene> loaded = load_scene(o.scene);
+  if (const InputError* e = std::get_if<InputError>(&loaded)) {
+    print_error(e->text());
+    return kExitBadInput;
+  }
+  const Scene& scene = std::get<Scene>(loaded);
+  const int steps = o.steps.value_or(scene.steps);
+  std::optional<tbb::global_control> threads;
+  if (o.threads > 0) threads.emplace(tbb::global_control::max_allowed_parallelism, o.threads);
+
+  std::ofstream stats;
+  if (!o.stats.empty()) {
+    stats.open(o.stats);
+    if (!stats) {
+      print_error("cannot write " + o.stats + ": " + std::strerror(errno));
+      return kExitFailure;
+    }
+  }
+  if (!o.out.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(o.out, ec);
+    if (ec) {
+      print_error("cannot create directory " + o.out + ": " + ec.message());
+      return kExitFailure;
+    }
+  }
+
+  const Clock::time_point start = Clock::now();
+  State state = build_state(scene);
+  auto save = [&](const std::string& path) {
+    std::string error = save_document(state, path);
+    if (!error.empty()) print_error(error);
+    return error.empty();
+  };
+  auto snapshot_due = [&] { return o.save_every > 0 && state.step % o.save_every == 0; };
+  if (snapshot_due() && !save(snapshot_path(o.out, state.step))) return kExitFailure;
+
+  Progress progress(steps);
+  double step_ms = 0.0;
+  for (int n = 0; n < steps; ++n) {
+    const Clock::time_point t0 = Clock::now();
+    step(scene.params, scene.tools, state);
+    step_ms += ms_since(t0);
+    if (stats.is_open()) stats << step_stats(state, scene.tools).dump() << '\n';
+    if (snapshot_due() && !save(snapshot_path(o.out, state.step))) return kExitFailure;
+    progress.update(n + 1, step_ms);
+  }
+  progress.finish();
+  if (!o.save.empty() && !save(o.save)) return kExitFailure;
+  if (stats.is_open()) {
+    stats.close();
+    if (stats.fail()) {
+      print_error("cannot write " + o.stats);
+      return kExitFailure;
+    }
+  }
+
+  // drift: how far the mass is from initial + added − removed, relative to it
+  const double mass = total_mass(state);
+  const double expected = state.initial_mass + state.added - state.removed;
+  const double drift = expected != 0.0 ? (mass - expected) / expected : mass;
+  std::printf("vclay: %d steps, mass %.6f (drift %.3g), %.3f s, %.3f ms/step\n", steps, mass, drift,
+              ms_since(start) / 1000.0, steps > 0 ? step_ms / steps : 0.0);
+  return kExitOk;
+}
+
+}  // namespace
+
+void add_run_command(CLI::App& app) {
+  auto o = std::make_shared<RunOptions>();
+  CLI::App* sub = add_command(app, "run", "Run a scene: step its clay and tools, write statistics and documents",
+                              [o] { return run(*o); });
+  sub->add_option("scene", o->scene, "scene file (JSON; docs/scene-format.md)")->required()->type_name("SCENE.json");
+  sub->add_option("--steps", o->steps, "steps to run (default: the scene's \"steps\")")
+      ->type_name("N")->check(CLI::NonNegativeNumber);
+  sub->add_option("--threads", o->threads, "worker threads (default: all cores)")->type_name("T")->check(CLI::PositiveNumber);
+  sub->add_option("--stats", o->stats, "write one JSON object per step to FILE (JSON lines)")->type_name("FILE.jsonl");
+  sub->add_option("--save", o->save, "save the final state to FILE (OpenVDB)")->type_name("FILE.vdb");
+  CLI::Option* every = sub->add_option("--save-every", o->save_every, "save the initial state and every K-th to --out")
+                           ->type_name("K")->check(CLI::PositiveNumber);
+  CLI::Option* out = sub->add_option("--out", o->out, "directory of the --save-every documents, DIR/state_NNNNNN.vdb")
+                         ->type_name("DIR");
+  every->needs(out);
+  out->needs(every);
+}
+
+}  // namespace vclay::cli

@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# Installs the dependencies, builds the release and the ASan+UBSan presets, and runs the
+# whole test suite under both.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+tools/install-deps.sh
+for preset in release asan; do
+  cmake --preset "$preset"
+  cmake --build --preset "$preset"
+  ctest --preset "$preset" -j2
+done
