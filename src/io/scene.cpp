@@ -334,8 +334,7 @@ std::vector<Channel> read_channels(const Fields& root) {
   const json* v = root.optional("channels");
   if (!v) return channels;
   if (!v->is_array()) expected("channels", "an array of channels", *v);
-  // grid name in a document → the channel stored under it (built-ins included)
-  std::map<std::string, std::string> grid_owner{{"density", "density"}, {"fluidity", "fluidity"}, {"colour", "colour"}};
+  std::map<std::string, std::string> grid_owner;  // grid name in a document → its channel
   std::set<std::string> names;
   int components = 0;
   for (std::size_t i = 0; i < v->size(); ++i) {
@@ -412,6 +411,8 @@ glm::dvec3 rotation_onto(const glm::dvec3& axis) {
   return c / s * glm::degrees(std::atan2(s, a.x));
 }
 
+const Names kPropertyFields = {"colour", "fluidity", "channels"};
+
 // The properties an object names: "fluidity", "colour" and "channels": {name: value}. With
 // `all`, every component is listed, those not named at their channel's default.
 std::vector<PropertyValue> read_properties(const Fields& f, const std::vector<Channel>& layout, bool all) {
@@ -443,8 +444,6 @@ std::vector<PropertyValue> read_properties(const Fields& f, const std::vector<Ch
       if (named[c.first + k] || all) out.push_back({c.first + k, named[c.first + k].value_or(c.default_value[k])});
   return out;
 }
-const Names kPropertyFields = {"colour", "fluidity", "channels"};
-
 std::vector<Key> read_path(const Fields& tool) {
   const std::string where = tool.at("path");
   const json& keys = list(tool.required("path", "a non-empty array of keys"), where, "keys");
@@ -469,9 +468,9 @@ Tool read_tool(const json& v, std::size_t index, const std::vector<Channel>& lay
   Tool t;
   t.shape.kind = read_shape_kind(f);
   if (const json* a = f.optional("action")) t.action = choice(*a, f.at("action"), kActions);
-  Names action_fields = t.action == Action::Deform   ? Names{"grab"}
-                        : t.action == Action::Remove ? Names{"rate"}
-                                                     : Names{"rate", "colour", "fluidity", "channels"};
+  Names action_fields = t.action == Action::Deform ? Names{"grab"} : Names{"rate"};
+  if (t.action == Action::Add || t.action == Action::Paint)
+    action_fields.insert(action_fields.end(), kPropertyFields.begin(), kPropertyFields.end());
   Names sizes = size_fields(t.shape.kind);
   f.not_applicable({"radius", "half", "half_length"}, sizes,
                    "shape " + in_quotes(word_of(kShapes, t.shape.kind)) + " (it takes: " + join(sizes) + ")");
