@@ -37,10 +37,7 @@ TEST_P(Invariants, MassPropertiesCapacityFog) {
   EXPECT_LE(r.record.worst_property_error, 1e-5) << "property mass drift";
   EXPECT_LE(r.record.worst_max_density, 1.0 + 1e-3) << "density outside tools after layer 2 converged";
   EXPECT_LE(r.record.worst_tool_mass, 1e-3) << "clay left inside tools";
-  // MODEL.md §6.4 asks ≤ 1e-3; while tools draw clay into empty space (stretch, four-tools)
-  // the front still sheds up to ~2.6e-3 — a known shortfall (docs/model.md, open problems)
-  double fog_limit = GetParam() == "stretch" || GetParam() == "four-tools" ? 3e-3 : 1e-3;
-  EXPECT_LE(r.record.worst_fog, fog_limit) << "fog";
+  EXPECT_LE(r.record.worst_fog, 1e-3) << "fog";
 }
 
 // §6.5 once the clay has settled (every scene ends with its tools at rest).
@@ -126,20 +123,17 @@ TEST(Behaviour, ColoursBlendByMassWeightedAverage) {
 
 TEST(Behaviour, FourToolsEachCarryTheirNeighbourhood) {
   const SceneRun& r = run("four-tools");
-  // every tool ends 12 cells further out and has carried the clay next to it along
-  const GridSpec& g = r.final.grid;
+  // four grabbing spheres touching a ball pull outward by 12 cells: the clay next to each
+  // follows it (just behind the tool there is clay where there was none) …
   for (const Tool& t : r.scene.tools) {
-    glm::dvec3 end = pose_at(t, r.final.step).pos;
-    double near = 0.0;
-    for (int k = 0; k < g.size.z; ++k)
-      for (int j = 0; j < g.size.y; ++j)
-        for (int i = 0; i < g.size.x; ++i)
-          if (glm::length(g.centre(i, j, k) - end) <= t.shape.radius + 2.5) near += r.final.density[g.index(i, j, k)];
-    EXPECT_GT(near, 5.0) << t.name << " carried no clay";
+    glm::dvec3 end = pose_at(t, r.final.step).pos, start = pose_at(t, 0).pos;
+    glm::dvec3 behind = end - (t.shape.radius + 1.5) * glm::normalize(end - start);
+    EXPECT_GE(sample_density(r.final, behind), 0.5) << t.name << ": no clay followed the tool";
+    EXPECT_LT(sample_density(r.initial, behind), 0.5) << t.name;
   }
-  // between the tools the motion blends: the ball's centre stays, pulled evenly
-  glm::dvec3 c0 = centre_of_mass(r.initial), c1 = centre_of_mass(r.final);
-  EXPECT_LT(glm::length(c1 - c0), 0.5);
+  // … with a continuous blend between the tools: one piece, its centre of mass unmoved
+  EXPECT_EQ(piece_count(r.final, 27), 1);
+  EXPECT_LT(glm::length(centre_of_mass(r.final) - centre_of_mass(r.initial)), 0.5);
 }
 
 TEST(Behaviour, SingleCellInjectionGrowsABall) {

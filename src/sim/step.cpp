@@ -283,3 +283,4 @@ void step(const Params& p, const std::vector<Tool>& tools, State& s) {
 }
 
 }  // namespace vclay
+

@@ -4,7 +4,8 @@
 // δ alone when the other cell is empty. The flux is the upwind cell's clay times u·n, limited
 // so that no cell gives more than it holds; properties travel with their clay (eq. 4, by
 // property mass ρν). Each cell gathers from its own six faces, so the pass is deterministic.
-// The grid boundary is a wall: no flux crosses it.
+// The grid boundary is a wall: no flux crosses it. Clay enters an empty cell only from a
+// cell inside the surface (ρ ≥ ½): the front advances in whole cells (docs/model.md).
 //
 // Reads: ρ, ν, disp. Writes: ρ, ν, fed.
 #include <algorithm>
@@ -27,7 +28,12 @@ inline double face_out(const State& s, const Workspace& w, double empty, std::si
   else if (fc) u = w.disp[c][axis];
   else if (fn) u = w.disp[n][axis];
   else return 0.0;
-  return sign * u;
+  double out = sign * u;
+  // the front advances in whole cells: clay enters an empty cell only from a cell inside
+  // the surface (ρ ≥ ½), so a partly filled front is one cell thick and sheds no fog
+  std::size_t donor = out > 0.0 ? c : n, receiver = out > 0.0 ? n : c;
+  if (s.density[receiver] < empty && s.density[donor] < 0.5f) return 0.0;
+  return out;
 }
 
 }  // namespace
