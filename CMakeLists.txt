@@ -22,6 +22,8 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
 find_package(OpenVDB REQUIRED)
+find_package(TinyGLTF REQUIRED)
+find_package(meshoptimizer REQUIRED)
 
 # ---- core library: the clay model, no GUI dependency ----
 add_library(vclay_core
@@ -49,6 +51,21 @@ add_library(vclay_io
 )
 target_include_directories(vclay_io PUBLIC include PRIVATE src)
 target_link_libraries(vclay_io PUBLIC vclay_core PRIVATE nlohmann_json::nlohmann_json OpenVDB::openvdb)
+
+# ---- the clay's surface: extraction, incremental remeshing, checks, simplification ----
+add_library(vclay_surface
+  src/surface/tables.cpp
+  src/surface/extract.cpp
+  src/surface/topology.cpp
+  src/surface/simplify.cpp
+)
+target_include_directories(vclay_surface PUBLIC include PRIVATE src)
+target_link_libraries(vclay_surface PUBLIC vclay_core PRIVATE meshoptimizer::meshoptimizer)
+
+# ---- mesh files: PLY, OBJ, STL, glTF binary ----
+add_library(vclay_export src/io/mesh_export.cpp)
+target_include_directories(vclay_export PUBLIC include PRIVATE src)
+target_link_libraries(vclay_export PUBLIC vclay_surface PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
 
 # ---- the command line ----
 add_executable(vclay cli/main.cpp cli/run.cpp)

@@ -2,7 +2,8 @@
 # Installs what vclay needs from Debian's packages, only what is missing (idempotent).
 set -euo pipefail
 pkgs=(cmake ninja-build g++ pkg-config libtbb-dev libglm-dev nlohmann-json3-dev libcli11-dev
-      libopenvdb-dev libboost-iostreams-dev libgtest-dev libbenchmark-dev python3-numpy python3-openvdb)
+      libopenvdb-dev libboost-iostreams-dev libgtest-dev libbenchmark-dev python3-numpy python3-openvdb
+      libtinygltf-dev libmeshoptimizer-dev python3-open3d)
 missing=()
 for p in "${pkgs[@]}"; do dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p"); done
 if [ ${#missing[@]} -gt 0 ]; then
