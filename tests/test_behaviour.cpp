@@ -70,8 +70,8 @@ TEST(Behaviour, BendFollowsCarrierHeldEndStaysMonotone) {
   std::vector<double> d = deflection(r);
   EXPECT_LT(std::abs(d.front()), 1.0) << "held end moved";
   EXPECT_GT(d.back(), 6.0) << "far end should follow the carrier (moved 8)";
-  // monotone up to a ripple of under one cell (the zigzag of docs/model.md, open problems)
-  for (std::size_t i = 1; i < d.size(); ++i) EXPECT_GE(d[i], d[i - 1] - 1.0) << "at slice " << 9 + i;
+  // monotone up to a ripple of half a cell
+  for (std::size_t i = 1; i < d.size(); ++i) EXPECT_GE(d[i], d[i - 1] - 0.5) << "at slice " << 9 + i;
   EXPECT_EQ(piece_count(r.final, 27), 1);
 }
 

@@ -4,9 +4,14 @@
 // denser neighbours, with weights s·(ρ_n − ρ_c)₊ (s = 14, 3, 1), carrying its properties.
 // Dust with no denser neighbour joins its densest neighbour, ties broken by the order
 // (ρ, cell index) so that two equal cells never trade clay back and forth. A remainder
-// below ρ_empty goes too, so settled clay keeps no fog. Receivers may pass capacity;
-// layer 2, which runs next, pours that back. Cells a deform tool touches receive nothing:
-// layer 2 would pour it straight back out, and the two layers would trade it forever.
+// below ρ_empty goes too, so settled clay keeps no fog.
+//
+// Where the clay goes: to denser neighbours that still have room (ρ < 1). The fringe of
+// full clay — a cell touching the surface whose denser neighbours are all full — stays:
+// it is visible surface, not fog, and pushing it into full cells only made excess that
+// layer 2 poured straight back out, so settled clay never came to rest. Dust away from the
+// surface goes to its denser neighbours full or not (layer 2, which runs next, pours any
+// excess). Cells a deform tool touches receive nothing: layer 2 would pour it back out.
 //
 // The advancing front: while transport is carrying clay into empty space, the partly
 // filled cells at the front are not fog but clay on its way. Cells that transport fed this
@@ -21,7 +26,7 @@
 namespace vclay {
 
 namespace {
-enum : std::uint8_t { kKeep = 0, kSpread = 1, kJoin = 2 };  // w.mode per cell; kJoin + q: join neighbour q
+enum : std::uint8_t { kKeep = 0, kSpread = 1, kSpreadAll = 2, kJoin = 3 };  // w.mode per cell; kJoin + q: join neighbour q
 
 inline bool denser(float rn, std::size_t n, float rc, std::size_t c) {
   return rn > rc || (rn == rc && n > c);
@@ -50,6 +55,7 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
           float best_rho = rc;
           std::size_t best_idx = c;
           bool touches_surface = false;
+          double wall = 0.0;  // weights over all denser neighbours, full or not
           for (int q = 0; q < 26; ++q) {
             int ni = i + nb[q].di, nj = j + nb[q].dj, nk = k + nb[q].dk;
             if (!g.inside(ni, nj, nk)) continue;
@@ -57,13 +63,16 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
             touches_surface |= s.density[n] >= 0.5f;
             if (w.cover[n] > 0.0f) continue;  // layer 2 would pour it straight back out of the tool
             float rn = s.density[n];
-            if (rn > rc) wsum += nb[q].stencil * (double(rn) - rc);
+            if (rn > rc && rn < 1.0f) wsum += nb[q].stencil * (double(rn) - rc);
+            if (rn > rc) wall += nb[q].stencil * (double(rn) - rc);
             if (rn > 0.0f && denser(rn, n, best_rho, best_idx)) { best = q; best_rho = rn; best_idx = n; }
           }
           if (exempt_fed && w.fed[c] && touches_surface) continue;  // the advancing front
           double give = p.tension * rc;
           if (double(rc) - give < p.rho_empty) give = rc;
           if (wsum > 0.0) { w.mode[c] = kSpread; w.norm[c] = float(wsum); }
+          else if (touches_surface) continue;  // the fringe of full clay: nothing can take it
+          else if (wall > 0.0) { w.mode[c] = kSpreadAll; w.norm[c] = float(wall); }
           else if (best >= 0) w.mode[c] = std::uint8_t(kJoin + best);
           else continue;
           w.amount[c] = float(give);
@@ -87,9 +96,9 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
             std::uint8_t m = w.mode[n];
             if (m == kKeep || s.density[n] <= 0.0f || w.cover[c] > 0.0f) continue;  // (stale modes outside the active blocks)
             double f;
-            if (m == kSpread) {
+            if (m == kSpread || m == kSpreadAll) {
               float rn = s.density[n];
-              if (!(rc > rn)) continue;
+              if (!(rc > rn) || (m == kSpread && !(rc < 1.0f))) continue;
               // the neighbour q of c sees c as its neighbour 25 − q (the table is symmetric)
               f = double(w.amount[n]) * (nb[25 - q].stencil * (double(rc) - rn)) / double(w.norm[n]);
             } else {
