@@ -59,6 +59,22 @@ TEST(Step, RestChangesNothing) {
   EXPECT_EQ(s.step, before.step + 5);
 }
 
+TEST(Step, ABendComesToRestAfterItsToolStops) {
+  // the carrier stops at step 80; the clay settles and then steps change nothing
+  Scene sc = scene_file("bend");
+  State s = build_state(sc);
+  int rest_at = -1;
+  for (int i = 0; i < 160 && rest_at < 0; ++i) {
+    step(sc.params, sc.tools, s);
+    if (s.last.at_rest) rest_at = s.step;
+  }
+  RecordProperty("rest_at_step", rest_at);
+  ASSERT_GT(rest_at, 80) << "never came to rest";
+  State before = s;
+  step(sc.params, sc.tools, s);
+  EXPECT_TRUE(same_state(before, s));
+}
+
 TEST(Step, MassConservedOverAThousandSteps) {
   // a finger pressing in and out of a ball, 1,000 steps
   GridSpec g;
