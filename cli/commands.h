@@ -22,5 +22,6 @@ CLI::App* add_command(CLI::App& app, const std::string& name, const std::string&
 void print_error(const std::string& message);
 
 void add_run_command(CLI::App& app);
+void add_mesh_command(CLI::App& app);
 
 }  // namespace vclay::cli

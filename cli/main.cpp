@@ -41,6 +41,7 @@ int main(int argc, char** argv) {
   CLI::App app{"vclay — a virtual clay engine (Dewaele & Cani 2004)", "vclay"};
   app.require_subcommand(1);
   add_run_command(app);
+  add_mesh_command(app);
   if (argc > 1 && argv[1][0] != '-') {
     if (std::string problem = unknown_command(app, argv[1]); !problem.empty()) {
       print_error(problem);

@@ -15,8 +15,10 @@
 #include "commands.h"
 #include "vclay/document.h"
 #include "vclay/measure.h"
+#include "vclay/mesh_export.h"
 #include "vclay/scene.h"
 #include "vclay/step.h"
+#include "vclay/surface.h"
 
 namespace vclay::cli {
 namespace {
@@ -29,6 +31,8 @@ struct RunOptions {
   std::string save;          // the final state
   int save_every = 0;        // 0: no snapshots
   std::string out;           // directory of the snapshots
+  std::string mesh;          // the final surface (.ply, .obj, .stl, .glb)
+  int mesh_every = 0;        // 0: no surface snapshots
 };
 
 using Clock = std::chrono::steady_clock;
@@ -57,9 +61,10 @@ nlohmann::ordered_json step_stats(const State& s, const std::vector<Tool>& tools
                   {"tension", ms.tension}, {"total", ms.total}}}};
 }
 
-std::string snapshot_path(const std::string& dir, int step) {
-  char name[32];
-  std::snprintf(name, sizeof name, "state_%06d.vdb", step);
+// DIR/PREFIX_NNNNNN.EXT
+std::string snapshot_path(const std::string& dir, int step, const char* prefix = "state", const char* ext = "vdb") {
+  char name[64];
+  std::snprintf(name, sizeof name, "%s_%06d.%s", prefix, step, ext);
   return (std::filesystem::path(dir) / name).string();
 }
 
@@ -89,6 +94,11 @@ int run(const RunOptions& o) {
     return kExitBadInput;
   }
   const Scene& scene = std::get<Scene>(loaded);
+  std::optional<MeshFormat> mesh_format;
+  if (!o.mesh.empty() && !(mesh_format = mesh_format_of(o.mesh))) {
+    print_error(o.mesh + ": unknown mesh format (expected .ply, .obj, .stl or .glb)");
+    return kExitBadInput;
+  }
   const int steps = o.steps.value_or(scene.steps);
   std::optional<tbb::global_control> threads;
   if (o.threads > 0) threads.emplace(tbb::global_control::max_allowed_parallelism, o.threads);
@@ -119,6 +129,15 @@ int run(const RunOptions& o) {
   };
   auto snapshot_due = [&] { return o.save_every > 0 && state.step % o.save_every == 0; };
   if (snapshot_due() && !save(snapshot_path(o.out, state.step))) return kExitFailure;
+  // surfaces: one incremental mesher follows the whole run
+  Mesher mesher;
+  auto write_surface = [&](const std::string& path, MeshFormat format) {
+    std::string error = write_mesh(mesher.update(state), path, format);
+    if (!error.empty()) print_error(error);
+    return error.empty();
+  };
+  auto mesh_due = [&] { return o.mesh_every > 0 && state.step % o.mesh_every == 0; };
+  if (mesh_due() && !write_surface(snapshot_path(o.out, state.step, "mesh", "ply"), MeshFormat::Ply)) return kExitFailure;
 
   Progress progress(steps);
   double step_ms = 0.0;
@@ -128,10 +147,12 @@ int run(const RunOptions& o) {
     step_ms += ms_since(t0);
     if (stats.is_open()) stats << step_stats(state, scene.tools).dump() << '\n';
     if (snapshot_due() && !save(snapshot_path(o.out, state.step))) return kExitFailure;
+    if (mesh_due() && !write_surface(snapshot_path(o.out, state.step, "mesh", "ply"), MeshFormat::Ply)) return kExitFailure;
     progress.update(n + 1, step_ms);
   }
   progress.finish();
   if (!o.save.empty() && !save(o.save)) return kExitFailure;
+  if (mesh_format && !write_surface(o.mesh, *mesh_format)) return kExitFailure;
   if (stats.is_open()) {
     stats.close();
     if (stats.fail()) {
@@ -163,10 +184,19 @@ void add_run_command(CLI::App& app) {
   sub->add_option("--save", o->save, "save the final state to FILE (OpenVDB)")->type_name("FILE.vdb");
   CLI::Option* every = sub->add_option("--save-every", o->save_every, "save the initial state and every K-th to --out")
                            ->type_name("K")->check(CLI::PositiveNumber);
-  CLI::Option* out = sub->add_option("--out", o->out, "directory of the --save-every documents, DIR/state_NNNNNN.vdb")
-                         ->type_name("DIR");
+  CLI::Option* out =
+      sub->add_option("--out", o->out, "directory of the --save-every documents and --mesh-every surfaces, DIR/state_NNNNNN.vdb, DIR/mesh_NNNNNN.ply")
+          ->type_name("DIR");
+  sub->add_option("--mesh", o->mesh, "write the final surface to FILE (.ply, .obj, .stl or .glb)")->type_name("FILE");
+  CLI::Option* mesh_every = sub->add_option("--mesh-every", o->mesh_every, "write the initial surface and every K-th to --out (PLY)")
+                                ->type_name("K")->check(CLI::PositiveNumber);
   every->needs(out);
-  out->needs(every);
+  mesh_every->needs(out);
+  // --out needs something to put there
+  sub->callback([out, every, mesh_every] {
+    if (out->count() && !every->count() && !mesh_every->count())
+      throw CLI::RequiresError("--out", "--save-every or --mesh-every");
+  });
 }
 
 }  // namespace vclay::cli

@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "run_vclay.h"
 #include "temp_dir.h"
 #include "vclay/document.h"
 #include "vclay/scene.h"
@@ -19,17 +20,8 @@
 namespace vclay {
 namespace {
 
-struct Outcome {
-  int status;
-  std::string out, err;
-};
-
-// Runs `vclay ARGS` with its output captured in `dir`.
-Outcome vclay(const test::TempDir& dir, const std::string& args) {
-  const std::string cmd = std::string("'") + VCLAY_BINARY + "' " + args + " >'" + (dir / "stdout.txt") + "' 2>'" + (dir / "stderr.txt") + "'";
-  const int rc = std::system(cmd.c_str());
-  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, test::read_text(dir / "stdout.txt"), test::read_text(dir / "stderr.txt")};
-}
+using test::Outcome;
+using test::vclay;
 
 // A 16³ grid with a ball of clay and a pressing sphere moving into it over 3 steps.
 const char* kTinyScene = R"({

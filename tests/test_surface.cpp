@@ -117,7 +117,7 @@ TEST(SurfaceTopology, RandomFieldsAreClosedManifoldAndOriented) {
           ASSERT_LE(m.fluidity[v], 1.0f);
         }
         if (method == SurfaceMethod::MarchingTetrahedra) {
-          // the same piecewise-linear surface as enclosed_volume (up to the kMinT clamp)
+          // the same piecewise-linear surface as enclosed_volume (up to the ½ ± kGap push)
           EXPECT_NEAR(mesh_volume(m), enclosed_volume(s), 2e-3 * enclosed_volume(s));
         }
       }

@@ -99,13 +99,13 @@ long euler_characteristic(const SurfaceMesh& m);
 struct SimplifyReport {
   double ratio = 1.0;   // triangles kept / triangles given
   bool closed = true;   // the result is closed, manifold and oriented (mesh_topology)
-  int attempts = 0;     // simplifications tried
+  int attempts = 0;     // simplification passes tried
 };
 
-// Reduces `m` toward `ratio` × its triangles (0 < ratio ≤ 1) by edge collapses that keep the
-// attributes of the surviving vertices. The result is checked with mesh_topology; when a
-// simplification would open the mesh or make it non-manifold, milder ones are tried, and if
-// none keeps it closed the mesh is returned unsimplified (report.ratio = 1).
+// Reduces `m` toward `ratio` × its triangles (0 ≤ ratio ≤ 1) by edge collapses that keep the
+// attributes of the surviving vertices, in passes of at most 30 %, each checked with
+// mesh_topology: a pass that would open the mesh or make it non-manifold is retried milder,
+// and the reduction stops at the last closed mesh (report.ratio says how far it got).
 SurfaceMesh simplify_surface(const SurfaceMesh& m, double ratio, SimplifyReport* report = nullptr);
 
 }  // namespace vclay

@@ -29,9 +29,12 @@ using namespace surface_internal;
 constexpr int kSpan = kBlock + 1;       // most cube origins per block axis (block 0 adds the pad cube −1)
 constexpr int kLocal = kSpan + 3;       // density copy: corners c0 − 1 … c1 + 1
 constexpr std::uint32_t kForeign = 0x80000000u;
-// a vertex never sits exactly on a corner (where distinct vertices of neighbouring edges would
-// coincide): its edge parameter stays in [kMinT, 1 − kMinT]
-constexpr float kMinT = 1.0f / 1024.0f;
+// A vertex never sits on a corner (where the distinct vertices of that corner's edges would
+// coincide and their triangles touch): vertices are placed on the level set of the density
+// with values nearer ½ than kGap pushed to ½ ± kGap. Being one field's level set, the pieces
+// of surface around a corner stay consistent (clamping each edge's parameter alone would not).
+constexpr float kGap = 1.0f / 64.0f;
+float away_from_half(float r) { return r >= 0.5f ? std::max(r, 0.5f + kGap) : std::min(r, 0.5f - kGap); }
 
 struct Vertex {
   glm::vec3 pos, normal, colour;
@@ -138,8 +141,8 @@ void extract_block(const State& s, const CaseTable& table, std::size_t b, BlockM
           const glm::ivec3 la(x + 1, y + 1, z + 1);  // local ρ coordinates of the edge's ends
           const glm::ivec3 lb = la + d;
           const float ra = sc.rho[L(la.x, la.y, la.z)], rb = sc.rho[L(lb.x, lb.y, lb.z)];
-          float t = (ra - 0.5f) / (ra - rb);
-          t = std::clamp(t, kMinT, 1.0f - kMinT);
+          const float ga = away_from_half(ra), gb = away_from_half(rb);
+          const float t = (ga - 0.5f) / (ga - gb);
           const glm::ivec3 pa = geo.c0 + glm::ivec3(x, y, z), pb = pa + d;
           Vertex v;
           const glm::dvec3 fd = glm::dvec3(d) * double(t);

@@ -32,28 +32,33 @@ SurfaceMesh compact(const SurfaceMesh& m, const std::vector<std::uint32_t>& indi
 
 SurfaceMesh simplify_surface(const SurfaceMesh& m, double ratio, SimplifyReport* report) {
   SimplifyReport rep;
-  SurfaceMesh result = m;
-  if (ratio < 1.0 && m.triangle_count() > 0) {
-    std::vector<std::uint32_t> out(m.indices.size());
-    double r = std::max(ratio, 0.0);
-    for (int attempt = 0; attempt < 6; ++attempt, r = 0.5 * (r + 1.0)) {
-      ++rep.attempts;
-      const std::size_t target = std::size_t(double(m.triangle_count()) * r) * 3;
-      // the error bound is left open (1 = the mesh's extent): the ratio asked for decides;
-      // a closed mesh has no border, locking it only guards meshes with holes
-      const std::size_t n = meshopt_simplify(out.data(), m.indices.data(), m.indices.size(), &m.positions[0].x,
-                                             m.vertex_count(), sizeof(glm::vec3), target, 1.0f, meshopt_SimplifyLockBorder);
-      SurfaceMesh s = compact(m, std::vector<std::uint32_t>(out.begin(), out.begin() + std::ptrdiff_t(n)));
-      if (s.triangle_count() > 0 && mesh_topology(s.indices, s.vertex_count()).closed_manifold()) {
-        rep.ratio = double(s.triangle_count()) / double(m.triangle_count());
-        result = std::move(s);
-        break;
-      }
+  SurfaceMesh current = m;
+  const std::size_t target = std::size_t(double(m.triangle_count()) * std::clamp(ratio, 0.0, 1.0));
+  // passes of at most 30 % each, every result checked; a pass that breaks the mesh is retried
+  // milder, and the last good mesh is kept when even that fails
+  std::vector<std::uint32_t> out;
+  double step = 0.7;
+  while (current.triangle_count() > target && step < 0.99) {
+    ++rep.attempts;
+    const std::size_t want = std::max(target, std::size_t(double(current.triangle_count()) * step)) * 3;
+    out.resize(current.indices.size());
+    // the error bound is left open (1 = the mesh's extent): the ratio asked for decides; a
+    // closed mesh has no border, locking it only guards meshes with holes
+    const std::size_t n = meshopt_simplify(out.data(), current.indices.data(), current.indices.size(), &current.positions[0].x,
+                                           current.vertex_count(), sizeof(glm::vec3), want, 1.0f, meshopt_SimplifyLockBorder);
+    SurfaceMesh next = compact(current, std::vector<std::uint32_t>(out.begin(), out.begin() + std::ptrdiff_t(n)));
+    const bool reduced = next.triangle_count() > 0 && next.triangle_count() < current.triangle_count();
+    if (reduced && mesh_topology(next.indices, next.vertex_count()).closed_manifold()) {
+      current = std::move(next);
+      step = 0.7;
+    } else {
+      step = 0.5 * (step + 1.0);  // milder
     }
   }
-  rep.closed = mesh_topology(result.indices, result.vertex_count()).closed_manifold();
+  rep.ratio = m.triangle_count() ? double(current.triangle_count()) / double(m.triangle_count()) : 1.0;
+  rep.closed = mesh_topology(current.indices, current.vertex_count()).closed_manifold();
   if (report) *report = rep;
-  return result;
+  return current;
 }
 
 }  // namespace vclay
