@@ -12,7 +12,8 @@
 // Gaussian of σ = dilation_sigma): weights s·(ρ̃_c − ρ̃_n)₊/ℓ, never more than a neighbour
 // holds. The void so moves outward to the surface and the clay thins instead of swelling.
 // Iterations stop when every cell's excess is ≤ excess_tolerance and the total is
-// ≤ volume_tolerance·mass, or after volume_iterations; what is left waits for the next step.
+// ≤ volume_tolerance·mass, when nothing changes, or after volume_iterations; what is left
+// waits for the next step.
 //
 // Reads: ρ, ν, cover, phi. Writes: ρ, ν.
 #include <algorithm>
@@ -82,15 +83,6 @@ inline double draw_weight(const Params& p, const State& s, const Workspace& w, s
   double drop = double(w.blur[c]) - double(w.blur[n]);
   if (drop <= p.dilation_margin) return 0.0;
   return q.stencil * drop / q.length;
-}
-
-template <class Fn>
-inline void each_neighbour(const GridSpec& g, int i, int j, int k, Fn&& fn) {
-  const Neighbour* nb = neighbours26();
-  for (int q = 0; q < 26; ++q) {
-    int ni = i + nb[q].di, nj = j + nb[q].dj, nk = k + nb[q].dk;
-    if (g.inside(ni, nj, nk)) fn(q, g.index(ni, nj, nk));
-  }
 }
 
 // Write the gathered content of cell c: kept + Σ inflows with their properties.

@@ -99,6 +99,23 @@ void for_active_blocks(const GridSpec& g, const Workspace& w, Fn&& fn) {
     fn(b, block_range(g, b));
   });
 }
+// fn(q, n) for each of the 26 neighbours n of cell (i,j,k) inside the grid, q its index in
+// neighbours26(). Cells away from the grid's faces take a fast path without bounds checks.
+template <class Fn>
+inline void each_neighbour(const GridSpec& g, int i, int j, int k, Fn&& fn) {
+  const Neighbour* nb = neighbours26();
+  if (i > 0 && j > 0 && k > 0 && i < g.size.x - 1 && j < g.size.y - 1 && k < g.size.z - 1) {
+    const long sx = 1, sy = g.size.x, sz = long(g.size.x) * g.size.y;
+    const long c = long(g.index(i, j, k));
+    for (int q = 0; q < 26; ++q) fn(q, std::size_t(c + nb[q].di * sx + nb[q].dj * sy + nb[q].dk * sz));
+    return;
+  }
+  for (int q = 0; q < 26; ++q) {
+    int ni = i + nb[q].di, nj = j + nb[q].dj, nk = k + nb[q].dk;
+    if (g.inside(ni, nj, nk)) fn(q, g.index(ni, nj, nk));
+  }
+}
+
 // Sum of w.block_sum over the active blocks, in block order.
 double sum_active(const Workspace& w);
 double max_active(const Workspace& w);
