@@ -181,5 +181,69 @@ TEST(Stages, CoverageIsFractionalAtTheBorder) {
   EXPECT_DOUBLE_EQ(coverage(t, p, {3.0, 0, 0}, 1.0), 0.0);
 }
 
+TEST(Stages, CoverageOfEveryShape) {
+  auto at = [](Tool t, glm::dvec3 rot, glm::dvec3 x) {
+    t.path = {key(0, {0, 0, 0})};
+    t.path[0].pose.rot = rot;
+    return coverage(t, pose_at(t, 0), x, 1.0);
+  };
+  Tool box;
+  box.shape.kind = ShapeKind::Box;
+  box.shape.half = {3, 1, 1};
+  EXPECT_DOUBLE_EQ(at(box, {0, 0, 0}, {2.75, 0, 0}), 0.75);
+  EXPECT_DOUBLE_EQ(at(box, {0, 0, 90}, {0, 2.75, 0}), 0.75);  // turned 90° about z: long along y
+  EXPECT_NEAR(at(box, {0, 0, 90}, {2.75, 0, 0}), 0.0, 1e-12);
+  Tool capsule;
+  capsule.shape.kind = ShapeKind::Capsule;
+  capsule.shape.radius = 1;
+  capsule.shape.half_length = 2;
+  EXPECT_DOUBLE_EQ(at(capsule, {0, 0, 0}, {3.0, 0, 0}), 0.5);    // the cap's tip
+  EXPECT_DOUBLE_EQ(at(capsule, {0, 0, 0}, {1.0, 1.25, 0}), 0.25);
+  Tool cylinder = capsule;
+  cylinder.shape.kind = ShapeKind::Cylinder;
+  EXPECT_DOUBLE_EQ(at(cylinder, {0, 0, 0}, {2.25, 0, 0}), 0.25);  // flat end at x = 2
+  EXPECT_DOUBLE_EQ(at(cylinder, {0, 0, 0}, {0, 0, 1.0}), 0.5);
+}
+
+// One material tool on a 3×3×3 grid whose centre cell alone holds clay, one step.
+State material_step(Action action, double rate, std::vector<PropertyValue> props, float rho0) {
+  GridSpec g;
+  g.size = {3, 3, 3};
+  State s = make_state(g);
+  s.density[g.index(1, 1, 1)] = rho0;
+  refresh_occupied(s);
+  reset_accounting(s);
+  Tool t = sphere(0.5, {key(0, {1.5, 1.5, 1.5})});  // covers the centre cell fully, nothing else
+  t.action = action;
+  t.rate = rate;
+  t.properties = std::move(props);
+  step(Params{}, {t}, s);
+  return s;
+}
+
+TEST(Stages, AddMixesByEquation4AndIsAccounted) {
+  State s = material_step(Action::Add, 0.25, {{kColour, 1.0f}}, 0.5f);
+  const std::size_t c = s.grid.index(1, 1, 1);
+  EXPECT_FLOAT_EQ(s.density[c], 0.75f);
+  EXPECT_FLOAT_EQ(s.props[kColour][c], float((0.5 * kClayColour[0] + 0.25 * 1.0) / 0.75));
+  EXPECT_DOUBLE_EQ(s.added, 0.25);
+  EXPECT_NEAR(total_mass(s), s.initial_mass + s.added, 1e-6);
+}
+
+TEST(Stages, RemoveCarvesAtMostWhatIsThere) {
+  State s = material_step(Action::Remove, 0.75, {}, 0.5f);
+  EXPECT_FLOAT_EQ(s.density[s.grid.index(1, 1, 1)], 0.0f);
+  EXPECT_DOUBLE_EQ(s.removed, 0.5);
+}
+
+TEST(Stages, PaintChangesColourNotDensity) {
+  State s = material_step(Action::Paint, 0.5, {{kColour + 1, 1.0f}}, 1.0f);
+  const std::size_t c = s.grid.index(1, 1, 1);
+  EXPECT_FLOAT_EQ(s.density[c], 1.0f);
+  EXPECT_FLOAT_EQ(s.props[kColour + 1][c], float(kClayColour[1] + 0.5 * (1.0 - kClayColour[1])));
+  EXPECT_FLOAT_EQ(s.props[kColour][c], kClayColour[0]);  // red not named: untouched
+  EXPECT_FLOAT_EQ(s.props[kColour + 1][s.grid.index(0, 1, 1)], kClayColour[1]);  // outside the tool
+}
+
 }  // namespace
 }  // namespace vclay::test
