@@ -181,6 +181,71 @@ TEST(Stages, CoverageIsFractionalAtTheBorder) {
   EXPECT_DOUBLE_EQ(coverage(t, p, {3.0, 0, 0}, 1.0), 0.0);
 }
 
+// A row of cells along x, holding `rho`, with colour red = `red`.
+State row(std::vector<float> rho, std::vector<float> red = {}) {
+  GridSpec g;
+  g.size = {int(rho.size()), 1, 1};
+  State s = make_state(g);
+  s.density = rho;
+  for (std::size_t i = 0; i < red.size(); ++i) s.props[kColour][i] = red[i];
+  refresh_occupied(s);
+  return s;
+}
+
+TEST(Stages, TransportIsDonorCellAndCarriesProperties) {
+  State s = row({1.0f, 1.0f, 0.0f, 0.0f}, {1.0f, 0.0f, 0.0f, 0.0f});
+  Workspace& w = workspace(s);
+  w.disp[0] = w.disp[1] = glm::vec3(0.25f, 0.0f, 0.0f);
+  EXPECT_TRUE(transport(Params{}, s, w));
+  // faces: 0→1 carries ρ0·0.25, 1→2 (an empty cell) ρ1·δ1 = 0.25
+  EXPECT_FLOAT_EQ(s.density[0], 0.75f);
+  EXPECT_FLOAT_EQ(s.density[1], 1.0f);
+  EXPECT_FLOAT_EQ(s.density[2], 0.25f);
+  EXPECT_FLOAT_EQ(s.density[3], 0.0f);
+  EXPECT_FLOAT_EQ(s.props[kColour][1], 0.25f);  // eq. 4: (0.75·0 + 0.25·1) / 1
+  EXPECT_FLOAT_EQ(s.props[kColour][2], 0.0f);
+}
+
+TEST(Stages, TheFrontAdvancesInWholeCells) {
+  // a partly filled cell passes nothing into an empty one: it fills first
+  State s = row({1.0f, 0.4f, 0.0f});
+  Workspace& w = workspace(s);
+  w.disp[0] = w.disp[1] = glm::vec3(0.25f, 0.0f, 0.0f);
+  transport(Params{}, s, w);
+  EXPECT_FLOAT_EQ(s.density[0], 0.75f);
+  EXPECT_FLOAT_EQ(s.density[1], 0.65f);
+  EXPECT_FLOAT_EQ(s.density[2], 0.0f);
+}
+
+TEST(Stages, TwoToolWeightsFollowEquation2) {
+  // tools own the end cells of a 9-cell dry bar: d_A = i, d_B = 8 − i, d_AB = 8, so
+  // k_A = 1 − i/8 and k_B = i/8 (eq. 2); A moves 0.4 along y, B holds still
+  State s = row(std::vector<float>(9, 1.0f));
+  Tool a, b;
+  a.shape.kind = b.shape.kind = ShapeKind::Box;
+  a.shape.half = b.shape.half = {0.5, 0.5, 0.5};
+  a.path = {key(0, {0.5, 0.5, 0.5}), key(1, {0.5, 0.9, 0.5})};
+  b.path = {key(0, {8.5, 0.5, 0.5})};
+  std::vector<Tool> tools = {a, b};
+  SubStep sub;
+  for (const Tool& t : tools) {
+    ToolFrame f;
+    f.tool = &t;
+    f.start = pose_at(t, 0);
+    f.end = pose_at(t, 1);
+    f.motion = motion_between(f.start, f.end);
+    f.moving = !f.motion.identity();
+    sub.grabbers.push_back(f);
+  }
+  Workspace& w = workspace(s);
+  pseudo_distances(Params{}, sub, s, w);
+  EXPECT_FLOAT_EQ(w.dist_between[0][1], 8.0f);
+  displacement_field(Params{}, sub, s, w);
+  for (int i = 1; i < 8; ++i) EXPECT_NEAR(w.disp[i].y, 0.4 * (1.0 - i / 8.0), 1e-6) << "cell " << i;
+  EXPECT_NEAR(w.disp[0].y, 0.4, 1e-6);  // the tool's own cell follows it alone
+  EXPECT_FLOAT_EQ(w.disp[8].y, 0.0f);
+}
+
 TEST(Stages, CoverageOfEveryShape) {
   auto at = [](Tool t, glm::dvec3 rot, glm::dvec3 x) {
     t.path = {key(0, {0, 0, 0})};
