@@ -310,7 +310,7 @@ const BadScene kBadScenes[] = {
      "expected a non-zero direction"},
     {"empty box", with_clay(R"({"shape": "box", "min": [1, 1, 1], "max": [2, 1, 2]})"), "clay[0].max", "expected max > min on every axis"},
     {"active out of order", with_tool(R"({"shape": "sphere", "radius": 1, "active": [50, 10], )" + kPath + "}"), "tools[0].active",
-     "expected [from, to] with from ≤ to"},
+     "expected [from, to] with from ≤ to, got [50, 10]"},
     {"negative steps", "{" + kGrid + R"(, "steps": -1})", "steps", "expected an integer ≥ 0, got -1"},
     {"fractional steps", "{" + kGrid + R"(, "steps": 2.5})", "steps", "expected an integer ≥ 0, got 2.5"},
     {"clay not a list", "{" + kGrid + R"(, "clay": {"shape": "sphere"}})", "clay", "expected an array, got an object"},

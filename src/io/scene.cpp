@@ -488,7 +488,9 @@ Tool read_tool(const json& v, std::size_t index, const std::vector<Channel>& lay
   if (const json* a = f.optional("active")) {
     std::vector<int> range = fixed_array(*a, f.at("active"), 2, "integers [from, to]",
                                          [](const json& x, const std::string& where) { return integer(x, where, 0); });
-    if (range[0] > range[1]) expected(f.at("active"), "[from, to] with from ≤ to", *a);
+    if (range[0] > range[1])
+      fail(f.at("active"), "expected [from, to] with from ≤ to, got [" + std::to_string(range[0]) + ", " +
+                               std::to_string(range[1]) + "]");
     t.active_from = range[0];
     t.active_to = range[1];
   }
