@@ -47,6 +47,7 @@ struct WorkspaceHandle {
   WorkspaceHandle& operator=(WorkspaceHandle&&) noexcept;
   Workspace* get() const { return p; }
   Workspace& ensure();
+  bool stale = true;  // the clay changed outside step(): every block holding clay must wake
  private:
   Workspace* p = nullptr;
 };
@@ -88,7 +89,8 @@ inline constexpr float kClayColour[3] = {0.80f, 0.52f, 0.38f};
 // `values` lists the properties the entry sets; the others keep the cell's own.
 void blend_shape(State& s, const Tool& shape_as_tool, const std::vector<PropertyValue>& values);
 
-// Recompute State::occupied from the density.
+// Recompute State::occupied from the density. Call it after changing the clay outside
+// step(): it also wakes every block for the next step.
 void refresh_occupied(State& s);
 
 // Start the mass accounting from the current clay (initial_mass = Σρ, added = removed = 0).

@@ -66,6 +66,8 @@ void refresh_occupied(State& s) {
           if (s.density[g.index(i, j, k)] > 0.0f) { s.occupied.flag[b] = 1; return; }
   });
   s.occupied.rebuild_list();
+  s.work.stale = true;
+  s.settled = false;
 }
 
 void reset_accounting(State& s) {

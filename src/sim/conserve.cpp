@@ -100,15 +100,12 @@ inline void write_cell(State& s, Workspace& w, std::size_t c, double out, double
     w.next_props[v][c] = nr > 0.0 ? float((kept * s.props[v][c] + nu[v]) / nr) : s.props[v][c];
 }
 
-bool block_active(const GridSpec& g, const Workspace& w, int i, int j, int k) {
-  glm::ivec3 nb = g.blocks();
-  return w.active.flag[std::size_t(i / kBlock) + std::size_t(nb.x) * (j / kBlock + std::size_t(nb.y) * (k / kBlock))];
-}
 
-// ρ̃ over the active blocks: separable Gaussian, cells outside the active blocks read as 0.
+// ρ̃ over the active blocks: separable Gaussian. Each pass reads the previous one within
+// R cells, so the x pass covers the active blocks grown by two, the y pass grown by one.
 void blur_density(const Params& p, State& s, Workspace& w) {
   const GridSpec& g = s.grid;
-  const int R = int(std::ceil(2.0 * p.dilation_sigma));
+  const int R = int(std::ceil(2.0 * p.dilation_sigma));  // ≤ 8 = kBlock
   std::vector<double> ker(static_cast<std::size_t>(2 * R + 1));
   double tot = 0.0;
   for (int r = -R; r <= R; ++r) tot += ker[r + R] = std::exp(-0.5 * r * r / (p.dilation_sigma * p.dilation_sigma));
@@ -122,24 +119,35 @@ void blur_density(const Params& p, State& s, Workspace& w) {
             for (int o = -R; o <= R; ++o) {
               int x[3] = {i, j, k};
               x[axis] += o;
-              if (x[axis] < 0 || x[axis] >= g.size[axis] || !block_active(g, w, x[0], x[1], x[2])) continue;
+              if (x[axis] < 0 || x[axis] >= g.size[axis]) continue;
               acc += ker[o + R] * read(g.index(x[0], x[1], x[2]));
             }
             out[g.index(i, j, k)] = float(acc);
           }
     });
   };
+  const BlockSet base = w.active;
+  BlockSet grown1 = base;
+  dilate_blocks(g, grown1.flag);
+  grown1.rebuild_list();
+  w.active = grown1;
+  dilate_blocks(g, w.active.flag);
+  w.active.rebuild_list();
   pass(0, [&](std::size_t c) { return double(s.density[c]); }, w.blur_tmp);
+  w.active = grown1;
   pass(1, [&](std::size_t c) { return double(w.blur_tmp[c]); }, w.blur);
+  w.active = base;
   pass(2, [&](std::size_t c) { return double(w.blur[c]); }, w.blur_tmp);
   std::swap(w.blur, w.blur_tmp);
 }
 
-// Grow the blocks marked in w.block_changed by one and make them the active set.
+// Grow the blocks marked in w.block_changed by one and make those of them that are active
+// the active set.
 void narrow_active(const GridSpec& g, Workspace& w) {
   std::vector<std::uint8_t> f(w.active.flag.size(), 0);
   for (std::uint32_t b : w.active.list) f[b] = w.block_changed[b];
   dilate_blocks(g, f);
+  for (std::size_t b = 0; b < f.size(); ++b) f[b] &= w.active.flag[b];
   w.active.flag.swap(f);
   w.active.rebuild_list();
 }
@@ -172,7 +180,7 @@ void room_distance(const Params& p, State& s, Workspace& w) {
       if (w.room_dist[n] != kInf || w.cover[n] >= 1.0f) continue;
       int y[3] = {x[0], x[1], x[2]};
       y[a] = m;
-      if (!block_active(g, w, y[0], y[1], y[2])) continue;
+      if (!active_at(g, w, y[0], y[1], y[2])) continue;
       w.room_dist[n] = w.room_dist[c] + 1.0f;
       queue.push_back(std::uint32_t(n));
     }
@@ -185,6 +193,7 @@ void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
   const Neighbour* nb = neighbours26();
   for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
     double mx = 0.0, sum = 0.0;
+    bool spill = false;
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
@@ -203,11 +212,14 @@ void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
           for (std::uint8_t m : {kAway, kRoomInside, kRoom}) {
             if (m == kAway && w.cover[c] <= 0.0f) continue;
             wsum = room_sum = 0.0;
-            each_neighbour(g, i, j, k, [&](int q, std::size_t n) {
-              double wt = pour_weight(s, w, m, c, n, nb[q]);
-              wsum += wt;
-              if (wt > 0.0) room_sum += room(s, w, n);
-            });
+            each_active_neighbour(
+                g, w, i, j, k,
+                [&](int q, std::size_t n) {
+                  double wt = pour_weight(s, w, m, c, n, nb[q]);
+                  wsum += wt;
+                  if (wt > 0.0) room_sum += room(s, w, n);
+                },
+                [&](int q, std::size_t n) { spill |= pour_weight(s, w, m, c, n, nb[q]) > 0.0; });
             if (wsum > 0.0) { first = m; break; }
           }
           double primary = first == kAway ? e : std::min(e, room_sum);
@@ -223,7 +235,9 @@ void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
           if (rest > 0.0) {
             for (std::uint8_t m : {kToward, kFree}) {
               double sum2 = 0.0;
-              each_neighbour(g, i, j, k, [&](int q, std::size_t n) { sum2 += pour_weight(s, w, m, c, n, nb[q]); });
+              each_active_neighbour(
+                  g, w, i, j, k, [&](int q, std::size_t n) { sum2 += pour_weight(s, w, m, c, n, nb[q]); },
+                  [&](int, std::size_t) { spill = true; });
               if (sum2 > 0.0) {
                 mode |= std::uint8_t(m << 4);
                 w.norm2[c] = float(sum2);
@@ -237,6 +251,7 @@ void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
     w.block_max[b] = mx;
     w.block_sum[b] = sum;
     w.block_changed[b] = sum > 0.0;
+    w.spill[b] = spill;
   });
   max_e = max_active(w);
   total = sum_active(w);
@@ -255,9 +270,9 @@ bool pour_excess(State& s, Workspace& w) {
           std::size_t c = g.index(i, j, k);
           double in = 0.0;
           std::fill(nu.begin(), nu.end(), 0.0);
-          each_neighbour(g, i, j, k, [&](int q, std::size_t n) {
+          each_active_neighbour(g, w, i, j, k, [&](int q, std::size_t n) {
             std::uint8_t m = w.mode[n];
-            if (m == kNone || s.density[n] <= 0.0f) return;
+            if (m == kNone) return;
             double f = 0.0;
             if (m & 15) {
               double wt = pour_weight(s, w, m & 15, n, c, nb[25 - q]);
@@ -270,7 +285,7 @@ bool pour_excess(State& s, Workspace& w) {
             if (f <= 0.0) return;
             in += f;
             for (std::size_t v = 0; v < nu.size(); ++v) nu[v] += f * s.props[v][n];
-          });
+          }, [](int, std::size_t) {});
           double out = 0.0;
           if (w.mode[c] & 15) out += double(w.amount[c]);
           if (w.mode[c] >> 4) out += double(w.amount2[c]);
@@ -287,7 +302,7 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
   // pass 1: drawers — their deficit and normaliser
   bool any = false;
   for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
-    bool drawers = false;
+    bool drawers = false, spill = false;
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
@@ -296,7 +311,9 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
           double rho = s.density[c];
           if (w.cover[c] > 0.0f || rho < 0.5 || 1.0 - rho <= p.dilation_tolerance) continue;
           double sum = 0.0;
-          each_neighbour(g, i, j, k, [&](int q, std::size_t n) { sum += draw_weight(p, s, w, c, n, nb[q]); });
+          each_active_neighbour(
+              g, w, i, j, k, [&](int q, std::size_t n) { sum += draw_weight(p, s, w, c, n, nb[q]); },
+              [&](int q, std::size_t n) { spill |= draw_weight(p, s, w, c, n, nb[q]) > 0.0; });
           if (sum <= 0.0) continue;
           w.mode[c] = 1;
           w.norm[c] = float(sum);
@@ -304,6 +321,7 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
           drawers = true;
         }
     w.block_changed[b] = drawers;
+    w.spill[b] |= spill;
   });
   for (std::uint32_t b : w.active.list) any |= w.block_changed[b] != 0;
   if (!any) return false;
@@ -312,11 +330,11 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
   // what neighbour drawers ask of cell n (same arithmetic in passes 2 and 3)
   auto asked_of = [&](int i, int j, int k, std::size_t n) {
     double req = 0.0;
-    each_neighbour(g, i, j, k, [&](int q, std::size_t c) {
+    each_active_neighbour(g, w, i, j, k, [&](int q, std::size_t c) {
       if (w.mode[c] == 0 || s.density[c] < 0.5f) return;
       double wt = draw_weight(p, s, w, c, n, nb[25 - q]);
       if (wt > 0.0) req += double(w.amount[c]) * wt / double(w.norm[c]);
-    });
+    }, [](int, std::size_t) {});
     return req;
   };
   // pass 2: each source's limit, so that it never gives more than it holds
@@ -339,13 +357,13 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
           double in = 0.0;
           std::fill(nu.begin(), nu.end(), 0.0);
           if (w.mode[c] != 0) {
-            each_neighbour(g, i, j, k, [&](int q, std::size_t n) {
+            each_active_neighbour(g, w, i, j, k, [&](int q, std::size_t n) {
               double wt = draw_weight(p, s, w, c, n, nb[q]);
               if (wt <= 0.0) return;
               double f = double(w.amount[c]) * wt / double(w.norm[c]) * double(w.limit[n]);
               in += f;
               for (std::size_t v = 0; v < nu.size(); ++v) nu[v] += f * s.props[v][n];
-            });
+            }, [](int, std::size_t) {});
           }
           double out = 0.0;
           if (s.density[c] >= p.rho_empty && w.cover[c] == 0.0f) out = asked_of(i, j, k, c) * double(w.limit[c]);
@@ -374,6 +392,7 @@ ConserveResult conserve_volume(const Params& p, State& s, Workspace& w) {
       if (!have_blur) { blur_density(p, s, w); have_blur = true; }
       changed |= draw_void(p, s, w);
     }
+    wake_spilled(s.grid, w);
     res.changed |= changed;
     if (!changed) break;
     res.iterations = it + 1;

@@ -75,10 +75,12 @@ bool apply_material_tools(const Params& p, const SubStep& sub, State& s, Workspa
     for (double v : slice) total += v;
     if (t.action == Action::Add) s.added += total;
     if (t.action == Action::Remove) s.removed += total;
-    for (auto c : slice_changed) changed |= c != 0;
+    bool tool_changed = false;
+    for (auto c : slice_changed) tool_changed |= c != 0;
+    if (tool_changed) flag_blocks(g, box, w.changed_now);
+    changed |= tool_changed;
     if (t.action == Action::Add) flag_blocks(g, box, s.occupied.flag);
   }
-  (void)w;
   s.occupied.rebuild_list();
   return changed;
 }

@@ -6,7 +6,8 @@
 // never entered. The propagation does not pass through other tools' cells but reaches them
 // at cost ℓ_ab, which gives d_ij, floored at one cell.
 //
-// Reads: ρ, f, grabbing tools' start poses. Writes: owner_slot/owner_list, dist, dist_between.
+// Reads: ρ, f, grabbing tools' start poses. Writes: owner_slot/owner_list, dist, dist_between,
+// and wakes the blocks of the clay it reaches.
 // Each tool's propagation is serial (Dijkstra with a binary heap); tools run in parallel.
 #include <algorithm>
 #include <queue>
@@ -130,6 +131,14 @@ void pseudo_distances(const Params& p, const SubStep& sub, State& s, Workspace& 
   }
   w.dist_between.resize(n);
   tbb::parallel_for(std::size_t(0), n, [&](std::size_t t) { propagate(p, sub, s, w, int(t)); });
+  // the clay the tools reach moves: wake its blocks
+  const GridSpec& g = s.grid;
+  const glm::ivec3 nb = g.blocks();
+  for (std::size_t t = 0; t < n; ++t)
+    for (std::uint32_t c : w.touched[t]) {
+      int i = int(c % g.size.x), j = int((c / g.size.x) % g.size.y), k = int(c / (std::size_t(g.size.x) * g.size.y));
+      w.wake[std::size_t(i / kBlock) + std::size_t(nb.x) * (std::size_t(j / kBlock) + std::size_t(nb.y) * (k / kBlock))] = 1;
+    }
 }
 
 }  // namespace vclay

@@ -24,12 +24,12 @@ WorkspaceHandle::WorkspaceHandle() = default;
 WorkspaceHandle::~WorkspaceHandle() { delete p; }
 WorkspaceHandle::WorkspaceHandle(const WorkspaceHandle&) {}
 WorkspaceHandle& WorkspaceHandle::operator=(const WorkspaceHandle& o) {
-  if (this != &o) { delete p; p = nullptr; }
+  if (this != &o) { delete p; p = nullptr; stale = true; }
   return *this;
 }
-WorkspaceHandle::WorkspaceHandle(WorkspaceHandle&& o) noexcept : p(o.p) { o.p = nullptr; }
+WorkspaceHandle::WorkspaceHandle(WorkspaceHandle&& o) noexcept : stale(o.stale), p(o.p) { o.p = nullptr; }
 WorkspaceHandle& WorkspaceHandle::operator=(WorkspaceHandle&& o) noexcept {
-  if (this != &o) { delete p; p = o.p; o.p = nullptr; }
+  if (this != &o) { delete p; p = o.p; stale = o.stale; o.p = nullptr; }
   return *this;
 }
 Workspace& WorkspaceHandle::ensure() {
@@ -63,6 +63,10 @@ void Workspace::prepare(const State& s) {
   block_max.assign(s.grid.block_count(), 0.0);
   block_changed.assign(s.grid.block_count(), 0);
   active.flag.assign(s.grid.block_count(), 0);
+  recent.assign(s.grid.block_count(), 0);
+  changed_now.assign(s.grid.block_count(), 0);
+  wake.assign(s.grid.block_count(), 0);
+  spill.assign(s.grid.block_count(), 0);
   dist.clear();
   touched.clear();
   dist_between.clear();
@@ -71,14 +75,30 @@ void Workspace::prepare(const State& s) {
 Workspace& workspace(State& s) {
   Workspace& w = s.work.ensure();
   w.prepare(s);
+  if (s.work.stale) {
+    // the clay changed outside step(): wake every block that holds any
+    w.recent = s.occupied.flag;
+    s.work.stale = false;
+  }
   return w;
 }
 
 void update_active(State& s, Workspace& w, const std::vector<CellBox>& extra) {
-  w.active.flag = s.occupied.flag;
-  for (const CellBox& b : extra) flag_blocks(s.grid, b, w.active.flag);
-  dilate_blocks(s.grid, w.active.flag);
+  auto& f = w.active.flag;
+  for (std::size_t b = 0; b < f.size(); ++b) f[b] = w.recent[b] | w.changed_now[b] | w.wake[b];
+  dilate_blocks(s.grid, f);
+  for (const CellBox& b : w.tool_region) flag_blocks(s.grid, b, f);
+  for (const CellBox& b : extra) flag_blocks(s.grid, b, f);
   w.active.rebuild_list();
+}
+
+void wake_spilled(const GridSpec& g, Workspace& w) {
+  bool any = false;
+  for (std::uint8_t v : w.spill) any |= v != 0;
+  if (!any) return;
+  dilate_blocks(g, w.spill);
+  for (std::size_t b = 0; b < w.spill.size(); ++b) w.wake[b] |= w.spill[b];
+  std::fill(w.spill.begin(), w.spill.end(), 0);
 }
 
 bool commit_next(State& s, Workspace& w) {
@@ -101,6 +121,7 @@ bool commit_next(State& s, Workspace& w) {
       }
     s.occupied.flag[b] = occupied;
     w.block_changed[b] = changed;
+    w.changed_now[b] |= changed;
   });
   s.occupied.rebuild_list();
   bool any = false;
@@ -198,6 +219,17 @@ SubStep make_substep(const std::vector<Tool>& tools, int n, int sub, int count) 
   return ss;
 }
 
+// The blocks around every tool of the sub-step, at its start and end poses: tool fields
+// (coverage, capacity) change there, so those blocks are awake whatever else sleeps.
+void set_tool_region(const State& s, const SubStep& ss, Workspace& w) {
+  w.tool_region.clear();
+  for (const auto* list : {&ss.deform, &ss.material})
+    for (const ToolFrame& f : *list) {
+      w.tool_region.push_back(cells_near_tool(s.grid, *f.tool, f.start, 2.0));
+      w.tool_region.push_back(cells_near_tool(s.grid, *f.tool, f.end, 2.0));
+    }
+}
+
 std::vector<int> active_deform_tools(const std::vector<Tool>& tools, int n) {
   std::vector<int> out;
   for (std::size_t i = 0; i < tools.size(); ++i)
@@ -237,6 +269,7 @@ void step(const Params& p, const std::vector<Tool>& tools, State& s) {
   rep.substeps = substep_count(p, tools, s, n);
   for (int sub = 0; sub < rep.substeps; ++sub) {
     const SubStep ss = make_substep(tools, n, sub, rep.substeps);
+    set_tool_region(s, ss, w);
 
     // materials: add, remove, paint
     auto t0 = Clock::now();
@@ -274,6 +307,11 @@ void step(const Params& p, const std::vector<Tool>& tools, State& s) {
     rep.excess_left = cr.excess_left;
     rep.ms.conserve += ms_since(t0);
   }
+
+  // the blocks that changed stay awake (with their neighbours) for the next step
+  w.recent.swap(w.changed_now);
+  std::fill(w.changed_now.begin(), w.changed_now.end(), 0);
+  std::fill(w.wake.begin(), w.wake.end(), 0);
 
   s.settled = !changed && step_is_idle(tools, n);
   s.settled_tools = std::move(deform_now);

@@ -18,7 +18,7 @@
 // sub-step (inflow > outflow) and that touch the surface (a neighbour with ρ ≥ ½) are exempt;
 // fed dust away from the surface is not (docs/model.md, "the advancing front").
 //
-// Reads: ρ, ν, fed. Writes: ρ, ν.
+// Reads: ρ, ν, fed, cover. Writes: ρ, ν.
 #include <algorithm>
 
 #include "sim/stages.h"
@@ -41,7 +41,8 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
   update_active(s, w, {});
 
   // pass 1: what each fog cell gives and to whom
-  for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
+  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
+    bool spill = false;
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
@@ -54,20 +55,24 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
           int best = -1;
           float best_rho = rc;
           std::size_t best_idx = c;
-          bool touches_surface = false;
+          bool touches_surface = false, held_back = false;
           double wall = 0.0;  // weights over all denser neighbours, full or not
-          for (int q = 0; q < 26; ++q) {
-            int ni = i + nb[q].di, nj = j + nb[q].dj, nk = k + nb[q].dk;
-            if (!g.inside(ni, nj, nk)) continue;
-            std::size_t n = g.index(ni, nj, nk);
-            touches_surface |= s.density[n] >= 0.5f;
-            if (w.cover[n] > 0.0f) continue;  // layer 2 would pour it straight back out of the tool
-            float rn = s.density[n];
-            if (rn > rc && rn < 1.0f) wsum += nb[q].stencil * (double(rn) - rc);
-            if (rn > rc) wall += nb[q].stencil * (double(rn) - rc);
-            if (rn > 0.0f && denser(rn, n, best_rho, best_idx)) { best = q; best_rho = rn; best_idx = n; }
-          }
+          each_active_neighbour(
+              g, w, i, j, k,
+              [&](int q, std::size_t n) {
+                touches_surface |= s.density[n] >= 0.5f;
+                if (w.cover[n] > 0.0f) return;  // layer 2 would pour it straight back out of the tool
+                float rn = s.density[n];
+                if (rn > rc && rn < 1.0f) wsum += nb[q].stencil * (double(rn) - rc);
+                if (rn > rc) wall += nb[q].stencil * (double(rn) - rc);
+                if (rn > 0.0f && denser(rn, n, best_rho, best_idx)) { best = q; best_rho = rn; best_idx = n; }
+              },
+              [&](int, std::size_t n) {
+                touches_surface |= s.density[n] >= 0.5f;
+                held_back |= s.density[n] > rc;
+              });
           if (exempt_fed && w.fed[c] && touches_surface) continue;  // the advancing front
+          spill |= held_back;
           double give = p.tension * rc;
           if (double(rc) - give < p.rho_empty) give = rc;
           if (wsum > 0.0) { w.mode[c] = kSpread; w.norm[c] = float(wsum); }
@@ -77,6 +82,7 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
           else continue;
           w.amount[c] = float(give);
         }
+    w.spill[b] = spill;
   });
 
   // pass 2: gather
@@ -89,25 +95,26 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
           const float rc = s.density[c];
           double in = 0.0;
           std::fill(nu.begin(), nu.end(), 0.0);
-          for (int q = 0; q < 26; ++q) {
-            int ni = i + nb[q].di, nj = j + nb[q].dj, nk = k + nb[q].dk;
-            if (!g.inside(ni, nj, nk)) continue;
-            std::size_t n = g.index(ni, nj, nk);
-            std::uint8_t m = w.mode[n];
-            if (m == kKeep || s.density[n] <= 0.0f || w.cover[c] > 0.0f) continue;  // (stale modes outside the active blocks)
-            double f;
-            if (m == kSpread || m == kSpreadAll) {
-              float rn = s.density[n];
-              if (!(rc > rn) || (m == kSpread && !(rc < 1.0f))) continue;
-              // the neighbour q of c sees c as its neighbour 25 − q (the table is symmetric)
-              f = double(w.amount[n]) * (nb[25 - q].stencil * (double(rc) - rn)) / double(w.norm[n]);
-            } else {
-              if (m - kJoin != 25 - q) continue;
-              f = w.amount[n];
-            }
-            in += f;
-            for (int v = 0; v < P; ++v) nu[v] += f * s.props[v][n];
-          }
+          if (w.cover[c] == 0.0f)
+            each_active_neighbour(
+                g, w, i, j, k,
+                [&](int q, std::size_t n) {
+                  std::uint8_t m = w.mode[n];
+                  if (m == kKeep) return;
+                  double f;
+                  if (m == kSpread || m == kSpreadAll) {
+                    float rn = s.density[n];
+                    if (!(rc > rn) || (m == kSpread && !(rc < 1.0f))) return;
+                    // the neighbour q of c sees c as its neighbour 25 − q (the table is symmetric)
+                    f = double(w.amount[n]) * (nb[25 - q].stencil * (double(rc) - rn)) / double(w.norm[n]);
+                  } else {
+                    if (m - kJoin != 25 - q) return;
+                    f = w.amount[n];
+                  }
+                  in += f;
+                  for (int v = 0; v < P; ++v) nu[v] += f * s.props[v][n];
+                },
+                [](int, std::size_t) {});
           double out = w.mode[c] == kKeep ? 0.0 : double(w.amount[c]);
           if (in == 0.0 && out == 0.0) {
             w.next_density[c] = rc;
@@ -121,6 +128,7 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
             w.next_props[v][c] = nr > 0.0 ? float((kept * s.props[v][c] + nu[v]) / nr) : s.props[v][c];
         }
   });
+  wake_spilled(g, w);
   return commit_next(s, w);
 }
 

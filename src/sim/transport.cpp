@@ -36,6 +36,13 @@ inline double face_out(const State& s, const Workspace& w, double empty, std::si
   return out;
 }
 
+// Whether the face neighbour of cell ijk, at coordinate m along axis a, is in an active block.
+inline bool face_active(const GridSpec& g, const Workspace& w, const int ijk[3], int a, int m) {
+  int x[3] = {ijk[0], ijk[1], ijk[2]};
+  x[a] = m;
+  return active_at(g, w, x[0], x[1], x[2]);
+}
+
 }  // namespace
 
 bool transport(const Params& p, State& s, Workspace& w) {
@@ -46,7 +53,8 @@ bool transport(const Params& p, State& s, Workspace& w) {
   update_active(s, w, {});
 
   // pass 1: each cell's limiter, so that it never gives more than it holds
-  for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
+  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
+    bool spill = false;
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
@@ -58,11 +66,13 @@ bool transport(const Params& p, State& s, Workspace& w) {
               int a = q / 2, d = kFace[q][a];
               int m = ijk[a] + d;
               if (m < 0 || m >= g.size[a]) continue;
+              if (!face_active(g, w, ijk, a, m)) { spill |= w.reached[c] != 0; continue; }
               out += std::max(0.0, face_out(s, w, empty, c, std::size_t(long(c) + d * stride[a]), q));
             }
           }
           w.norm[c] = out > 1.0 ? float(1.0 / out) : 1.0f;
         }
+    w.spill[b] = spill;
   });
 
   // pass 2: gather — new content = old − outflows + inflows
@@ -79,7 +89,7 @@ bool transport(const Params& p, State& s, Workspace& w) {
           for (int q = 0; q < 6; ++q) {
             int a = q / 2, d = kFace[q][a];
             int m = ijk[a] + d;
-            if (m < 0 || m >= g.size[a]) continue;
+            if (m < 0 || m >= g.size[a] || !face_active(g, w, ijk, a, m)) continue;
             std::size_t n = std::size_t(long(c) + d * stride[a]);
             double u = face_out(s, w, empty, c, n, q);
             if (u > 0.0) {
@@ -104,6 +114,7 @@ bool transport(const Params& p, State& s, Workspace& w) {
             w.next_props[v][c] = nr > 0.0 ? float((kept * s.props[v][c] + nu[v]) / nr) : s.props[v][c];
         }
   });
+  wake_spilled(g, w);
   return commit_next(s, w);
 }
 

@@ -36,8 +36,17 @@ struct SubStep {
 };
 
 struct Workspace {
-  // which blocks the current pass visits: occupied blocks grown by one, plus tool blocks
+  // Which blocks the current pass visits (the awake blocks): those that changed in the last
+  // step or so far in this one, grown by one block, plus the blocks around the sub-step's
+  // tools and those a pass asked to wake. A block outside the set keeps its clay as it is,
+  // and no clay moves between it and an active block (so mass is exact); a pass that held
+  // back such a flow marks its block in `spill`, and the neighbours of spilled blocks wake.
   BlockSet active;
+  std::vector<std::uint8_t> recent;       // blocks changed in the previous step
+  std::vector<std::uint8_t> changed_now;  // blocks changed so far in this step
+  std::vector<std::uint8_t> wake;         // blocks woken during this step
+  std::vector<std::uint8_t> spill;        // blocks whose cells held back a flow into a sleeping block
+  std::vector<CellBox> tool_region;       // this sub-step's tools (start and end poses), grown
 
   // deform-tool fields at the sub-step's end pose (layer 2)
   std::vector<float> cover;      // max coverage by any deform tool; capacity = 1 − cover
@@ -78,8 +87,17 @@ struct Workspace {
 
 Workspace& workspace(State& s);
 
-// Recompute the active block set: occupied blocks grown by one block, plus `extra`.
+// Recompute the active block set (see Workspace::active), plus the blocks of `extra`.
 void update_active(State& s, Workspace& w, const std::vector<CellBox>& extra);
+
+// Wake the neighbours of the blocks marked in w.spill (and clear it).
+void wake_spilled(const GridSpec& g, Workspace& w);
+
+// Whether the block holding cell (i,j,k) is active.
+inline bool active_at(const GridSpec& g, const Workspace& w, int i, int j, int k) {
+  glm::ivec3 nb = g.blocks();
+  return w.active.flag[std::size_t(i / kBlock) + std::size_t(nb.x) * (std::size_t(j / kBlock) + std::size_t(nb.y) * (k / kBlock))];
+}
 
 // Copy next_density / next_props into the state over the active blocks, refresh the
 // occupancy of those blocks, and return whether any cell changed.
@@ -113,6 +131,24 @@ inline void each_neighbour(const GridSpec& g, int i, int j, int k, Fn&& fn) {
   for (int q = 0; q < 26; ++q) {
     int ni = i + nb[q].di, nj = j + nb[q].dj, nk = k + nb[q].dk;
     if (g.inside(ni, nj, nk)) fn(q, g.index(ni, nj, nk));
+  }
+}
+
+// Like each_neighbour, for a cell of an active block: fn(q, n) for the neighbours in active
+// blocks, blocked(q, n) for those in sleeping blocks.
+template <class Fn, class Blocked>
+inline void each_active_neighbour(const GridSpec& g, const Workspace& w, int i, int j, int k, Fn&& fn, Blocked&& blocked) {
+  const int li = i % kBlock, lj = j % kBlock, lk = k % kBlock;
+  if (li > 0 && lj > 0 && lk > 0 && li < kBlock - 1 && lj < kBlock - 1 && lk < kBlock - 1) {
+    each_neighbour(g, i, j, k, fn);  // all in the cell's own (active) block
+    return;
+  }
+  const Neighbour* nb = neighbours26();
+  for (int q = 0; q < 26; ++q) {
+    int ni = i + nb[q].di, nj = j + nb[q].dj, nk = k + nb[q].dk;
+    if (!g.inside(ni, nj, nk)) continue;
+    if (active_at(g, w, ni, nj, nk)) fn(q, g.index(ni, nj, nk));
+    else blocked(q, g.index(ni, nj, nk));
   }
 }
 
