@@ -57,6 +57,14 @@ TEST(Step, RestChangesNothing) {
   EXPECT_TRUE(same_state(before, s));
   EXPECT_TRUE(s.last.at_rest);
   EXPECT_EQ(s.step, before.step + 5);
+
+  // an edit made outside step() wakes the clay again: the excess is poured at once
+  const std::size_t c = s.grid.index(24, 24, 10);
+  s.density[c] = 1.5f;
+  refresh_occupied(s);
+  step(sc.params, sc.tools, s);
+  EXPECT_FALSE(s.last.at_rest);
+  EXPECT_LE(s.density[c], 1.0f + 1e-3f);
 }
 
 TEST(Step, ABendComesToRestAfterItsToolStops) {
