@@ -68,8 +68,8 @@ target_include_directories(vclay_export PUBLIC include PRIVATE src)
 target_link_libraries(vclay_export PUBLIC vclay_surface PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
 
 # ---- the command line ----
-add_executable(vclay cli/main.cpp cli/run.cpp cli/mesh.cpp)
-target_link_libraries(vclay PRIVATE vclay_io vclay_export CLI11::CLI11 nlohmann_json::nlohmann_json)
+add_executable(vclay cli/main.cpp cli/run.cpp cli/mesh.cpp cli/bench.cpp)
+target_link_libraries(vclay PRIVATE vclay_io vclay_export CLI11::CLI11 nlohmann_json::nlohmann_json OpenVDB::openvdb)
 
 if(VCLAY_TESTS)
   enable_testing()

@@ -23,5 +23,6 @@ void print_error(const std::string& message);
 
 void add_run_command(CLI::App& app);
 void add_mesh_command(CLI::App& app);
+void add_bench_command(CLI::App& app);
 
 }  // namespace vclay::cli

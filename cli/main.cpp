@@ -42,6 +42,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   add_run_command(app);
   add_mesh_command(app);
+  add_bench_command(app);
   if (argc > 1 && argv[1][0] != '-') {
     if (std::string problem = unknown_command(app, argv[1]); !problem.empty()) {
       print_error(problem);
