@@ -122,32 +122,34 @@ int bench_surface(const BenchOptions& o) {
     std::printf("%s\n", line.dump().c_str());
     std::fflush(stdout);
 
-    // incremental: a sphere of radius n/32 pressed into the top of the ball, then remeshed
-    const glm::dvec3 c(0.3 * n, 0.5 * n, 0.5 * n + 0.2 * n + 0.5 * n / 32.0);
-    std::vector<double> hashed, listed;
+    // incremental: a sphere of radius n/32 pressing into the top of the ball, half a cell
+    // deeper each frame; two meshers follow it, one finding the changes by hashing, one told
+    // the changed blocks (as the engine knows them)
+    State edited = s;
+    Mesher hashed(options), listed(options);
+    hashed.update(edited);
+    listed.update(edited);
+    const glm::dvec3 top(0.3 * n, 0.5 * n, 0.5 * n + 0.2 * n + n / 32.0);
+    std::vector<double> th, tl;
     std::size_t blocks = 0;
-    for (int r = 0; r < o.repeat; ++r) {
-      State edited = s;
-      const std::vector<std::uint32_t> changed = press(edited, c - glm::dvec3(0, 0, r), n / 32.0);
-      State again = edited;
-      Mesher a(options), b(options);
-      a.update(s);
-      b.update(s);
+    for (int r = 0; r < std::max(o.repeat, 3); ++r) {
+      const std::vector<std::uint32_t> changed = press(edited, top - glm::dvec3(0, 0, 0.5 * (r + 1)), n / 32.0);
       auto t0 = Clock::now();
-      a.update(edited);
-      hashed.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+      hashed.update(edited);
+      th.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
       t0 = Clock::now();
-      b.update(again, changed);
-      listed.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
-      blocks = a.last_remeshed_blocks();
-      if (!(a.mesh() == extract_surface(edited, options))) {
-        print_error("incremental and full extraction differ");
-        return kExitFailure;
-      }
+      listed.update(edited, changed);
+      tl.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+      blocks = listed.last_remeshed_blocks();
     }
-    std::sort(hashed.begin(), hashed.end());
-    std::sort(listed.begin(), listed.end());
-    const double h = hashed[hashed.size() / 2], l = listed[listed.size() / 2];
+    const SurfaceMesh full = extract_surface(edited, options);
+    if (!(hashed.mesh() == full) || !(listed.mesh() == full)) {
+      print_error("incremental and full extraction differ");
+      return kExitFailure;
+    }
+    std::sort(th.begin(), th.end());
+    std::sort(tl.begin(), tl.end());
+    const double h = th[th.size() / 2], l = tl[tl.size() / 2];
     nlohmann::ordered_json inc = {{"bench", "surface_incremental"}, {"size", n}, {"remeshed_blocks", blocks},
                                   {"full_ms", ours}, {"hashed_ms", h}, {"listed_ms", l},
                                   {"hashed_fraction", h / ours}, {"listed_fraction", l / ours}};

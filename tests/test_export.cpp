@@ -265,6 +265,23 @@ TEST(ExportCli, MeshCommandWritesEveryFormatAndStats) {
   EXPECT_EQ(r.out, "");
 }
 
+TEST(ExportCli, BenchSurfaceReportsBothTimesAndTheirRatio) {
+  test::TempDir dir;
+  Outcome r = vclay(dir, "bench surface --sizes 32 --repeat 1 --threads 1");
+  ASSERT_EQ(r.status, 0) << r.err;
+  std::istringstream in(r.out);
+  std::vector<nlohmann::json> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(nlohmann::json::parse(line));
+  ASSERT_EQ(lines.size(), 2u) << r.out;
+  EXPECT_EQ(lines[0]["size"], 32);
+  // the same field gives OpenVDB's mesh the same size as vclay's
+  EXPECT_EQ(lines[0]["vclay"]["vertices"], lines[0]["openvdb"]["points"]);
+  EXPECT_EQ(lines[0]["vclay"]["triangles"], lines[0]["openvdb"]["triangles"]);
+  EXPECT_GT(lines[0]["ratio"].get<double>(), 0.0);
+  EXPECT_EQ(lines[1]["bench"], "surface_incremental");
+  EXPECT_GT(lines[1]["remeshed_blocks"].get<int>(), 0);
+}
+
 TEST(ExportCli, BadUsageExitsTwo) {
   test::TempDir dir;
   test::write_text(dir / "scene.json", kScene);

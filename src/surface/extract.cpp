@@ -172,7 +172,6 @@ void extract_block(const State& s, const CaseTable& table, std::size_t b, BlockM
       all_in &= bits == full_row;
     }
   if (!some_in || all_in) return;
-  out.reserve(256);
 
   const double h = g.cell;
   const std::vector<float>& fl = s.props[std::size_t(kFluidity)];
@@ -267,29 +266,53 @@ void extract_block(const State& s, const CaseTable& table, std::size_t b, BlockM
     }
 }
 
-// A hash of block b's cells with ρ > 0 (their index in the block, density, fluidity, colour);
-// 0 for a block without clay.
-std::uint64_t block_hash(const State& s, std::size_t b) {
+// Hashes of the blocks flagged in `need` (the others are left as they are) over their density,
+// fluidity and colour, the properties counted only where ρ > 0; 0 for a block without clay.
+// One FNV-1a lane per x offset in a block, so a row's multiply chains run side by side; rows
+// are read whole along x, one layer of blocks per task, so the reads stream.
+void hash_blocks(const State& s, const std::vector<std::uint8_t>& need, std::vector<std::uint64_t>& out) {
   const GridSpec& g = s.grid;
-  BlockRange r = block_range(g, b);
-  std::uint64_t hsh = 0xcbf29ce484222325ull;
-  bool any = false;
-  auto mix = [&](std::uint32_t w) { hsh = (hsh ^ w) * 0x100000001b3ull; };
+  const glm::ivec3 bc = g.blocks();
   auto bits = [](float f) { std::uint32_t u; std::memcpy(&u, &f, 4); return u; };
-  for (int k = r.lo.z; k < r.hi.z; ++k)
-    for (int j = r.lo.y; j < r.hi.y; ++j)
-      for (int i = r.lo.x; i < r.hi.x; ++i) {
-        std::size_t c = g.index(i, j, k);
-        float rho = s.density[c];
-        if (!(rho > 0.0f)) continue;
-        any = true;
-        mix(std::uint32_t(i - r.lo.x) | std::uint32_t(j - r.lo.y) << 8 | std::uint32_t(k - r.lo.z) << 16);
-        mix(bits(rho));
-        mix(bits(s.props[std::size_t(kFluidity)][c]));
-        for (int q = 0; q < 3; ++q) mix(bits(s.props[std::size_t(kColour + q)][c]));
-      }
-  if (!any) return 0;
-  return hsh ? hsh : 1;
+  const float* prop[4] = {s.props[std::size_t(kFluidity)].data(), s.props[std::size_t(kColour)].data(),
+                          s.props[std::size_t(kColour + 1)].data(), s.props[std::size_t(kColour + 2)].data()};
+  tbb::parallel_for(0, bc.z * bc.y, [&](int layer) {
+    const int bz = layer / bc.y, by = layer % bc.y;
+    const std::size_t first = std::size_t(bc.x) * std::size_t(layer);  // block (0, by, bz)
+    bool needed = false;
+    for (int bx = 0; bx < bc.x; ++bx) needed |= need[first + std::size_t(bx)] != 0;
+    if (!needed) return;
+    std::vector<std::uint64_t> lane(std::size_t(g.size.x));  // per cell column of the row of blocks
+    for (int x = 0; x < g.size.x; ++x) lane[std::size_t(x)] = 0xcbf29ce484222325ull + std::uint64_t(x % kBlock);
+    std::vector<std::uint32_t> any(std::size_t(bc.x), 0);
+    const int k1 = std::min((bz + 1) * kBlock, g.size.z), j1 = std::min((by + 1) * kBlock, g.size.y);
+    for (int k = bz * kBlock; k < k1; ++k)
+      for (int j = by * kBlock; j < j1; ++j)
+        for (int bx = 0; bx < bc.x; ++bx) {
+          if (!need[first + std::size_t(bx)]) continue;
+          const int x0 = bx * kBlock, w = std::min(x0 + kBlock, g.size.x) - x0;
+          const std::size_t row = g.index(x0, j, k);
+          std::uint32_t keep[kBlock] = {}, seen = 0;
+          std::uint64_t* h = &lane[std::size_t(x0)];
+          for (int x = 0; x < w; ++x) {
+            const float rho = s.density[row + std::size_t(x)];
+            keep[x] = rho > 0.0f ? ~0u : 0u;
+            seen |= keep[x];
+            h[x] = (h[x] ^ bits(rho)) * 0x100000001b3ull;
+          }
+          // word by word across the row: eight independent chains
+          for (const float* p : prop)
+            for (int x = 0; x < w; ++x) h[x] = (h[x] ^ (bits(p[row + std::size_t(x)]) & keep[x])) * 0x100000001b3ull;
+          any[std::size_t(bx)] |= seen;
+        }
+    for (int bx = 0; bx < bc.x; ++bx) {
+      if (!need[first + std::size_t(bx)]) continue;
+      std::uint64_t h = 0;
+      for (int x = bx * kBlock; x < std::min((bx + 1) * kBlock, g.size.x); ++x)
+        h = (h ^ lane[std::size_t(x)]) * 0x9e3779b97f4a7c15ull + std::uint64_t(x);
+      out[first + std::size_t(bx)] = any[std::size_t(bx)] ? (h ? h : 1) : 0;
+    }
+  });
 }
 
 bool same_grid(const GridSpec& a, const GridSpec& b) { return a.size == b.size && a.cell == b.cell; }
@@ -381,11 +404,16 @@ struct BlockMesher {
       voff[b + 1] = voff[b] + blocks[b].keys.size();
       toff[b + 1] = toff[b] + blocks[b].tris.size();
     }
-    mesh.positions.resize(voff[nb]);
-    mesh.normals.resize(voff[nb]);
-    mesh.colours.resize(voff[nb]);
-    mesh.fluidity.resize(voff[nb]);
-    mesh.indices.resize(toff[nb]);
+    // room to grow by half before a reallocation (untouched capacity costs no page faults)
+    auto fit = [](auto& v, std::size_t n) {
+      if (n > v.capacity()) v.reserve(n + n / 2);
+      v.resize(n);
+    };
+    fit(mesh.positions, voff[nb]);
+    fit(mesh.normals, voff[nb]);
+    fit(mesh.colours, voff[nb]);
+    fit(mesh.fluidity, voff[nb]);
+    fit(mesh.indices, toff[nb]);
     const glm::ivec3 bc = grid.blocks();
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 32), [&](const tbb::blocked_range<std::size_t>& r) {
       for (std::size_t b = r.begin(); b < r.end(); ++b) {
@@ -457,15 +485,12 @@ const SurfaceMesh& Mesher::update(const State& s) {
   const bool fresh = !m.started || !same_grid(m.grid, s.grid);
   if (fresh) m.start(s.grid);
   // hash the blocks that hold clay now or held it at the last update
-  std::vector<std::uint8_t> changed(m.blocks.size(), 0);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, m.blocks.size(), 8), [&](const tbb::blocked_range<std::size_t>& r) {
-    for (std::size_t b = r.begin(); b < r.end(); ++b) {
-      if (!s.occupied.flag[b] && m.hashes[b] == 0) continue;
-      std::uint64_t hsh = block_hash(s, b);
-      changed[b] = hsh != m.hashes[b];
-      m.hashes[b] = hsh;
-    }
-  });
+  const std::size_t nb = m.blocks.size();
+  std::vector<std::uint8_t> need(nb, 0), changed(nb, 0);
+  for (std::size_t b = 0; b < nb; ++b) need[b] = s.occupied.flag[b] || m.hashes[b] != 0;
+  std::vector<std::uint64_t> before = m.hashes;
+  hash_blocks(s, need, m.hashes);
+  for (std::size_t b = 0; b < nb; ++b) changed[b] = m.hashes[b] != before[b];
   m.rebuild(s, changed, fresh);
   return m.mesh;
 }
@@ -478,10 +503,7 @@ const SurfaceMesh& Mesher::update(const State& s, const std::vector<std::uint32_
   for (std::uint32_t b : changed_blocks)
     if (b < changed.size()) changed[b] = 1;
   // keep the hashes current for a later update(s)
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, m.blocks.size(), 8), [&](const tbb::blocked_range<std::size_t>& r) {
-    for (std::size_t b = r.begin(); b < r.end(); ++b)
-      if (fresh ? s.occupied.flag[b] != 0 : changed[b] != 0) m.hashes[b] = block_hash(s, b);
-  });
+  hash_blocks(s, fresh ? s.occupied.flag : changed, m.hashes);
   m.rebuild(s, changed, fresh);
   return m.mesh;
 }
