@@ -71,7 +71,53 @@ target_link_libraries(vclay_export PUBLIC vclay_surface PRIVATE TinyGLTF::TinyGL
 add_executable(vclay cli/main.cpp cli/run.cpp cli/mesh.cpp cli/bench.cpp)
 target_link_libraries(vclay PRIVATE vclay_io vclay_export CLI11::CLI11 nlohmann_json::nlohmann_json OpenVDB::openvdb)
 
+# ---- the sculpting application (docs/app.md) ----
+# The part with no GUI dependency (camera, picking, input files) is always built and tested.
+add_library(vclay_app_core
+  app/camera.cpp
+  app/pick.cpp
+  app/clay_file.cpp
+)
+target_include_directories(vclay_app_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(vclay_app_core PUBLIC vclay_io vclay_surface glm::glm)
+
+# The window, the renderer and `vclay render` / `vclay sculpt`: only where GLFW, epoxy,
+# Dear ImGui, EGL and stb are installed (tools/install-deps.sh installs them).
+find_package(PkgConfig QUIET)
+if(PkgConfig_FOUND)
+  pkg_check_modules(IMGUI QUIET IMPORTED_TARGET imgui)
+  pkg_check_modules(EPOXY QUIET IMPORTED_TARGET epoxy)
+  pkg_check_modules(EGL QUIET IMPORTED_TARGET egl)
+endif()
+find_package(glfw3 3.3 QUIET)
+find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb)
+find_library(STB_LIBRARY stb)
+if(IMGUI_FOUND AND EPOXY_FOUND AND EGL_FOUND AND glfw3_FOUND AND STB_INCLUDE_DIR AND STB_LIBRARY)
+  set(VCLAY_APP ON)
+  add_library(vclay_app
+    app/renderer.cpp
+    app/offscreen.cpp
+  )
+  target_include_directories(vclay_app PUBLIC ${PROJECT_SOURCE_DIR} PRIVATE ${STB_INCLUDE_DIR})
+  # libimgui.a (with its GLFW and OpenGL 3 backends) before glfw.
+  target_link_libraries(vclay_app PUBLIC vclay_app_core PRIVATE PkgConfig::IMGUI glfw ${CMAKE_DL_LIBS} PkgConfig::EPOXY
+                        PkgConfig::EGL ${STB_LIBRARY})
+  target_sources(vclay PRIVATE cli/render.cpp)
+  target_link_libraries(vclay PRIVATE vclay_app)
+  target_compile_definitions(vclay PRIVATE VCLAY_HAVE_APP=1)
+  message(STATUS "vclay: building the sculpting application (vclay render, vclay sculpt)")
+else()
+  set(VCLAY_APP OFF)
+  message(STATUS "vclay: GLFW, epoxy, imgui, EGL or stb missing: no sculpting application (vclay render, vclay sculpt)")
+endif()
+
 if(VCLAY_TESTS)
   enable_testing()
   add_subdirectory(tests)
+  target_link_libraries(vclay_tests PRIVATE vclay_app_core)
+  if(VCLAY_APP)
+    target_include_directories(vclay_tests PRIVATE ${STB_INCLUDE_DIR})
+    target_link_libraries(vclay_tests PRIVATE ${STB_LIBRARY})
+    target_compile_definitions(vclay_tests PRIVATE VCLAY_HAVE_APP=1)
+  endif()
 endif()

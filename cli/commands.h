@@ -23,6 +23,9 @@ void print_error(const std::string& message);
 
 void add_run_command(CLI::App& app);
 void add_mesh_command(CLI::App& app);
+#ifdef VCLAY_HAVE_APP
+void add_render_command(CLI::App& app);  // cli/render.cpp (built with the application)
+#endif
 void add_bench_command(CLI::App& app);
 
 }  // namespace vclay::cli

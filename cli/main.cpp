@@ -42,6 +42,9 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   add_run_command(app);
   add_mesh_command(app);
+#ifdef VCLAY_HAVE_APP
+  add_render_command(app);
+#endif
   add_bench_command(app);
   if (argc > 1 && argv[1][0] != '-') {
     if (std::string problem = unknown_command(app, argv[1]); !problem.empty()) {

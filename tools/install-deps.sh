@@ -3,7 +3,10 @@
 set -euo pipefail
 pkgs=(cmake ninja-build g++ pkg-config libtbb-dev libglm-dev nlohmann-json3-dev libcli11-dev
       libopenvdb-dev libboost-iostreams-dev libgtest-dev libbenchmark-dev python3-numpy python3-openvdb
-      libtinygltf-dev libmeshoptimizer-dev python3-open3d)
+      libtinygltf-dev libmeshoptimizer-dev python3-open3d
+      # the sculpting application (docs/app.md): window, GL loader, UI, PNG, headless GL, X tests
+      libglfw3-dev libepoxy-dev libimgui-dev libstb-dev libegl-dev libegl1-mesa-dev libgl1-mesa-dri
+      xvfb xauth xdotool)
 missing=()
 for p in "${pkgs[@]}"; do dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p"); done
 if [ ${#missing[@]} -gt 0 ]; then

@@ -1,0 +1,28 @@
+// app/clay_file.h — the clay a FILE argument names: a document (.vdb) or a scene (.json,
+// its clay built and optionally stepped), for `vclay render` and `vclay sculpt`.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "vclay/params.h"
+#include "vclay/scene.h"
+#include "vclay/state.h"
+#include "vclay/tool.h"
+
+namespace vclay::app {
+
+struct ClayFile {
+  State state;
+  Params params;            // the scene's, or the defaults for a document
+  std::vector<Tool> tools;  // the scene's tools (none for a document)
+  bool is_scene = false;
+};
+
+// Loads `path`; `steps` > 0 runs a scene that many steps first (ignored for documents).
+// A problem with the file (missing, unreadable, invalid, neither extension) gives an InputError.
+Result<ClayFile> load_clay_file(const std::string& path, int steps = 0);
+
+// The state's surface bounding box, or its grid's box when it holds no clay.
+void clay_bounds(const State& s, glm::dvec3& lo, glm::dvec3& hi);
+
+}  // namespace vclay::app

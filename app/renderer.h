@@ -1,0 +1,67 @@
+// app/renderer.h — draws the clay (per-vertex colour, smooth normals), a floor grid and tool
+// ghosts with OpenGL 3.3 core (through epoxy). Needs a current context; shared by the
+// sculpting window and `vclay render` (EGL, surfaceless).
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+#include <glm/vec4.hpp>
+
+#include "app/camera.h"
+#include "vclay/surface.h"
+#include "vclay/tool.h"
+
+namespace vclay::app {
+
+enum class Look { Studio, Matcap };
+
+// A translucent shape drawn over the clay: a tool, a base, the cursor's tool.
+struct Ghost {
+  Shape shape;
+  Pose pose;
+  glm::vec4 colour{0.85f, 0.87f, 0.90f, 0.28f};
+};
+
+struct ViewOptions {
+  Look look = Look::Studio;
+  bool floor = true;
+  double floor_z = 0.0;          // height of the floor plane (world units)
+  glm::dvec3 floor_centre{0.0};  // the grid lines are centred here
+  double floor_spacing = 8.0;    // world units between minor lines (every 4th is major)
+  double floor_extent = 200.0;   // half the floor's width (world units)
+};
+
+// Background colours (top and bottom of the vertical gradient), 0–1, grey: r = g = b.
+inline constexpr float kBackgroundTop = 0.34f, kBackgroundBottom = 0.19f;
+
+class Renderer {
+ public:
+  Renderer() = default;
+  ~Renderer();
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
+
+  // Compiles the shaders and makes the buffers; false with `error` set on failure.
+  bool init(std::string* error);
+  // Uploads a new surface (replacing the last one).
+  void set_mesh(const SurfaceMesh& m);
+  std::size_t triangles() const { return triangles_; }
+  // Draws one frame into the bound framebuffer's viewport of width × height pixels.
+  void draw(const Camera& camera, int width, int height, const ViewOptions& view, const std::vector<Ghost>& ghosts);
+
+ private:
+  void draw_ghost(const Ghost& g, const glm::mat4& view_proj, const glm::mat4& view);
+  unsigned clay_prog_ = 0, floor_prog_ = 0, back_prog_ = 0, ghost_prog_ = 0;
+  unsigned clay_vao_ = 0, clay_vbo_ = 0, clay_ibo_ = 0;
+  unsigned empty_vao_ = 0;
+  unsigned ghost_vao_ = 0, ghost_vbo_ = 0;
+  unsigned matcap_tex_ = 0;
+  std::size_t triangles_ = 0;
+  bool ready_ = false;
+};
+
+// Triangles (x y z nx ny nz per corner) of a shape at a pose, in world units: what a ghost
+// draws. Exposed for the tests.
+std::vector<float> shape_triangles(const Shape& shape, const Pose& pose);
+
+}  // namespace vclay::app

@@ -1,0 +1,134 @@
+// `vclay render FILE -o OUT.png [--size W H] [--camera YAW,PITCH[,DISTANCE]] [--steps N]`:
+// an image of a document or a scene's clay, drawn by the sculpting application's renderer
+// offscreen (EGL, surfaceless: no window, no X server). docs/app.md, "vclay render".
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <sstream>
+
+#include "app/camera.h"
+#include "app/clay_file.h"
+#include "app/offscreen.h"
+#include "app/renderer.h"
+#include "commands.h"
+#include "vclay/surface.h"
+
+namespace vclay::cli {
+namespace {
+
+struct RenderOptions {
+  std::string in, out;
+  std::vector<int> size{960, 640};
+  std::string camera;  // "yaw,pitch" or "yaw,pitch,distance"
+  int steps = 0;
+  std::string look = "studio";
+  bool no_floor = false, no_tools = false;
+};
+
+// Parses "yaw,pitch[,distance]" into the camera; false when malformed.
+bool parse_camera(const std::string& text, app::Camera& cam) {
+  std::vector<double> v;
+  std::stringstream in(text);
+  std::string part;
+  while (std::getline(in, part, ',')) {
+    try {
+      std::size_t used = 0;
+      v.push_back(std::stod(part, &used));
+      if (used != part.size() || !std::isfinite(v.back())) return false;
+    } catch (...) {
+      return false;
+    }
+  }
+  if (v.size() < 2 || v.size() > 3 || v[1] < -89.0 || v[1] > 89.0 || (v.size() == 3 && v[2] <= 0.0)) return false;
+  cam.yaw = v[0];
+  cam.pitch = v[1];
+  if (v.size() == 3) cam.distance = v[2];
+  return true;
+}
+
+int render(const RenderOptions& o) {
+  if (o.size.size() != 2 || o.size[0] < 1 || o.size[1] < 1 || o.size[0] > 8192 || o.size[1] > 8192) {
+    print_error("--size: expected two integers W H in 1..8192");
+    return kExitBadInput;
+  }
+  if (o.out.size() < 4 || o.out.substr(o.out.size() - 4) != ".png") {
+    print_error(o.out + ": expected a .png output");
+    return kExitBadInput;
+  }
+  app::Camera cam;
+  if (!o.camera.empty() && !parse_camera(o.camera, cam)) {
+    print_error("--camera: expected YAW,PITCH[,DISTANCE] in degrees and world units, pitch in [-89, 89], distance > 0 (got '" +
+                o.camera + "')");
+    return kExitBadInput;
+  }
+  Result<app::ClayFile> loaded = app::load_clay_file(o.in, o.steps);
+  if (const InputError* e = std::get_if<InputError>(&loaded)) {
+    print_error(e->text());
+    return kExitBadInput;
+  }
+  const app::ClayFile& clay = std::get<app::ClayFile>(loaded);
+  const State& s = clay.state;
+
+  glm::dvec3 lo, hi;
+  app::clay_bounds(s, lo, hi);
+  const double given_distance = cam.distance;
+  cam.frame(lo, hi);
+  if (o.camera.find(',') != o.camera.rfind(',')) cam.distance = given_distance;  // three values: distance given
+
+  const int w = o.size[0], h = o.size[1];
+  app::Offscreen gl;
+  std::string error;
+  if (!gl.create(w, h, &error)) {
+    print_error(error);
+    return kExitFailure;
+  }
+  app::Renderer renderer;
+  if (!renderer.init(&error)) {
+    print_error(error);
+    return kExitFailure;
+  }
+  renderer.set_mesh(extract_surface(s));
+
+  app::ViewOptions view;
+  view.look = o.look == "matcap" ? app::Look::Matcap : app::Look::Studio;
+  view.floor = !o.no_floor;
+  const glm::dvec3 extent = glm::dvec3(s.grid.size) * s.grid.cell;
+  view.floor_centre = 0.5 * extent;
+  view.floor_z = 0.0;
+  view.floor_spacing = kBlock * s.grid.cell;
+  view.floor_extent = 1.5 * std::max({extent.x, extent.y, extent.z});
+  std::vector<app::Ghost> ghosts;
+  if (!o.no_tools)
+    for (const Tool& t : clay.tools)
+      if (t.active_at(s.step)) ghosts.push_back({t.shape, pose_at(t, s.step)});
+
+  renderer.draw(cam, w, h, view, ghosts);
+  if (std::string e = app::write_png(o.out, w, h, gl.read_rgba()); !e.empty()) {
+    print_error(e);
+    return kExitFailure;
+  }
+  std::printf("vclay: %s: %dx%d, %zu triangles, camera %.1f,%.1f,%.2f\n", o.out.c_str(), w, h, renderer.triangles(), cam.yaw,
+              cam.pitch, cam.distance);
+  return kExitOk;
+}
+
+}  // namespace
+
+void add_render_command(CLI::App& app) {
+  auto o = std::make_shared<RenderOptions>();
+  CLI::App* sub = add_command(app, "render", "Render a document or a scene's clay to a PNG image (offscreen, no display needed)",
+                              [o] { return render(*o); });
+  sub->add_option("file", o->in, "a document (.vdb) or a scene (.json)")->required()->type_name("FILE");
+  sub->add_option("-o,--output", o->out, "the image")->required()->type_name("OUT.png");
+  sub->add_option("--size", o->size, "image size in pixels (default 960 640)")->expected(2)->type_name("W H");
+  sub->add_option("--camera", o->camera, "view direction in degrees (yaw about +z, pitch above the horizon) and distance; "
+                                         "default: frame the clay from -55,25")
+      ->type_name("YAW,PITCH[,DISTANCE]");
+  sub->add_option("--steps", o->steps, "scenes: run this many steps first (default 0)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--look", o->look, "studio (default) or matcap")->check(CLI::IsMember({"studio", "matcap"}));
+  sub->add_flag("--no-floor", o->no_floor, "leave out the floor grid");
+  sub->add_flag("--no-tools", o->no_tools, "leave out the scene's tools (drawn as translucent ghosts)");
+}
+
+}  // namespace vclay::cli
