@@ -68,7 +68,9 @@ target_include_directories(vclay_export PUBLIC include PRIVATE src)
 target_link_libraries(vclay_export PUBLIC vclay_surface PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
 
 # ---- the command line ----
-add_executable(vclay cli/main.cpp cli/run.cpp cli/mesh.cpp cli/bench.cpp)
+add_executable(vclay cli/main.cpp cli/run.cpp cli/mesh.cpp cli/bench.cpp cli/bench_scenes.cpp)
+# `vclay bench` finds the standard scenes here unless told otherwise
+target_compile_definitions(vclay PRIVATE VCLAY_BENCH_SCENES="${PROJECT_SOURCE_DIR}/bench/scenes")
 target_link_libraries(vclay PRIVATE vclay_io vclay_export CLI11::CLI11 nlohmann_json::nlohmann_json OpenVDB::openvdb)
 
 # ---- the sculpting application (docs/app.md) ----

@@ -1,3 +1,4 @@
+// `vclay bench` registers here: `scenes` (cli/bench_scenes.cpp) and `surface`.
 // `vclay bench surface`: vclay's full extraction against OpenVDB's tools::volumeToMesh
 // (including the conversion of vclay's dense grid into a FloatGrid) on the same field, a
 // sphere and a torus, at 128³ and 256³; then an incremental remesh after a local press against
@@ -15,6 +16,7 @@
 #include <openvdb/tools/VolumeToMesh.h>
 #include <tbb/global_control.h>
 
+#include "bench_scenes.h"
 #include "commands.h"
 #include "vclay/surface.h"
 
@@ -163,13 +165,31 @@ int bench_surface(const BenchOptions& o) {
 
 void add_bench_command(CLI::App& app) {
   auto o = std::make_shared<BenchOptions>();
-  CLI::App* sub = add_command(app, "bench", "Benchmarks: `surface` (extraction against OpenVDB's volumeToMesh, incremental remesh)",
-                              [o] { return bench_surface(*o); });
-  sub->add_option("what", o->what, "what to measure")->required()->check(CLI::IsMember({"surface"}));
-  sub->add_option("--sizes", o->sizes, "grid sizes (cells per axis)")->type_name("N ...")->check(CLI::Range(16, 1024));
-  sub->add_option("--repeat", o->repeat, "runs per measurement (the median is reported)")->check(CLI::Range(1, 1000));
+  auto so = std::make_shared<SceneBenchOptions>();
+  so->dir = VCLAY_BENCH_SCENES;
+  CLI::App* sub = add_command(
+      app, "bench",
+      "Benchmarks: `scenes` (default: the standard scenes of bench/scenes, frames per second and stage times) "
+      "or `surface` (extraction against OpenVDB's volumeToMesh, incremental remesh)",
+      [o, so] {
+        if (o->what == "surface") return bench_surface(*o);
+        so->threads = o->threads;
+        return bench_scenes(*so);
+      });
+  o->what = "scenes";
+  sub->add_option("what", o->what, "what to measure: scenes (default) or surface")->check(CLI::IsMember({"scenes", "surface"}));
   sub->add_option("--threads", o->threads, "worker threads (default: all cores)")->check(CLI::PositiveNumber);
-  sub->add_option("--method", o->method, "cubes (default) or tetrahedra")->check(CLI::IsMember({"cubes", "tetrahedra"}));
+  // scenes
+  sub->add_option("--scene", so->scene, "scenes: run only this one (a name in the scene directory)");
+  sub->add_option("--dir", so->dir, "scenes: the scene directory")->check(CLI::ExistingDirectory);
+  sub->add_option("--json", so->json_path, "scenes: also write the results as JSON to FILE")->type_name("FILE");
+  sub->add_option("--frames", so->frames, "scenes: frames measured per scene (after the warm-up)")->check(CLI::Range(1, 100000));
+  sub->add_option("--warmup", so->warmup, "scenes: frames run before measuring")->check(CLI::Range(0, 100000));
+  sub->add_option("--child", so->child, "internal: run --scene here and write its result to FILE")->group("");
+  // surface
+  sub->add_option("--sizes", o->sizes, "surface: grid sizes (cells per axis)")->type_name("N ...")->check(CLI::Range(16, 1024));
+  sub->add_option("--repeat", o->repeat, "surface: runs per measurement (the median is reported)")->check(CLI::Range(1, 1000));
+  sub->add_option("--method", o->method, "surface: cubes (default) or tetrahedra")->check(CLI::IsMember({"cubes", "tetrahedra"}));
 }
 
 }  // namespace vclay::cli

@@ -1,0 +1,180 @@
+// `vclay bench` (no argument, or `scenes`): the standard scenes of bench/scenes/, each run in a
+// child process of its own (so its peak memory is its own), reporting per scene the frames per
+// second — a frame is one step plus the incremental surface update — as the median over the
+// frames after a warm-up, with min and max, the median milliseconds of each stage, and the
+// peak resident memory (docs/performance.md).
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <spawn.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <tbb/global_control.h>
+#include <variant>
+
+#include "bench_scenes.h"
+#include "vclay/scene.h"
+#include "vclay/step.h"
+#include "vclay/surface.h"
+
+extern char** environ;
+
+namespace vclay::cli {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using nlohmann::json;
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+double peak_mb() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_maxrss) / 1024.0;  // ru_maxrss is in KiB on Linux
+}
+
+// One scene in this process: warm-up, then `frames` measured frames.
+int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
+  const std::string file = (std::filesystem::path(o.dir) / (name + ".json")).string();
+  auto loaded = load_scene(file);
+  if (auto* e = std::get_if<InputError>(&loaded)) {
+    print_error(e->text());
+    return kExitBadInput;
+  }
+  const Scene sc = std::get<Scene>(loaded);
+  State s = build_state(sc);
+  Mesher mesher;
+  mesher.update(s);
+  std::vector<double> frame, materials, pseudo, transport, conserve, tension, surface;
+  const int total = o.warmup + o.frames;
+  for (int f = 0; f < total; ++f) {
+    const auto t0 = Clock::now();
+    step(sc.params, sc.tools, s);
+    const auto t1 = Clock::now();
+    const SurfaceMesh& m = mesher.update(s);
+    const auto t2 = Clock::now();
+    (void)m;
+    if (f < o.warmup) continue;
+    frame.push_back(std::chrono::duration<double, std::milli>(t2 - t0).count());
+    surface.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
+    materials.push_back(s.last.ms.materials);
+    pseudo.push_back(s.last.ms.pseudo_distance);
+    transport.push_back(s.last.ms.transport);
+    conserve.push_back(s.last.ms.conserve);
+    tension.push_back(s.last.ms.tension);
+  }
+  const double med = median(frame);
+  out = {{"fps", 1000.0 / med},
+         {"fps_min", 1000.0 / *std::max_element(frame.begin(), frame.end())},
+         {"fps_max", 1000.0 / *std::min_element(frame.begin(), frame.end())},
+         {"frame_ms", med},
+         {"frames", o.frames},
+         {"warmup", o.warmup},
+         {"grid", {s.grid.size.x, s.grid.size.y, s.grid.size.z}},
+         {"ms",
+          {{"materials", median(materials)},
+           {"pseudo_distance", median(pseudo)},
+           {"transport", median(transport)},
+           {"conserve", median(conserve)},
+           {"tension", median(tension)},
+           {"surface", median(surface)}}},
+         {"triangles", mesher.mesh().triangle_count()},
+         {"peak_mb", peak_mb()}};
+  return kExitOk;
+}
+
+// The scenes of the directory, in name order.
+std::vector<std::string> scene_names(const std::string& dir) {
+  std::vector<std::string> names;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec))
+    if (e.path().extension() == ".json") names.push_back(e.path().stem().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+// Runs `vclay bench --scene NAME --child OUT.json …` and reads its result.
+int run_child(const SceneBenchOptions& o, const std::string& name, json& out) {
+  const std::string tmp = (std::filesystem::temp_directory_path() /
+                           ("vclay_bench_" + std::to_string(getpid()) + "_" + name + ".json")).string();
+  std::vector<std::string> args = {"/proc/self/exe", "bench", "--scene", name, "--dir", o.dir,
+                                   "--frames", std::to_string(o.frames), "--warmup", std::to_string(o.warmup),
+                                   "--child", tmp};
+  if (o.threads > 0) { args.push_back("--threads"); args.push_back(std::to_string(o.threads)); }
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid;
+  if (posix_spawn(&pid, "/proc/self/exe", nullptr, nullptr, argv.data(), environ) != 0) {
+    print_error("cannot start a child process for scene " + name);
+    return kExitFailure;
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  std::ifstream in(tmp);
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0 || !in) {
+    print_error("scene " + name + " failed");
+    std::filesystem::remove(tmp);
+    return WIFEXITED(status) && WEXITSTATUS(status) ? WEXITSTATUS(status) : kExitFailure;
+  }
+  out = json::parse(in, nullptr, false);
+  std::filesystem::remove(tmp);
+  return out.is_discarded() ? kExitFailure : kExitOk;
+}
+
+void print_row(const std::string& name, const json& r) {
+  const json& ms = r["ms"];
+  std::printf("%-12s %8.1f fps  [%6.1f … %6.1f]  frame %8.1f ms | materials %6.2f  pseudo %8.2f  transport %7.2f  "
+              "conserve %8.2f  tension %7.2f  surface %7.2f ms | %7.0f MB\n",
+              name.c_str(), r["fps"].get<double>(), r["fps_min"].get<double>(), r["fps_max"].get<double>(),
+              r["frame_ms"].get<double>(), ms["materials"].get<double>(), ms["pseudo_distance"].get<double>(),
+              ms["transport"].get<double>(), ms["conserve"].get<double>(), ms["tension"].get<double>(),
+              ms["surface"].get<double>(), r["peak_mb"].get<double>());
+  std::fflush(stdout);
+}
+
+}  // namespace
+
+int bench_scenes(const SceneBenchOptions& o) {
+  std::unique_ptr<tbb::global_control> limit;
+  if (o.threads > 0) limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, o.threads);
+  if (!o.child.empty()) {  // one scene, in this process, for a parent
+    json r;
+    int rc = bench_one(o, o.scene, r);
+    if (rc != kExitOk) return rc;
+    std::ofstream(o.child) << r.dump();
+    return kExitOk;
+  }
+  std::vector<std::string> names = o.scene.empty() ? scene_names(o.dir) : std::vector<std::string>{o.scene};
+  if (names.empty()) {
+    print_error(o.dir + ": no scenes (*.json) there");
+    return kExitBadInput;
+  }
+  json all = {{"threads", o.threads}, {"frames", o.frames}, {"warmup", o.warmup}, {"scenes", json::object()}};
+  for (const std::string& name : names) {
+    json r;
+    int rc = run_child(o, name, r);
+    if (rc != kExitOk) return rc;
+    print_row(name, r);
+    all["scenes"][name] = r;
+  }
+  if (!o.json_path.empty()) {
+    const std::string tmp = o.json_path + ".tmp";
+    std::ofstream(tmp) << all.dump(2) << "\n";
+    std::filesystem::rename(tmp, o.json_path);
+  }
+  return kExitOk;
+}
+
+}  // namespace vclay::cli

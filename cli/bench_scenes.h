@@ -1,0 +1,21 @@
+// `vclay bench` over the standard scenes (cli/bench_scenes.cpp).
+#pragma once
+#include <string>
+
+#include "commands.h"
+
+namespace vclay::cli {
+
+struct SceneBenchOptions {
+  std::string dir;         // where the scenes are (default: the source tree's bench/scenes)
+  std::string scene;       // one scene by name; empty: every scene of the directory
+  std::string json_path;   // --json FILE
+  std::string child;       // internal: run `scene` here and write its result to this file
+  int frames = 20;         // measured frames per scene
+  int warmup = 3;          // frames run before measuring
+  int threads = 0;         // 0: all cores
+};
+
+int bench_scenes(const SceneBenchOptions& o);
+
+}  // namespace vclay::cli
