@@ -18,6 +18,7 @@
 #include <cassert>
 #include <cmath>
 #include <cstring>
+#include <memory>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -322,7 +323,7 @@ struct BlockMesher {
   SurfaceOptions options;
   GridSpec grid;
   bool started = false;
-  std::vector<BlockMesh> blocks;
+  std::vector<std::unique_ptr<BlockMesh>> blocks;  // null: no surface (allocated on first use)
   std::vector<std::uint8_t> classes;  // per grid block: kOutside, kInside, kMixed
   std::vector<std::uint64_t> hashes;  // per grid block (Mesher::update only)
   SurfaceMesh mesh;
@@ -335,7 +336,8 @@ struct BlockMesher {
   void start(const GridSpec& g) {
     grid = g;
     started = true;
-    blocks.assign(g.block_count(), BlockMesh{});
+    blocks.clear();
+    blocks.resize(g.block_count());
     voff.assign(g.block_count() + 1, 0);
     toff.assign(g.block_count() + 1, 0);
     touched.assign(g.block_count(), 1);
@@ -361,10 +363,14 @@ struct BlockMesher {
     std::vector<std::uint32_t> work;  // the dirty blocks that may hold surface
     for (std::uint32_t b : dirty) {
       if (may_have_surface(grid, classes, b)) work.push_back(b);
-      else blocks[b].clear();
+      else if (blocks[b]) blocks[b]->clear();
     }
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, work.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
-      for (std::size_t q = r.begin(); q < r.end(); ++q) extract_block(s, table, work[q], blocks[work[q]]);
+      for (std::size_t q = r.begin(); q < r.end(); ++q) {
+        std::unique_ptr<BlockMesh>& bm = blocks[work[q]];
+        if (!bm) bm = std::make_unique<BlockMesh>();
+        extract_block(s, table, work[q], *bm);
+      }
     });
     for (std::uint32_t b : dirty) touched[b] = 1;
     remeshed = dirty.size();
@@ -385,10 +391,11 @@ struct BlockMesher {
   }
 
   void link(std::size_t b) {
-    BlockMesh& bm = blocks[b];
+    if (!blocks[b]) return;
+    BlockMesh& bm = *blocks[b];
     for (const Foreign& f : bm.foreign) {
       const std::uint32_t over = f.code >> 16, code = f.code & 0xffffu;
-      const std::vector<std::uint32_t>& keys = blocks[neighbour(b, int(over))].keys;
+      const std::vector<std::uint32_t>& keys = blocks[neighbour(b, int(over))]->keys;
       auto it = std::lower_bound(keys.begin(), keys.end(), code);
       assert(it != keys.end() && *it == code);
       bm.tris[f.at] = over << kSlotShift | std::uint32_t(it - keys.begin());
@@ -401,8 +408,8 @@ struct BlockMesher {
     const std::size_t nb = blocks.size();
     std::vector<std::size_t> old_voff = voff, old_toff = toff;
     for (std::size_t b = 0; b < nb; ++b) {
-      voff[b + 1] = voff[b] + blocks[b].keys.size();
-      toff[b + 1] = toff[b] + blocks[b].tris.size();
+      voff[b + 1] = voff[b] + (blocks[b] ? blocks[b]->keys.size() : 0);
+      toff[b + 1] = toff[b] + (blocks[b] ? blocks[b]->tris.size() : 0);
     }
     // room to grow by half before a reallocation (untouched capacity costs no page faults)
     auto fit = [](auto& v, std::size_t n) {
@@ -417,8 +424,8 @@ struct BlockMesher {
     const glm::ivec3 bc = grid.blocks();
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 32), [&](const tbb::blocked_range<std::size_t>& r) {
       for (std::size_t b = r.begin(); b < r.end(); ++b) {
-        const BlockMesh& bm = blocks[b];
-        if (bm.tris.empty() && bm.keys.empty()) continue;
+        if (!blocks[b] || (blocks[b]->tris.empty() && blocks[b]->keys.empty())) continue;
+        const BlockMesh& bm = *blocks[b];
         // the first vertex of this block and of each +x/+y/+z neighbour
         std::uint32_t first[8] = {};
         bool moved = touched[b] || voff[b] != old_voff[b] || toff[b] != old_toff[b];
