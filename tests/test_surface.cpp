@@ -102,6 +102,18 @@ TEST(SurfaceTiny, EmptyAndFullGrids) {
   test::expect_closed_manifold(m, "full grid");
 }
 
+TEST(SurfaceTopology, EveryCubeCaseIsClosedManifoldAndOriented) {
+  // a 2×2×2 grid whose one interior dual cube takes each of the 256 cases in turn
+  for (SurfaceMethod method : kMethods)
+    for (int c = 0; c < 256; ++c) {
+      State s = test::field_state({2, 2, 2}, 1.0, [&](int i, int j, int k) { return (c >> (i + 2 * j + 4 * k)) & 1 ? 0.9 : 0.1; });
+      SurfaceMesh m = extract_surface(s, {method});
+      test::expect_closed_manifold(m, std::string(name(method)) + " case " + std::to_string(c));
+      if (c == 0) EXPECT_EQ(m.triangle_count(), 0u);
+      else EXPECT_GT(mesh_volume(m), 0.0) << c;
+    }
+}
+
 TEST(SurfaceTopology, RandomFieldsAreClosedManifoldAndOriented) {
   for (SurfaceMethod method : kMethods)
     for (unsigned seed = 1; seed <= 6; ++seed) {
