@@ -79,9 +79,10 @@ add_library(vclay_app_core
   app/camera.cpp
   app/pick.cpp
   app/clay_file.cpp
+  app/sculpt.cpp
 )
 target_include_directories(vclay_app_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(vclay_app_core PUBLIC vclay_io vclay_surface glm::glm)
+target_link_libraries(vclay_app_core PUBLIC vclay_io vclay_surface glm::glm PRIVATE nlohmann_json::nlohmann_json)
 
 # The window, the renderer and `vclay render` / `vclay sculpt`: only where GLFW, epoxy,
 # Dear ImGui, EGL and stb are installed (tools/install-deps.sh installs them).
@@ -99,12 +100,13 @@ if(IMGUI_FOUND AND EPOXY_FOUND AND EGL_FOUND AND glfw3_FOUND AND STB_INCLUDE_DIR
   add_library(vclay_app
     app/renderer.cpp
     app/offscreen.cpp
+    app/sculpt_app.cpp
   )
   target_include_directories(vclay_app PUBLIC ${PROJECT_SOURCE_DIR} PRIVATE ${STB_INCLUDE_DIR})
   # libimgui.a (with its GLFW and OpenGL 3 backends) before glfw.
   target_link_libraries(vclay_app PUBLIC vclay_app_core PRIVATE PkgConfig::IMGUI glfw ${CMAKE_DL_LIBS} PkgConfig::EPOXY
                         PkgConfig::EGL ${STB_LIBRARY})
-  target_sources(vclay PRIVATE cli/render.cpp)
+  target_sources(vclay PRIVATE cli/render.cpp cli/sculpt.cpp)
   target_link_libraries(vclay PRIVATE vclay_app)
   target_compile_definitions(vclay PRIVATE VCLAY_HAVE_APP=1)
   message(STATUS "vclay: building the sculpting application (vclay render, vclay sculpt)")

@@ -25,6 +25,7 @@ void add_run_command(CLI::App& app);
 void add_mesh_command(CLI::App& app);
 #ifdef VCLAY_HAVE_APP
 void add_render_command(CLI::App& app);  // cli/render.cpp (built with the application)
+void add_sculpt_command(CLI::App& app);  // cli/sculpt.cpp (built with the application)
 #endif
 void add_bench_command(CLI::App& app);
 

@@ -44,6 +44,7 @@ int main(int argc, char** argv) {
   add_mesh_command(app);
 #ifdef VCLAY_HAVE_APP
   add_render_command(app);
+  add_sculpt_command(app);
 #endif
   add_bench_command(app);
   if (argc > 1 && argv[1][0] != '-') {

@@ -1,0 +1,21 @@
+// app/sculpt_app.h — `vclay sculpt`: the sculpting window (GLFW, OpenGL 3.3 core, Dear ImGui).
+#pragma once
+#include <string>
+
+namespace vclay::app {
+
+struct SculptOptions {
+  std::string file;          // a document or a scene; "" = the default piece
+  std::string save_to;       // where Ctrl+S saves when the file is not a document
+  std::string replay;        // recorded events to play instead of the user's input
+  std::string record;        // where to write the user's input events
+  std::string screenshot;    // a PNG of the last frame (after a replay)
+  bool exit_after_replay = false;
+  double rate = 30.0;        // simulation steps per second
+  int width = 1280, height = 800;
+};
+
+// Runs the application; returns the exit status (0, 1 failure, 2 bad input).
+int run_sculpt(const SculptOptions& options);
+
+}  // namespace vclay::app

@@ -1,0 +1,24 @@
+// `vclay sculpt [FILE]`: the sculpting application (app/sculpt_app.cpp); docs/app.md.
+#include <memory>
+
+#include "app/sculpt_app.h"
+#include "commands.h"
+
+namespace vclay::cli {
+
+void add_sculpt_command(CLI::App& app) {
+  auto o = std::make_shared<app::SculptOptions>();
+  CLI::App* sub = add_command(app, "sculpt", "Open the sculpting window on a document, a scene, or the default piece",
+                              [o] { return app::run_sculpt(*o); });
+  sub->add_option("file", o->file, "a document (.vdb) or a scene (.json); default: a ball of clay on a base")->type_name("FILE");
+  sub->add_option("--save-to", o->save_to, "where Ctrl+S (and the end of a replay) saves the document")->type_name("FILE.vdb");
+  sub->add_option("--replay", o->replay, "play recorded input instead of the user's (steps follow its timestamps)")
+      ->type_name("EVENTS.jsonl");
+  sub->add_option("--record", o->record, "write the input events (JSON lines) for --replay")->type_name("EVENTS.jsonl");
+  sub->add_option("--screenshot", o->screenshot, "after a replay: a PNG of the window")->type_name("PATH.png");
+  sub->add_flag("--exit-after-replay", o->exit_after_replay, "quit when the replay has finished (after --screenshot, --save-to)");
+  sub->add_option("--rate", o->rate, "simulation steps per second (default 30; a replay uses its file's)")
+      ->check(CLI::Range(1.0, 1000.0));
+}
+
+}  // namespace vclay::cli
