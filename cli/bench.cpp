@@ -185,6 +185,8 @@ void add_bench_command(CLI::App& app) {
   sub->add_option("--json", so->json_path, "scenes: also write the results as JSON to FILE")->type_name("FILE");
   sub->add_option("--frames", so->frames, "scenes: frames measured per scene (after the warm-up)")->check(CLI::Range(1, 100000));
   sub->add_option("--warmup", so->warmup, "scenes: frames run before measuring")->check(CLI::Range(0, 100000));
+  sub->add_option("--settle", so->settle_limit, "scenes: most steps to let the initial clay come to rest (untimed)")
+      ->check(CLI::Range(0, 100000));
   sub->add_option("--child", so->child, "internal: run --scene here and write its result to FILE")->group("");
   // surface
   sub->add_option("--sizes", o->sizes, "surface: grid sizes (cells per axis)")->type_name("N ...")->check(CLI::Range(16, 1024));

@@ -2,7 +2,9 @@
 // child process of its own (so its peak memory is its own), reporting per scene the frames per
 // second — a frame is one step plus the incremental surface update — as the median over the
 // frames after a warm-up, with min and max, the median milliseconds of each stage, and the
-// peak resident memory (docs/performance.md).
+// peak resident memory (docs/performance.md). Each scene starts from settled clay: its
+// tools are held at their first pose until the clay is at rest (untimed, at most
+// --settle steps).
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <spawn.h>
@@ -54,6 +56,16 @@ int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
   }
   const Scene sc = std::get<Scene>(loaded);
   State s = build_state(sc);
+  // start from settled clay, as a sculptor does: the tools held at their first pose until
+  // the clay is at rest (not timed)
+  std::vector<Tool> held = sc.tools;
+  for (Tool& t : held) t.path.resize(1);
+  int settle = 0;
+  while (settle < o.settle_limit && !s.last.at_rest) {
+    step(sc.params, held, s);
+    ++settle;
+  }
+  s.step = 0;
   Mesher mesher;
   mesher.update(s);
   std::vector<double> frame, materials, pseudo, transport, conserve, tension, surface;
@@ -62,7 +74,7 @@ int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
     const auto t0 = Clock::now();
     step(sc.params, sc.tools, s);
     const auto t1 = Clock::now();
-    const SurfaceMesh& m = mesher.update(s);
+    const SurfaceMesh& m = mesher.update(s, s.changed);  // only the blocks the step changed
     const auto t2 = Clock::now();
     (void)m;
     if (f < o.warmup) continue;
@@ -81,6 +93,8 @@ int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
          {"frame_ms", med},
          {"frames", o.frames},
          {"warmup", o.warmup},
+         {"settle_steps", settle},
+         {"settled", s.last.at_rest || settle == 0},
          {"grid", {s.grid.size.x, s.grid.size.y, s.grid.size.z}},
          {"ms",
           {{"materials", median(materials)},
@@ -109,6 +123,7 @@ int run_child(const SceneBenchOptions& o, const std::string& name, json& out) {
   const std::string tmp = (std::filesystem::temp_directory_path() /
                            ("vclay_bench_" + std::to_string(getpid()) + "_" + name + ".json")).string();
   std::vector<std::string> args = {"/proc/self/exe", "bench", "--scene", name, "--dir", o.dir,
+                                   "--settle", std::to_string(o.settle_limit),
                                    "--frames", std::to_string(o.frames), "--warmup", std::to_string(o.warmup),
                                    "--child", tmp};
   if (o.threads > 0) { args.push_back("--threads"); args.push_back(std::to_string(o.threads)); }

@@ -13,6 +13,7 @@ struct SceneBenchOptions {
   std::string child;       // internal: run `scene` here and write its result to this file
   int frames = 20;         // measured frames per scene
   int warmup = 3;          // frames run before measuring
+  int settle_limit = 60;   // steps allowed for the initial clay to come to rest
   int threads = 0;         // 0: all cores
 };
 

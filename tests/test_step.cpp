@@ -6,6 +6,7 @@
 
 #include "sim/stages.h"
 #include "support.h"
+#include "vclay/surface.h"
 
 namespace vclay::test {
 namespace {
@@ -81,6 +82,26 @@ TEST(Step, ABendComesToRestAfterItsToolStops) {
   State before = s;
   step(sc.params, sc.tools, s);
   EXPECT_TRUE(same_state(before, s));
+}
+
+TEST(Step, ChangedBlocksDriveTheIncrementalSurface) {
+  // the blocks a step reports changed are all a surface needs: remeshing only them equals a
+  // full extraction after every step of a press, and at rest the list is empty
+  Scene sc = scene_file("press");
+  State s = build_state(sc);
+  Mesher mesher;
+  mesher.update(s);
+  std::size_t most = 0;
+  for (int i = 0; i < 60; ++i) {
+    step(sc.params, sc.tools, s);
+    const SurfaceMesh& m = mesher.update(s, s.changed);
+    most = std::max(most, s.changed.size());
+    if (i % 10 == 9) ASSERT_TRUE(m == extract_surface(s)) << "after step " << s.step;
+  }
+  EXPECT_LT(most, s.grid.block_count() / 2) << "a local press should change few blocks";
+  for (int i = 0; i < 60 && !s.last.at_rest; ++i) step(sc.params, sc.tools, s);
+  ASSERT_TRUE(s.last.at_rest);
+  EXPECT_TRUE(s.changed.empty());
 }
 
 TEST(Step, MassConservedOverAThousandSteps) {

@@ -65,6 +65,8 @@ struct State {
 
   BlockSet occupied;            // blocks holding any cell with ρ > 0
   StepReport last;              // what the last step did
+  std::vector<std::uint32_t> changed;  // blocks whose cells the last step changed, ascending
+                                       // (what a surface needs to re-extract; empty at rest)
 
   // Internal: set when the last step changed nothing; the next step with the same deform
   // tools, none of them moving and no material tool acting, is skipped (MODEL.md §6.7).

@@ -258,6 +258,7 @@ void step(const Params& p, const std::vector<Tool>& tools, State& s) {
   if (s.settled && step_is_idle(tools, n) && deform_now == s.settled_tools) {
     rep.at_rest = true;
     rep.excess_left = s.last.excess_left;
+    s.changed.clear();
     rep.ms.total = ms_since(t_step);
     s.last = rep;
     ++s.step;
@@ -311,6 +312,9 @@ void step(const Params& p, const std::vector<Tool>& tools, State& s) {
   // the blocks that changed stay awake (with their neighbours) for the next step
   w.recent.swap(w.changed_now);
   std::fill(w.changed_now.begin(), w.changed_now.end(), 0);
+  s.changed.clear();
+  for (std::size_t b = 0; b < w.recent.size(); ++b)
+    if (w.recent[b]) s.changed.push_back(std::uint32_t(b));
   std::fill(w.wake.begin(), w.wake.end(), 0);
 
   s.settled = !changed && step_is_idle(tools, n);
