@@ -96,7 +96,9 @@ TEST(Step, ChangedBlocksDriveTheIncrementalSurface) {
     step(sc.params, sc.tools, s);
     const SurfaceMesh& m = mesher.update(s, s.changed);
     most = std::max(most, s.changed.size());
-    if (i % 10 == 9) ASSERT_TRUE(m == extract_surface(s)) << "after step " << s.step;
+    if (i % 10 == 9) {
+      ASSERT_TRUE(m == extract_surface(s)) << "after step " << s.step;
+    }
   }
   EXPECT_LT(most, s.grid.block_count() / 2) << "a local press should change few blocks";
   for (int i = 0; i < 60 && !s.last.at_rest; ++i) step(sc.params, sc.tools, s);

@@ -85,20 +85,6 @@ inline double draw_weight(const Params& p, const State& s, const Workspace& w, s
   return q.stencil * drop / q.length;
 }
 
-// Write the gathered content of cell c: kept + Σ inflows with their properties.
-inline void write_cell(State& s, Workspace& w, std::size_t c, double out, double in, const std::vector<double>& nu) {
-  const int P = s.components();
-  if (in == 0.0 && out == 0.0) {
-    w.next_density[c] = s.density[c];
-    for (int v = 0; v < P; ++v) w.next_props[v][c] = s.props[v][c];
-    return;
-  }
-  double kept = double(s.density[c]) - out;
-  double nr = kept + in;
-  w.next_density[c] = float(std::max(nr, 0.0));
-  for (int v = 0; v < P; ++v)
-    w.next_props[v][c] = nr > 0.0 ? float((kept * s.props[v][c] + nu[v]) / nr) : s.props[v][c];
-}
 
 
 // ρ̃ over the active blocks: separable Gaussian. Each pass reads the previous one within

@@ -116,16 +116,7 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
                 },
                 [](int, std::size_t) {});
           double out = w.mode[c] == kKeep ? 0.0 : double(w.amount[c]);
-          if (in == 0.0 && out == 0.0) {
-            w.next_density[c] = rc;
-            for (int v = 0; v < P; ++v) w.next_props[v][c] = s.props[v][c];
-            continue;
-          }
-          double kept = double(rc) - out;
-          double nr = kept + in;
-          w.next_density[c] = float(std::max(nr, 0.0));
-          for (int v = 0; v < P; ++v)
-            w.next_props[v][c] = nr > 0.0 ? float((kept * s.props[v][c] + nu[v]) / nr) : s.props[v][c];
+          write_cell(s, w, c, out, in, nu);
         }
   });
   wake_spilled(g, w);

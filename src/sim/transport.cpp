@@ -102,16 +102,7 @@ bool transport(const Params& p, State& s, Workspace& w) {
             }
           }
           w.fed[c] = in > out;
-          if (out == 0.0 && in == 0.0) {
-            w.next_density[c] = s.density[c];
-            for (int v = 0; v < P; ++v) w.next_props[v][c] = s.props[v][c];
-            continue;
-          }
-          double kept = rho - out;
-          double nr = kept + in;
-          w.next_density[c] = float(std::max(nr, 0.0));
-          for (int v = 0; v < P; ++v)
-            w.next_props[v][c] = nr > 0.0 ? float((kept * s.props[v][c] + nu[v]) / nr) : s.props[v][c];
+          write_cell(s, w, c, out, in, nu);
         }
   });
   wake_spilled(g, w);

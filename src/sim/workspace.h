@@ -4,6 +4,7 @@
 // reads it looks: stages visit only the active blocks (occupied blocks grown by one), and
 // tool-dependent buffers are cleared over the boxes they were last written in.
 #pragma once
+#include <algorithm>
 #include <cstdint>
 #include <limits>
 #include <vector>
@@ -150,6 +151,21 @@ inline void each_active_neighbour(const GridSpec& g, const Workspace& w, int i, 
     if (active_at(g, w, ni, nj, nk)) fn(q, g.index(ni, nj, nk));
     else blocked(q, g.index(ni, nj, nk));
   }
+}
+
+// Write the gathered content of cell c: kept + Σ inflows with their properties.
+inline void write_cell(State& s, Workspace& w, std::size_t c, double out, double in, const std::vector<double>& nu) {
+  const int P = s.components();
+  if (in == 0.0 && out == 0.0) {
+    w.next_density[c] = s.density[c];
+    for (int v = 0; v < P; ++v) w.next_props[v][c] = s.props[v][c];
+    return;
+  }
+  double kept = double(s.density[c]) - out;
+  double nr = kept + in;
+  w.next_density[c] = float(std::max(nr, 0.0));
+  for (int v = 0; v < P; ++v)
+    w.next_props[v][c] = nr > 0.0 ? float((kept * s.props[v][c] + nu[v]) / nr) : s.props[v][c];
 }
 
 // Sum of w.block_sum over the active blocks, in block order.
