@@ -68,7 +68,7 @@ TEST(CliErrors, BadUsageExitsTwo) {
       {"run " + scene + " --steps -1", "--steps"},
       {"run " + scene + " --threads 0", "--threads"},
       {"run " + scene + " --frobnicate", "--frobnicate"},
-      {"sculpt", "sculpt"},
+      {"frobnicate", "frobnicate"},  // an unknown command
   };
   for (const Usage& u : cases) {
     Outcome r = vclay(dir, u.args);
