@@ -11,7 +11,6 @@ std::vector<double> property_mass(const State& s);       // Σρν per flat comp
 double max_density_outside_tools(const State& s, const std::vector<Tool>& tools);
 double tool_mass(const State& s, const std::vector<Tool>& tools);   // Σ max(0, ρ − capacity) over tool-covered cells
 double fog_mass(const State& s);      // mass in cells with ρ < ½ and no 26-neighbour with ρ ≥ ½
-double total_excess(const State& s, const std::vector<Tool>& tools);  // Σ max(0, ρ − capacity)
 // Volume (world units³) enclosed by the iso-surface ρ = ½ of the piecewise-linear
 // interpolation of the cell values over the dual grid (6 tetrahedra per dual cube).
 double enclosed_volume(const State& s);

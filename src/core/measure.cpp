@@ -82,13 +82,6 @@ double tool_mass(const State& s, const std::vector<Tool>& tools) {
   return t;
 }
 
-double total_excess(const State& s, const std::vector<Tool>& tools) {
-  std::vector<float> cover = deform_cover(s, tools);
-  double t = 0.0;
-  for (std::size_t c = 0; c < s.density.size(); ++c) t += std::max(0.0, double(s.density[c]) - (1.0 - cover[c]));
-  return t;
-}
-
 double fog_mass(const State& s) {
   const GridSpec& g = s.grid;
   const Neighbour* nb = neighbours26();
