@@ -80,6 +80,8 @@ add_library(vclay_app_core
   app/pick.cpp
   app/clay_file.cpp
   app/sculpt.cpp
+  app/settings.cpp
+  app/autosave.cpp
 )
 target_include_directories(vclay_app_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vclay_app_core PUBLIC vclay_io vclay_surface glm::glm PRIVATE nlohmann_json::nlohmann_json)

@@ -1,0 +1,167 @@
+// The application's settings file (recent files, export size) and autosave / crash recovery
+// (app/settings.h, app/autosave.h), without a window.
+#include <chrono>
+#include <filesystem>
+#include <thread>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <gtest/gtest.h>
+
+#include "app/autosave.h"
+#include "app/settings.h"
+#include "app/sculpt.h"
+#include "temp_dir.h"
+#include "vclay/document.h"
+#include "vclay/scene.h"
+
+namespace vclay {
+namespace {
+
+namespace fs = std::filesystem;
+
+State small_state() {
+  Result<Scene> sc = parse_scene(app::default_scene_json(), "default");
+  return build_state(std::get<Scene>(sc));
+}
+
+TEST(AppSettings, RoundTripRecentAndExportSize) {
+  test::TempDir dir;
+  const std::string path = dir / "cfg/vclay/settings.json";
+  app::Settings s;
+  for (int i = 0; i < 12; ++i) s.add_recent(dir / ("f" + std::to_string(i) + ".vdb"));
+  s.add_recent(dir / "f5.vdb");  // again: moves to the front, no repeat
+  ASSERT_EQ(s.recent.size(), app::Settings::kMaxRecent);
+  EXPECT_EQ(s.recent[0], dir / "f5.vdb");
+  EXPECT_EQ(s.recent[1], dir / "f11.vdb");
+  EXPECT_EQ(std::count(s.recent.begin(), s.recent.end(), dir / "f5.vdb"), 1);
+  s.export_mm[dir / "f5.vdb"] = 0.25;
+  s.default_export_mm = 2.0;
+  ASSERT_EQ(app::save_settings(s, path), "");
+  std::string warning;
+  const app::Settings back = app::load_settings(path, &warning);
+  EXPECT_EQ(warning, "");
+  EXPECT_EQ(back.recent, s.recent);
+  EXPECT_EQ(back.export_mm_for(dir / "f5.vdb"), 0.25);
+  EXPECT_EQ(back.export_mm_for(dir / "other.vdb"), 2.0);
+  // Atomic: nothing but the file beside it.
+  int files = 0;
+  for (auto& e : fs::directory_iterator(fs::path(path).parent_path())) files += e.is_regular_file();
+  EXPECT_EQ(files, 1);
+}
+
+TEST(AppSettings, MissingOrMalformedGivesDefaults) {
+  test::TempDir dir;
+  std::string warning;
+  app::Settings s = app::load_settings(dir / "none.json", &warning);
+  EXPECT_TRUE(s.recent.empty());
+  EXPECT_EQ(warning, "");
+  test::write_text(dir / "bad.json", "{\"recent\": [1, 2]}");
+  s = app::load_settings(dir / "bad.json", &warning);
+  EXPECT_TRUE(s.recent.empty());
+  EXPECT_NE(warning.find("bad.json"), std::string::npos) << warning;
+  EXPECT_NE(warning.find("recent"), std::string::npos) << warning;
+  test::write_text(dir / "broken.json", "{\"recent\": [");
+  s = app::load_settings(dir / "broken.json", &warning);
+  EXPECT_NE(warning.find("broken.json"), std::string::npos) << warning;
+  test::write_text(dir / "neg.json", "{\"export_mm_per_cell\": {\"a.vdb\": -1}}");
+  s = app::load_settings(dir / "neg.json", &warning);
+  EXPECT_NE(warning.find("positive"), std::string::npos) << warning;
+  EXPECT_EQ(s.export_mm_for("a.vdb"), 1.0);
+}
+
+TEST(AppSettings, PathFromEnvironment) {
+  setenv("VCLAY_SETTINGS", "/tmp/x/settings.json", 1);
+  EXPECT_EQ(app::settings_path(), "/tmp/x/settings.json");
+  unsetenv("VCLAY_SETTINGS");
+  const char* old = std::getenv("XDG_CONFIG_HOME");
+  const std::string keep = old ? old : "";
+  setenv("XDG_CONFIG_HOME", "/tmp/cfg", 1);
+  EXPECT_EQ(app::settings_path(), "/tmp/cfg/vclay/settings.json");
+  if (old) setenv("XDG_CONFIG_HOME", keep.c_str(), 1);
+  else unsetenv("XDG_CONFIG_HOME");
+}
+
+TEST(AppAutosave, WritesOnlyChangesAndRemovesOnFinish) {
+  test::TempDir dir;
+  State state = small_state();
+  int calls = 0;
+  bool changed = true;
+  app::Autosaver a(dir / "auto", 3600.0, [&]() -> std::optional<State> {
+    ++calls;
+    if (!changed) return std::nullopt;
+    changed = false;
+    return state;
+  }, "piece.vdb");
+  ASSERT_EQ(a.start(), "");
+  const std::string lock = dir / ("auto/session-" + std::to_string(::getpid()) + ".lock");
+  EXPECT_TRUE(fs::exists(lock));
+  EXPECT_TRUE(a.save_now());
+  EXPECT_FALSE(a.save_now());  // nothing changed since
+  EXPECT_EQ(calls, 2);
+  EXPECT_EQ(a.written(), 1);
+  Result<State> back = load_document(a.path());
+  ASSERT_TRUE(std::holds_alternative<State>(back));
+  EXPECT_EQ(std::get<State>(back).density, state.density);
+  // Our own session is running: its autosave is not a crash.
+  EXPECT_TRUE(app::find_recoverable(dir / "auto").empty());
+  a.discard();
+  EXPECT_FALSE(fs::exists(a.path()));
+  changed = true;
+  EXPECT_TRUE(a.save_now());
+  a.finish();
+  EXPECT_FALSE(fs::exists(a.path()));
+  EXPECT_FALSE(fs::exists(lock));
+}
+
+TEST(AppAutosave, ThreadWritesEveryIntervalWithoutTheCaller) {
+  test::TempDir dir;
+  State state = small_state();
+  std::atomic<int> version{1}, seen{0};
+  app::Autosaver a(dir.path().string(), 0.05, [&]() -> std::optional<State> {
+    if (seen.load() == version.load()) return std::nullopt;
+    seen = version.load();
+    return state;
+  }, "");
+  ASSERT_EQ(a.start(), "");
+  auto wait_for = [&](int n) {
+    for (int i = 0; i < 200 && a.written() < n; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    return a.written();
+  };
+  EXPECT_EQ(wait_for(1), 1);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(a.written(), 1);  // no change: no new autosave
+  version = 2;
+  EXPECT_EQ(wait_for(2), 2);
+  a.finish();
+}
+
+// A session that died (its process is gone) left an autosave: it is offered, newest first.
+TEST(AppAutosave, CrashedSessionIsRecoverable) {
+  test::TempDir dir;
+  State state = small_state();
+  const pid_t child = fork();
+  if (child == 0) _exit(0);
+  waitpid(child, nullptr, 0);  // a process id that is not running now
+  const std::string id = std::to_string(child);
+  ASSERT_EQ(save_document(state, dir / ("autosave-" + id + ".vdb")), "");
+  test::write_text(dir / ("autosave-" + id + ".json"), "{\"pid\": " + id + ", \"source\": \"piece.vdb\", \"time\": 1000}");
+  test::write_text(dir / ("session-" + id + ".lock"), id + "\n");
+  // An older one without a description: its file time is used.
+  ASSERT_EQ(save_document(state, dir / "autosave-1.vdb"), "");
+  fs::last_write_time(dir / "autosave-1.vdb", fs::file_time_type::clock::now() - std::chrono::hours(24 * 365 * 80));
+  // Not autosaves.
+  test::write_text(dir / "autosave-x.vdb", "");
+  test::write_text(dir / "other.vdb", "");
+  std::vector<app::AutosaveInfo> found = app::find_recoverable(dir.path().string());
+  ASSERT_GE(found.size(), 1u);
+  EXPECT_EQ(found[0].pid, long(child));
+  EXPECT_EQ(found[0].source, "piece.vdb");
+  EXPECT_EQ(found[0].time, std::time_t(1000));
+  app::remove_autosave(found[0]);
+  EXPECT_FALSE(fs::exists(dir / ("autosave-" + id + ".vdb")));
+  EXPECT_FALSE(fs::exists(dir / ("autosave-" + id + ".json")));
+  EXPECT_FALSE(fs::exists(dir / ("session-" + id + ".lock")));
+}
+
+}  // namespace
+}  // namespace vclay
