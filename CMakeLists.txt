@@ -82,6 +82,7 @@ add_library(vclay_app_core
   app/sculpt.cpp
   app/settings.cpp
   app/autosave.cpp
+  app/file_browse.cpp
 )
 target_include_directories(vclay_app_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vclay_app_core PUBLIC vclay_io vclay_surface glm::glm PRIVATE nlohmann_json::nlohmann_json)
@@ -103,6 +104,7 @@ if(IMGUI_FOUND AND EPOXY_FOUND AND EGL_FOUND AND glfw3_FOUND AND STB_INCLUDE_DIR
     app/renderer.cpp
     app/offscreen.cpp
     app/sculpt_app.cpp
+    app/file_dialog.cpp
   )
   target_include_directories(vclay_app PUBLIC ${PROJECT_SOURCE_DIR} PRIVATE ${STB_INCLUDE_DIR})
   # libimgui.a (with its GLFW and OpenGL 3 backends) before glfw.

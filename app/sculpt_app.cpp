@@ -1,7 +1,9 @@
 #include "app/sculpt_app.h"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
@@ -11,6 +13,7 @@
 #include <fstream>
 #include <memory>
 #include <mutex>
+#include <numeric>
 #include <thread>
 #include <epoxy/gl.h>
 #include <GLFW/glfw3.h>
@@ -18,12 +21,18 @@
 #include <backends/imgui_impl_glfw.h>
 #include <backends/imgui_impl_opengl3.h>
 
+#include "app/autosave.h"
 #include "app/clay_file.h"
+#include "app/file_browse.h"
+#include "app/file_dialog.h"
+#include "app/jobs.h"
 #include "app/offscreen.h"
 #include "app/renderer.h"
 #include "app/sculpt.h"
+#include "app/settings.h"
 #include "vclay/document.h"
 #include "vclay/measure.h"
+#include "vclay/mesh_export.h"
 #include "vclay/scene.h"
 #include "vclay/surface.h"
 
@@ -41,6 +50,7 @@ struct Published {
   int step = 0;
   bool busy = false, dirty = false;
   std::size_t undo = 0, redo = 0;
+  std::uint64_t seq = 0;  // the last command (by sequence number) the mesh reflects
 };
 
 // The simulation: a Sculpt, its mesher, and (live) a thread stepping at a fixed rate while
@@ -61,19 +71,73 @@ class Simulation {
     thread_.join();
   }
 
-  // Live: queued for the next tick. Synchronous: applied now.
-  void submit(const Command& c) {
+  // Live: queued for the next tick. Synchronous: applied now. `seq` numbers the command for
+  // the latency measurement (Published::seq).
+  void submit(const Command& c, std::uint64_t seq = 0) {
     if (!thread_.joinable()) {
       std::lock_guard lock(mutex_);
       apply(c);
+      applied_seq_ = std::max(applied_seq_, seq);
       publish(false);
       return;
     }
     {
       std::lock_guard lock(queue_mutex_);
-      queue_.push_back(c);
+      queue_.emplace_back(c, seq);
     }
     cv_.notify_all();
+  }
+
+  // A copy of the clay with every command submitted so far applied, and the change count it has.
+  std::pair<State, std::uint64_t> copy_state() {
+    std::lock_guard lock(mutex_);
+    drain();
+    return {sculpt_.state(), changes_};
+  }
+  // For the autosave thread: a copy when the clay changed since `last` and is not saved.
+  std::optional<State> snapshot_if_changed(std::uint64_t& last) {
+    std::lock_guard lock(mutex_);
+    if (changes_ == last || !(sculpt_.dirty() || extra_dirty_)) return std::nullopt;
+    last = changes_;
+    return sculpt_.state();
+  }
+  std::uint64_t changes() {
+    std::lock_guard lock(mutex_);
+    return changes_;
+  }
+  // A save of the clay as it was at `changes` finished: saved unless it changed since.
+  void mark_saved_if(std::uint64_t changes) {
+    std::lock_guard lock(mutex_);
+    if (changes == changes_) {
+      sculpt_.mark_saved();
+      extra_dirty_ = false;
+    }
+    publish(false);
+  }
+  // Unsaved work that did not come from a stroke (a recovered autosave).
+  void mark_dirty() {
+    std::lock_guard lock(mutex_);
+    extra_dirty_ = true;
+    ++changes_;
+    publish(false);
+  }
+  // Another piece (open, new, recover): the thread, if running, restarts on it.
+  void reset(Sculpt sculpt) {
+    const bool live = thread_.joinable();
+    stop();
+    {
+      std::lock_guard lock(mutex_);
+      sculpt_ = std::move(sculpt);
+      mesher_ = Mesher();
+      mesh_stale_ = true;
+      extra_dirty_ = false;
+      ++changes_;
+      std::lock_guard q(queue_mutex_);
+      queue_.clear();
+      stop_ = false;
+      publish(true);
+    }
+    if (live) start_thread();
   }
 
   // Synchronous: runs the ticks due by time t (seconds since the start).
@@ -112,13 +176,29 @@ class Simulation {
   void apply(const Command& c) {
     const std::uint64_t before = sculpt_.edits();
     sculpt_.apply(c);
-    if (sculpt_.edits() != before) mesh_stale_ = true;
+    if (sculpt_.edits() != before) {
+      mesh_stale_ = true;
+      ++changes_;
+    }
+  }
+  // Applies the queued commands (the caller holds mutex_; lock order: mutex_, then queue_mutex_).
+  void drain() {
+    std::deque<std::pair<Command, std::uint64_t>> cmds;
+    {
+      std::lock_guard lock(queue_mutex_);
+      cmds.swap(queue_);
+    }
+    for (const auto& [c, seq] : cmds) {
+      apply(c);
+      applied_seq_ = std::max(applied_seq_, seq);
+    }
   }
 
   void tick() {
     if (sculpt_.busy()) {
       sculpt_.step();
       mesh_stale_ = true;
+      ++changes_;
       const auto now = Clock::now();
       steps_in_second_++;
       if (now - second_start_ > std::chrono::seconds(1)) {
@@ -137,6 +217,7 @@ class Simulation {
       p.mesh = std::make_shared<SurfaceMesh>(mesher_.update(s));
       mesh_stale_ = false;
       p.mass = total_mass(s);
+      p.seq = applied_seq_;
       std::lock_guard lock(pub_mutex_);
       p.version = pub_.version + 1;
     } else {
@@ -144,6 +225,7 @@ class Simulation {
       p.mesh = pub_.mesh;
       p.version = pub_.version;
       p.mass = pub_.mass;
+      p.seq = pub_.seq;
     }
     for (const Tool& t : sculpt_.fixed_tools()) p.ghosts.push_back({t.shape, pose_at(t, s.step)});
     auto tinted = [&](const Tool& t, float a) {
@@ -155,7 +237,7 @@ class Simulation {
     else if (auto h = sculpt_.hover_tool()) tinted(*h, 0.18f);
     p.step = s.step;
     p.busy = sculpt_.busy();
-    p.dirty = sculpt_.dirty();
+    p.dirty = sculpt_.dirty() || extra_dirty_;
     p.undo = sculpt_.undo_depth();
     p.redo = sculpt_.redo_depth();
     std::lock_guard lock(pub_mutex_);
@@ -166,14 +248,13 @@ class Simulation {
     const double period = 1.0 / rate_;
     auto next = Clock::now();
     for (;;) {
-      std::deque<Command> cmds;
+      bool busy;
+      {
+        std::lock_guard l(mutex_);
+        busy = sculpt_.busy();
+      }
       {
         std::unique_lock lock(queue_mutex_);
-        bool busy;
-        {
-          std::lock_guard l(mutex_);
-          busy = sculpt_.busy();
-        }
         if (!busy && queue_.empty()) {
           cv_.wait(lock, [&] { return stop_ || !queue_.empty(); });  // idle at rest
           next = Clock::now();
@@ -181,10 +262,9 @@ class Simulation {
           cv_.wait_until(lock, next, [&] { return stop_; });
         }
         if (stop_) return;
-        cmds.swap(queue_);
       }
       std::lock_guard lock(mutex_);
-      for (const Command& c : cmds) apply(c);
+      drain();
       if (Clock::now() >= next) {
         tick();
         next += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(period));
@@ -204,7 +284,10 @@ class Simulation {
   std::mutex mutex_;        // the sculpt and the mesher
   std::mutex queue_mutex_;  // the commands
   std::condition_variable cv_;
-  std::deque<Command> queue_;
+  std::deque<std::pair<Command, std::uint64_t>> queue_;
+  std::uint64_t applied_seq_ = 0;  // the last command applied (mutex_)
+  std::uint64_t changes_ = 0;      // bumped by every step and edit (mutex_)
+  bool extra_dirty_ = false;       // unsaved work not from a stroke (mutex_)
   bool stop_ = false;
   std::thread thread_;
   std::mutex pub_mutex_;
@@ -274,6 +357,21 @@ Command command_of(Command::Type t) {
   return c;
 }
 
+// The q-quantile (0–1) of `v` (sorted in place); 0 when empty.
+double quantile(std::vector<double>& v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const double at = q * double(v.size() - 1);
+  const std::size_t i = std::size_t(at);
+  const double f = at - double(i);
+  return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
+}
+
+void say(const std::string& line) {
+  std::printf("vclay: %s\n", line.c_str());
+  std::fflush(stdout);
+}
+
 const char* kToolLabels[] = {"Grab", "Press", "Paint colour", "Add", "Carve"};
 const char* kShapeLabels[] = {"Sphere", "Box", "Capsule", "Cylinder"};
 
@@ -332,6 +430,31 @@ int run_sculpt(const SculptOptions& o) {
                          "or draw images with vclay render)\n");
     return 2;
   }
+  // Settings (recent files, export size) and crash recovery: none of it during a replay.
+  const std::string settings_file = settings_path();
+  Settings settings;
+  if (!replay) {
+    std::string warning;
+    settings = load_settings(settings_file, &warning);
+    if (!warning.empty()) std::fprintf(stderr, "vclay: warning: %s\n", warning.c_str());
+    if (!o.file.empty()) {
+      settings.add_recent(o.file);
+      save_settings(settings, settings_file);
+    }
+  }
+  const std::string autosave_dir = o.autosave_dir.empty() ? default_autosave_dir() : o.autosave_dir;
+  std::optional<AutosaveInfo> recoverable;
+  if (!replay && !autosave_dir.empty()) {
+    std::vector<AutosaveInfo> found = find_recoverable(autosave_dir);
+    if (!found.empty()) {
+      recoverable = found.front();
+      say("autosave found: " + recoverable->path + " from " + format_time(recoverable->time) +
+          (recoverable->source.empty() ? "" : " (of " + recoverable->source + ")"));
+    } else if (o.recover) {
+      say("no autosave to recover in " + autosave_dir);
+    }
+  }
+
   // The window.
   if (!glfwInit()) {
     std::fprintf(stderr, "vclay: error: cannot open a window (no display? try vclay render)\n");
@@ -374,21 +497,39 @@ int run_sculpt(const SculptOptions& o) {
     return 1;
   }
 
-  const glm::dvec3 extent = glm::dvec3(state.grid.size) * state.grid.cell;
+  glm::dvec3 extent = glm::dvec3(state.grid.size) * state.grid.cell;
   ViewOptions view;
   view.floor_centre = 0.5 * extent;
   view.floor_spacing = kBlock * state.grid.cell;
   view.floor_extent = 1.5 * std::max({extent.x, extent.y, extent.z});
 
-  const GridSpec g = state.grid;
+  GridSpec g = state.grid;
   Controller ctl;
   {
     glm::dvec3 lo, hi;
     clay_bounds(state, lo, hi);
     ctl.camera.frame(lo, hi);
   }
+  Params base_params = params;
+  std::vector<Tool> base_tools = tools;  // the fixed tools, for a recovered autosave
   Simulation sim(Sculpt(std::move(state), params, std::move(tools)), rate);
-  if (!replay) sim.start_thread();
+  // A replay with --latency-report runs live: events at their times on the wall clock.
+  const bool realtime = replay && !o.latency_report.empty();
+  if (!replay || realtime) sim.start_thread();
+  BackgroundJob job;  // saving, exporting, opening: off this thread (destroyed before sim)
+  std::function<void(const std::string&)> job_done;
+  std::unique_ptr<Autosaver> autosaver;
+  std::uint64_t autosaved_changes = sim.changes();  // the autosave thread's
+  if (!replay && !autosave_dir.empty()) {
+    autosaver = std::make_unique<Autosaver>(
+        autosave_dir, o.autosave_interval, [&sim, &autosaved_changes] { return sim.snapshot_if_changed(autosaved_changes); },
+        doc_path.empty() ? o.file : doc_path);
+    autosaver->on_saved = [](const std::string& path) { say("autosaved " + path); };
+    if (std::string e = autosaver->start(); !e.empty()) {
+      std::fprintf(stderr, "vclay: warning: %s (no autosave)\n", e.c_str());
+      autosaver.reset();
+    }
+  }
   if (record.is_open()) {
     int w, h;
     glfwGetWindowSize(window, &w, &h);
@@ -399,22 +540,202 @@ int run_sculpt(const SculptOptions& o) {
   std::size_t next_event = 0;
   double replay_clock = 0.0;
   bool replay_done = false, replay_finished = false, quit = false, ask_quit = false, ask_save = false;
-  std::string save_path_input = doc_path.empty() ? "sculpt.vdb" : doc_path;
+  bool ask_recover = recoverable && !o.recover, ask_discard = false, ask_new = false, printed_ready = false,
+       was_busy = false;
+  std::size_t shown_undo = 0, shown_redo = 0;
+  std::function<void()> after_discard;  // what "discard the unsaved changes?" leads to
+  FileDialog dialog;
+  enum class DialogFor { None, Open, SaveAs, Export } dialog_for = DialogFor::None;
+  int new_size = 48;
+  float new_cell = 1.0f;
+  // Latency (realtime replays): commands numbered, inputs waiting for a frame that shows them.
+  std::uint64_t command_seq = 0, shown_seq = 0;
+  struct Waiting {
+    std::uint64_t seq;
+    Clock::time_point input;
+  };
+  std::vector<Waiting> waiting;
+  std::vector<double> latencies_ms;
+  Clock::time_point replay_start{}, replay_end{};
+  long frames_in_replay = 0;
+  int steps_at_start = 0, steps_at_end = 0;
   std::string message;
   double fps = 0.0;
   auto last_frame = Clock::now();
   const glm::dvec3 extent_lo(0.0);
 
-  auto save_to = [&](const std::string& path) {
-    const std::string err = sim.with_sculpt([&](Sculpt& s) {
-      std::string e = save_document(s.state(), path);
-      if (e.empty()) s.mark_saved();
-      return e;
-    });
+  auto remember = [&](const std::string& path) {
+    if (replay) return;
+    settings.add_recent(path);
+    if (std::string e = save_settings(settings, settings_file); !e.empty())
+      std::fprintf(stderr, "vclay: warning: %s\n", e.c_str());
+  };
+  auto saved = [&](const std::string& path, const std::string& err) {
     message = err.empty() ? "saved " + path : "save failed: " + err;
-    if (err.empty()) doc_path = path;
-    else std::fprintf(stderr, "vclay: error: %s\n", err.c_str());
-    return err.empty();
+    if (!err.empty()) {
+      std::fprintf(stderr, "vclay: error: %s\n", err.c_str());
+      return;
+    }
+    doc_path = path;
+    say("saved " + path);
+    if (autosaver) {
+      autosaver->discard();
+      autosaver->set_source(path);
+    }
+    remember(path);
+  };
+  // The clay is copied under the simulation's lock; the write (atomic) runs on the job's
+  // thread unless `wait` (the end of a replay).
+  auto save_to = [&](const std::string& path, bool wait = false) -> bool {
+    if (wait) {
+      auto [copy, changes] = sim.copy_state();
+      const std::string err = save_document(copy, path);
+      if (err.empty()) sim.mark_saved_if(changes);
+      saved(path, err);
+      return err.empty();
+    }
+    if (job.running()) {
+      message = "busy: " + job.label();
+      return false;
+    }
+    job_done = [&saved, path](const std::string& err) { saved(path, err); };
+    job.start("Saving " + path, false, [&sim, path](Progress& progress) {
+      auto [copy, changes] = sim.copy_state();
+      progress.set(0.1f);
+      std::string err = save_document(copy, path);
+      if (err.empty()) sim.mark_saved_if(changes);
+      progress.set(1.0f);
+      return err;
+    });
+    return true;
+  };
+  // Another piece in the window: the view follows its grid.
+  auto show_piece = [&](State st, const Params& prm, std::vector<Tool> tls, const std::string& title_path) {
+    g = st.grid;
+    extent = glm::dvec3(g.size) * g.cell;
+    view.floor_centre = 0.5 * extent;
+    view.floor_spacing = kBlock * g.cell;
+    view.floor_extent = 1.5 * std::max({extent.x, extent.y, extent.z});
+    glm::dvec3 lo, hi;
+    clay_bounds(st, lo, hi);
+    ctl.camera.frame(lo, hi);
+    base_params = prm;
+    base_tools = tls;
+    sim.reset(Sculpt(std::move(st), prm, std::move(tls)));
+    const std::string t = "vclay sculpt — " + (title_path.empty() ? std::string("new piece") : title_path);
+    glfwSetWindowTitle(window, t.c_str());
+    if (autosaver) {
+      autosaver->discard();
+      autosaver->set_source(title_path);
+    }
+  };
+  // Opening a document or a scene: read on the job's thread, shown when read.
+  auto open_file = [&](const std::string& path) {
+    if (job.running()) {
+      message = "busy: " + job.label();
+      return;
+    }
+    auto loaded = std::make_shared<std::optional<ClayFile>>();
+    job_done = [&, loaded, path](const std::string& err) {
+      if (!err.empty()) {
+        message = "open failed: " + err;
+        std::fprintf(stderr, "vclay: error: %s\n", err.c_str());
+        return;
+      }
+      ClayFile& cf = **loaded;
+      doc_path = cf.is_scene ? std::string() : path;
+      show_piece(std::move(cf.state), cf.params, std::move(cf.tools), path);
+      message = "opened " + path;
+      say("opened " + path);
+      remember(path);
+    };
+    job.start("Opening " + path, false, [loaded, path](Progress&) -> std::string {
+      Result<ClayFile> f = load_clay_file(path);
+      if (const InputError* e = std::get_if<InputError>(&f)) return e->text();
+      *loaded = std::move(std::get<ClayFile>(f));
+      return "";
+    });
+  };
+  // The crash's autosave, loaded on the job's thread; the work stays unsaved (and autosaved).
+  auto recover = [&](const AutosaveInfo& a) {
+    auto loaded = std::make_shared<std::optional<State>>();
+    job_done = [&, loaded, a](const std::string& err) {
+      if (!err.empty()) {
+        message = "recovery failed: " + err;
+        std::fprintf(stderr, "vclay: error: %s\n", err.c_str());
+        return;
+      }
+      show_piece(std::move(**loaded), base_params, base_tools, a.source);
+      if (doc_path.empty() && has_extension(a.source, {".vdb"})) doc_path = a.source;
+      sim.mark_dirty();
+      remove_autosave(a);
+      message = "recovered the autosave from " + format_time(a.time);
+      say("recovered " + a.path);
+    };
+    job.start("Recovering " + a.path, false, [loaded, a](Progress&) -> std::string {
+      Result<State> st = load_document(a.path);
+      if (const InputError* e = std::get_if<InputError>(&st)) return e->text();
+      *loaded = std::move(std::get<State>(st));
+      return "";
+    });
+  };
+  if (recoverable && o.recover) recover(*recoverable);
+  // Export: the shown surface, scaled to millimetres for printing, written on the job's thread.
+  auto export_to = [&](const std::string& path) {
+    const std::optional<MeshFormat> format = mesh_format_of(path);
+    if (!format) {
+      message = path + ": not a mesh file (.ply, .obj, .stl, .glb)";
+      return;
+    }
+    const Published p = sim.published();
+    if (!p.mesh || p.mesh->vertex_count() == 0) {
+      message = "nothing to export: no clay";
+      return;
+    }
+    const double mm = settings.export_mm_for(doc_path);
+    const double scale = mm / g.cell;  // world units → millimetres
+    job_done = [&, path](const std::string& err) {
+      message = err.empty() ? "exported " + path : "export failed: " + err;
+      if (err.empty()) say("exported " + path);
+      else std::fprintf(stderr, "vclay: error: %s\n", err.c_str());
+    };
+    job.start("Exporting " + path, false, [mesh = p.mesh, path, format, scale](Progress& progress) {
+      SurfaceMesh m = *mesh;
+      for (glm::vec3& v : m.positions) v = glm::vec3(glm::dvec3(v) * scale);
+      progress.set(0.3f);
+      return write_mesh(m, path, *format);
+    });
+  };
+  // Asks before an action that would lose unsaved changes.
+  auto unless_unsaved = [&](std::function<void()> action) {
+    if (sim.published().dirty) {
+      after_discard = std::move(action);
+      ask_discard = true;
+    } else {
+      action();
+    }
+  };
+  auto start_dir = [&] {
+    namespace fs = std::filesystem;
+    if (!doc_path.empty()) return fs::absolute(doc_path).parent_path().string();
+    if (!settings.recent.empty()) return fs::path(settings.recent.front()).parent_path().string();
+    std::error_code ec;
+    return fs::current_path(ec).string();
+  };
+  const std::vector<FileDialog::Filter> doc_filters = {{"Documents and scenes (.vdb, .json)", {".vdb", ".json"}},
+                                                       {"Documents (.vdb)", {".vdb"}},
+                                                       {"Scenes (.json)", {".json"}},
+                                                       {"All files", {}}};
+  const std::vector<FileDialog::Filter> mesh_filters = {{"PLY (.ply)", {".ply"}},
+                                                        {"OBJ (.obj)", {".obj"}},
+                                                        {"STL (.stl)", {".stl"}},
+                                                        {"glTF binary (.glb)", {".glb"}}};
+  auto open_save_as = [&] {
+    namespace fs = std::filesystem;
+    dialog_for = DialogFor::SaveAs;
+    dialog.extra = nullptr;
+    dialog.open("Save as", FileDialog::Mode::Save, start_dir(),
+                doc_path.empty() ? "sculpt.vdb" : fs::path(doc_path).filename().string(), {{"Documents (.vdb)", {".vdb"}}});
   };
   auto frame_all = [&] {
     const Published p = sim.published();
@@ -446,7 +767,15 @@ int run_sculpt(const SculptOptions& o) {
       input.pending.clear();
       ray_w = replay->width;
       ray_h = replay->height;
-      if (!replay_done) {
+      if (!replay_done && realtime) {
+        if (replay_start == Clock::time_point{}) {
+          replay_start = Clock::now();
+          steps_at_start = sim.published().step;
+        }
+        replay_clock = std::chrono::duration<double>(Clock::now() - replay_start).count();
+        while (next_event < replay->events.size() && replay->events[next_event].t <= replay_clock)
+          events.push_back(replay->events[next_event++]);
+      } else if (!replay_done) {
         replay_clock += 1.0 / rate;
         while (next_event < replay->events.size() && replay->events[next_event].t <= replay_clock)
           events.push_back(replay->events[next_event++]);
@@ -455,13 +784,19 @@ int run_sculpt(const SculptOptions& o) {
       events.swap(input.pending);
     }
     for (const InputEvent& e : events) {
-      if (replay) sim.advance_to(e.t);
+      if (replay && !realtime) sim.advance_to(e.t);
       if (record.is_open()) record << event_to_json(e) << "\n" << std::flush;
-      const Requests r = ctl.handle(e, ray_w, ray_h, [&](const Command& c) { sim.submit(c); });
+      const Clock::time_point input_time =
+          realtime ? replay_start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(e.t))
+                   : Clock::now();
+      const Requests r = ctl.handle(e, ray_w, ray_h, [&](const Command& c) {
+        sim.submit(c, ++command_seq);
+        if (realtime && (c.type == Command::Begin || c.type == Command::Move)) waiting.push_back({command_seq, input_time});
+      });
       if (r.frame) frame_all();
       if (r.toggle_look) view.look = view.look == Look::Studio ? Look::Matcap : Look::Studio;
       if (r.save) {
-        if (!doc_path.empty()) save_to(doc_path);
+        if (!doc_path.empty()) save_to(doc_path, replay.has_value());
         else if (!replay) ask_save = true;
       }
       if (r.quit) {
@@ -469,19 +804,35 @@ int run_sculpt(const SculptOptions& o) {
         else quit = true;
       }
     }
-    if (replay && !replay_done) {
+    if (replay && !replay_done && !realtime) {
       sim.advance_to(replay_clock);
       if (next_event == replay->events.size()) {
         sim.settle(1000);
         replay_done = true;
       }
     }
+    if (realtime && !replay_done && next_event == replay->events.size() && !sim.published().busy &&
+        (waiting.empty() || replay_clock > replay->events.back().t + 30.0)) {
+      replay_done = true;
+      replay_end = Clock::now();
+      steps_at_end = sim.published().step;
+    }
+
+    if (std::optional<std::string> r = job.take_result(); r && job_done) std::exchange(job_done, nullptr)(*r);
 
     // Draw.
     const Published pub = sim.published();
+    if (was_busy && !pub.busy) say("at rest (step " + std::to_string(pub.step) + ")");
+    was_busy = pub.busy;
+    if (pub.undo != shown_undo || pub.redo != shown_redo) {
+      say("history: undo " + std::to_string(pub.undo) + ", redo " + std::to_string(pub.redo));
+      shown_undo = pub.undo;
+      shown_redo = pub.redo;
+    }
     if (pub.version != shown_version && pub.mesh) {
       renderer->set_mesh(*pub.mesh);
       shown_version = pub.version;
+      shown_seq = pub.seq;
     }
     glBindFramebuffer(GL_FRAMEBUFFER, 0);
     renderer->draw(ctl.camera, fb_w, fb_h, view, pub.ghosts);
@@ -489,9 +840,76 @@ int run_sculpt(const SculptOptions& o) {
     ImGui_ImplOpenGL3_NewFrame();
     ImGui_ImplGlfw_NewFrame();
     ImGui::NewFrame();
+    float menu_h = 0.0f;
+    if (ImGui::BeginMainMenuBar()) {
+      menu_h = ImGui::GetWindowSize().y;
+      if (ImGui::BeginMenu("File")) {
+        const bool idle = !job.running() && !replay;
+        if (ImGui::MenuItem("New piece...", nullptr, false, idle)) unless_unsaved([&] { ask_new = true; });
+        if (ImGui::MenuItem("Open...", "Ctrl+O", false, idle)) {
+          unless_unsaved([&] {
+            dialog_for = DialogFor::Open;
+            dialog.extra = nullptr;
+            dialog.open("Open", FileDialog::Mode::Open, start_dir(), "", doc_filters);
+          });
+        }
+        if (ImGui::MenuItem("Save", "Ctrl+S", false, idle)) {
+          if (!doc_path.empty()) save_to(doc_path);
+          else open_save_as();
+        }
+        if (ImGui::MenuItem("Save as...", nullptr, false, idle)) open_save_as();
+        if (ImGui::MenuItem("Export...", nullptr, false, idle)) {
+          namespace fs = std::filesystem;
+          dialog_for = DialogFor::Export;
+          dialog.open("Export the surface", FileDialog::Mode::Save, start_dir(),
+                      (doc_path.empty() ? std::string("sculpt") : fs::path(doc_path).stem().string()) + ".ply", mesh_filters);
+          dialog.extra = [&] {
+            float mm = float(settings.export_mm_for(doc_path));
+            ImGui::SetNextItemWidth(160);
+            if (ImGui::InputFloat("Cell size (mm)", &mm, 0.1f, 1.0f, "%.3f") && mm > 0.0f) {
+              if (doc_path.empty()) settings.default_export_mm = mm;
+              else settings.export_mm[doc_path] = mm;
+              save_settings(settings, settings_file);
+            }
+            glm::dvec3 lo, hi;
+            const Published cur = sim.published();
+            if (cur.mesh && cur.mesh->vertex_count() > 0) {
+              lo = glm::dvec3(1e300);
+              hi = glm::dvec3(-1e300);
+              for (const glm::vec3& v : cur.mesh->positions) {
+                lo = glm::min(lo, glm::dvec3(v));
+                hi = glm::max(hi, glm::dvec3(v));
+              }
+              const glm::dvec3 size = (hi - lo) * double(mm) / g.cell;
+              ImGui::SameLine();
+              ImGui::Text("piece: %.1f x %.1f x %.1f mm", size.x, size.y, size.z);
+            }
+          };
+        }
+        ImGui::MenuItem("Import mesh...", nullptr, false, false);
+        if (ImGui::IsItemHovered(ImGuiHoveredFlags_AllowWhenDisabled))
+          ImGui::SetTooltip("not available yet: mesh import (include/vclay/import.h) has not landed");
+        if (ImGui::BeginMenu("Recent files", idle && !settings.recent.empty())) {
+          for (const std::string& f : settings.recent) {
+            if (ImGui::MenuItem(f.c_str())) {
+              const std::string path = f;
+              unless_unsaved([&open_file, path] { open_file(path); });
+            }
+          }
+          ImGui::EndMenu();
+        }
+        ImGui::Separator();
+        if (ImGui::MenuItem("Quit", "Ctrl+Q")) {
+          if (sim.published().dirty) ask_quit = true;
+          else quit = true;
+        }
+        ImGui::EndMenu();
+      }
+      ImGui::EndMainMenuBar();
+    }
     const float panel_w = 250.0f, status_h = 28.0f;
-    ImGui::SetNextWindowPos(ImVec2(0, 0));
-    ImGui::SetNextWindowSize(ImVec2(panel_w, float(win_h) - status_h));
+    ImGui::SetNextWindowPos(ImVec2(0, menu_h));
+    ImGui::SetNextWindowSize(ImVec2(panel_w, float(win_h) - status_h - menu_h));
     ImGui::Begin("Tools", nullptr, ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
     ToolSettings s = ctl.settings;
     int kind = int(s.kind), shape = int(s.shape);
@@ -515,7 +933,7 @@ int run_sculpt(const SculptOptions& o) {
       e.t = now_s();
       e.settings = s;
       if (record.is_open()) record << event_to_json(e) << "\n" << std::flush;
-      ctl.handle(e, ray_w, ray_h, [&](const Command& c) { sim.submit(c); });
+      ctl.handle(e, ray_w, ray_h, [&](const Command& c) { sim.submit(c, ++command_seq); });
     }
     ImGui::Separator();
     int look = int(view.look);
@@ -554,21 +972,91 @@ int run_sculpt(const SculptOptions& o) {
                 replay ? " | replay" : "");
     ImGui::End();
 
-    if (ask_save) ImGui::OpenPopup("Save as");
-    if (ImGui::BeginPopupModal("Save as", nullptr, ImGuiWindowFlags_AlwaysAutoResize)) {
-      char buf[1024];
-      std::snprintf(buf, sizeof buf, "%s", save_path_input.c_str());
-      if (ImGui::InputText("Path (.vdb)", buf, sizeof buf)) save_path_input = buf;
-      if (ImGui::Button("Save")) {
-        if (save_to(save_path_input)) ImGui::CloseCurrentPopup();
-        ask_save = false;
+    if (ask_save) {
+      ask_save = false;
+      open_save_as();
+    }
+    if (std::optional<std::string> chosen = dialog.draw()) {
+      switch (dialog_for) {
+        case DialogFor::Open: open_file(*chosen); break;
+        case DialogFor::SaveAs: save_to(*chosen); break;
+        case DialogFor::Export: export_to(*chosen); break;
+        case DialogFor::None: break;
+      }
+      dialog_for = DialogFor::None;
+    }
+    if (ask_new) ImGui::OpenPopup("New piece");
+    if (ImGui::BeginPopupModal("New piece", nullptr, ImGuiWindowFlags_AlwaysAutoResize)) {
+      ImGui::Text("A ball of clay on a base.");
+      ImGui::SliderInt("Grid (cells across)", &new_size, 16, 256);
+      ImGui::InputFloat("Cell size", &new_cell, 0.1f, 1.0f, "%.3f");
+      const int nz = int(std::ceil(new_size * 44.0 / 48.0));
+      ImGui::TextDisabled("%d x %d x %d cells, %.1f MB", new_size, new_size, nz, double(new_size) * new_size * nz * 20.0 / 1e6);
+      if (ImGui::Button("Create") && new_cell > 0.0f) {
+        Result<Scene> sc = parse_scene(new_piece_json(new_size, new_cell), "new piece");
+        if (const Scene* scene = std::get_if<Scene>(&sc)) {
+          doc_path = o.save_to;
+          show_piece(build_state(*scene), scene->params, scene->tools, "");
+          say("new piece " + std::to_string(new_size));
+        } else {
+          message = std::get<InputError>(sc).text();
+        }
+        ask_new = false;
+        ImGui::CloseCurrentPopup();
       }
       ImGui::SameLine();
       if (ImGui::Button("Cancel")) {
-        ask_save = false;
+        ask_new = false;
         ImGui::CloseCurrentPopup();
       }
       ImGui::EndPopup();
+    }
+    if (ask_discard) ImGui::OpenPopup("Unsaved changes");
+    if (ImGui::BeginPopupModal("Unsaved changes", nullptr, ImGuiWindowFlags_AlwaysAutoResize)) {
+      ImGui::Text("There are unsaved changes. Discard them?");
+      if (ImGui::Button("Discard")) {
+        ask_discard = false;
+        ImGui::CloseCurrentPopup();
+        if (after_discard) std::exchange(after_discard, nullptr)();
+      }
+      ImGui::SameLine();
+      if (ImGui::Button("Cancel")) {
+        ask_discard = false;
+        after_discard = nullptr;
+        ImGui::CloseCurrentPopup();
+      }
+      ImGui::EndPopup();
+    }
+    if (ask_recover && !job.running()) ImGui::OpenPopup("Recover?");
+    if (ImGui::BeginPopupModal("Recover?", nullptr, ImGuiWindowFlags_AlwaysAutoResize)) {
+      ImGui::Text("Recover the autosave from %s?", format_time(recoverable->time).c_str());
+      if (!recoverable->source.empty()) ImGui::TextDisabled("of %s", recoverable->source.c_str());
+      ImGui::TextDisabled("vclay did not exit cleanly; this is its last autosave.");
+      if (ImGui::Button("Recover")) {
+        ask_recover = false;
+        ImGui::CloseCurrentPopup();
+        recover(*recoverable);
+      }
+      ImGui::SameLine();
+      if (ImGui::Button("Discard")) {
+        ask_recover = false;
+        ImGui::CloseCurrentPopup();
+        remove_autosave(*recoverable);
+        say("discarded " + recoverable->path);
+      }
+      ImGui::EndPopup();
+    }
+    if (job.running()) {
+      // A long operation: its progress, with Cancel when it can stop.
+      ImGui::SetNextWindowPos(ImVec2(float(win_w) - 330.0f, float(win_h) - status_h - 80.0f));
+      ImGui::SetNextWindowSize(ImVec2(320.0f, 0.0f));
+      ImGui::Begin("progress", nullptr, ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoSavedSettings);
+      ImGui::TextWrapped("%s", job.label().c_str());
+      const float f = job.progress()->fraction.load();
+      if (f >= 0.0f) ImGui::ProgressBar(f);
+      else ImGui::ProgressBar(float(std::fmod(glfwGetTime(), 1.0)), ImVec2(-1, 0), "working");
+      if (job.cancellable() && ImGui::Button("Cancel")) job.progress()->cancel = true;
+      ImGui::End();
     }
     if (ask_quit) ImGui::OpenPopup("Quit?");
     if (ImGui::BeginPopupModal("Quit?", nullptr, ImGuiWindowFlags_AlwaysAutoResize)) {
@@ -597,11 +1085,52 @@ int run_sculpt(const SculptOptions& o) {
           exit_status = 1;
         }
       }
-      if (!o.save_to.empty() && !save_to(o.save_to)) exit_status = 1;
+      if (!o.save_to.empty() && !save_to(o.save_to, true)) exit_status = 1;
+      if (realtime) {
+        const double seconds = std::chrono::duration<double>(replay_end - replay_start).count();
+        const std::size_t inputs = latencies_ms.size();
+        const double mean = inputs ? std::accumulate(latencies_ms.begin(), latencies_ms.end(), 0.0) / double(inputs) : 0.0;
+        const double median = quantile(latencies_ms, 0.5), p90 = quantile(latencies_ms, 0.9),
+                     p99 = quantile(latencies_ms, 0.99), worst = latencies_ms.empty() ? 0.0 : latencies_ms.back();
+        const double fps_replay = seconds > 0 ? double(frames_in_replay) / seconds : 0.0;
+        const double sps = seconds > 0 ? double(steps_at_end - steps_at_start) / seconds : 0.0;
+        char json[1024];
+        std::snprintf(json, sizeof json,
+                      "{\"grid\": [%d, %d, %d], \"inputs\": %zu, \"unanswered\": %zu, \"seconds\": %.3f, \"frames\": %ld, "
+                      "\"fps\": %.2f, \"steps_per_s\": %.2f, \"latency_ms\": {\"mean\": %.2f, \"median\": %.2f, "
+                      "\"p90\": %.2f, \"p99\": %.2f, \"max\": %.2f}, \"rate\": %.1f, \"window\": [%d, %d]}\n",
+                      g.size.x, g.size.y, g.size.z, inputs, waiting.size(), seconds, frames_in_replay, fps_replay, sps, mean,
+                      median, p90, p99, worst, rate, fb_w, fb_h);
+        if (std::string e = write_file_atomic(o.latency_report, json); !e.empty()) {
+          std::fprintf(stderr, "vclay: error: %s\n", e.c_str());
+          exit_status = 1;
+        }
+        char line[512];
+        std::snprintf(line, sizeof line,
+                      "latency over %zu inputs: median %.1f ms, p90 %.1f ms, max %.1f ms; %.1f frames/s, %.1f steps/s "
+                      "(grid %dx%dx%d, %dx%d window)",
+                      inputs, median, p90, worst, fps_replay, sps, g.size.x, g.size.y, g.size.z, fb_w, fb_h);
+        say(line);
+      }
       if (o.exit_after_replay) quit = true;
       replay_finished = true;
     }
     glfwSwapBuffers(window);
+    if (realtime && !replay_done && replay_start != Clock::time_point{}) {
+      // Presented: the inputs this frame's surface reflects have their latency.
+      glFinish();
+      const Clock::time_point shown = Clock::now();
+      ++frames_in_replay;
+      std::erase_if(waiting, [&](const Waiting& w) {
+        if (w.seq > shown_seq) return false;
+        latencies_ms.push_back(std::chrono::duration<double, std::milli>(shown - w.input).count());
+        return true;
+      });
+    }
+    if (!printed_ready) {
+      printed_ready = true;
+      say("ready");
+    }
 
     const auto now = Clock::now();
     const double dt = std::chrono::duration<double>(now - last_frame).count();
@@ -609,7 +1138,10 @@ int run_sculpt(const SculptOptions& o) {
     fps = fps == 0.0 ? 1.0 / std::max(dt, 1e-6) : 0.9 * fps + 0.1 / std::max(dt, 1e-6);
   }
 
+  job.wait();
+  if (std::optional<std::string> r = job.take_result(); r && job_done) job_done(*r);
   sim.stop();
+  if (autosaver) autosaver->finish();  // a clean exit: no autosave left to recover
   g_input = nullptr;
   ImGui_ImplOpenGL3_Shutdown();
   ImGui_ImplGlfw_Shutdown();

@@ -12,6 +12,10 @@ struct SculptOptions {
   std::string screenshot;    // a PNG of the last frame (after a replay)
   bool exit_after_replay = false;
   double rate = 30.0;        // simulation steps per second
+  std::string autosave_dir;  // "" = default_autosave_dir() (app/autosave.h)
+  double autosave_interval = 60.0;  // seconds between autosaves (when something changed)
+  bool recover = false;      // take the newest crash autosave without asking
+  std::string latency_report;  // with --replay: events in real time, input-to-screen latency as JSON
   int width = 1280, height = 800;
 };
 

@@ -19,6 +19,16 @@ void add_sculpt_command(CLI::App& app) {
   sub->add_flag("--exit-after-replay", o->exit_after_replay, "quit when the replay has finished (after --screenshot, --save-to)");
   sub->add_option("--rate", o->rate, "simulation steps per second (default 30; a replay uses its file's)")
       ->check(CLI::Range(1.0, 1000.0));
+  sub->add_option("--autosave-dir", o->autosave_dir,
+                  "where autosaves go (default $XDG_STATE_HOME/vclay/autosave or ~/.local/state/vclay/autosave)")
+      ->type_name("DIR");
+  sub->add_option("--autosave-interval", o->autosave_interval, "seconds between autosaves of unsaved changes (default 60)")
+      ->type_name("SECONDS")
+      ->check(CLI::Range(0.05, 86400.0));
+  sub->add_flag("--recover", o->recover, "load the autosave a crashed session left, without asking");
+  sub->add_option("--latency-report", o->latency_report,
+                  "with --replay: play the events in real time and write input-to-screen latency and frame rate")
+      ->type_name("OUT.json");
 }
 
 }  // namespace vclay::cli
