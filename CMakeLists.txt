@@ -48,6 +48,7 @@ target_link_libraries(vclay_core PUBLIC glm::glm TBB::tbb)
 add_library(vclay_io
   src/io/scene.cpp
   src/io/document.cpp
+  src/io/vdb_check.cpp
 )
 target_include_directories(vclay_io PUBLIC include PRIVATE src)
 target_link_libraries(vclay_io PUBLIC vclay_core PRIVATE nlohmann_json::nlohmann_json OpenVDB::openvdb)

@@ -13,6 +13,8 @@
 #include <openvdb/openvdb.h>
 #include <openvdb/io/File.h>
 
+#include "io/vdb_check.h"
+
 namespace vclay {
 
 std::vector<std::string> channel_grid_names(const Channel& c) {
@@ -208,6 +210,8 @@ State read_document(openvdb::io::File& file) {
   FloatGrid::Ptr density = read_grid<FloatGrid>(file, "density", *t);
   read_active(*density, g, [&](std::size_t cell, float v) {
     if (v < 0.0f) throw Problem{"grid 'density' holds a negative density"};
+    // a cell holds 1; a step may leave a little more for a while, never twice as much
+    if (v > 2.0f) throw Problem{"grid 'density' holds a density above 2 (" + std::to_string(v) + "; a cell holds 1)"};
     s.density[cell] = v;
   });
   for (Channel& c : s.channels) read_channel(file, *t, s, c);
@@ -241,6 +245,8 @@ Result<State> load_document(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) return InputError{path, "", "no such file"};
   if (!std::filesystem::is_regular_file(path, ec)) return InputError{path, "", "not a regular file"};
+  // OpenVDB 10.0 trusts the sizes in a file: its structure is checked first (vdb_check.h)
+  if (std::optional<InputError> bad = check_vdb_file(path)) return *bad;
   openvdb::io::File file(path);
   try {
     file.open(false);
