@@ -24,6 +24,7 @@ list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
 find_package(OpenVDB REQUIRED)
 find_package(TinyGLTF REQUIRED)
 find_package(meshoptimizer REQUIRED)
+find_package(assimp REQUIRED)
 
 # ---- core library: the clay model, no GUI dependency ----
 add_library(vclay_core
@@ -44,14 +45,15 @@ add_library(vclay_core
 target_include_directories(vclay_core PUBLIC include PRIVATE src)
 target_link_libraries(vclay_core PUBLIC glm::glm TBB::tbb)
 
-# ---- file formats: scenes (JSON) and documents (OpenVDB) ----
+# ---- file formats: scenes (JSON), documents (OpenVDB), mesh import (assimp → OpenVDB) ----
 add_library(vclay_io
   src/io/scene.cpp
   src/io/document.cpp
   src/io/vdb_check.cpp
+  src/io/import.cpp
 )
 target_include_directories(vclay_io PUBLIC include PRIVATE src)
-target_link_libraries(vclay_io PUBLIC vclay_core PRIVATE nlohmann_json::nlohmann_json OpenVDB::openvdb)
+target_link_libraries(vclay_io PUBLIC vclay_core PRIVATE nlohmann_json::nlohmann_json OpenVDB::openvdb assimp::assimp)
 
 # ---- the clay's surface: extraction, incremental remeshing, checks, simplification ----
 add_library(vclay_surface
@@ -69,7 +71,7 @@ target_include_directories(vclay_export PUBLIC include PRIVATE src)
 target_link_libraries(vclay_export PUBLIC vclay_surface PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
 
 # ---- the command line ----
-add_executable(vclay cli/main.cpp cli/run.cpp cli/mesh.cpp cli/bench.cpp cli/bench_scenes.cpp)
+add_executable(vclay cli/main.cpp cli/run.cpp cli/mesh.cpp cli/import.cpp cli/info.cpp cli/bench.cpp cli/bench_scenes.cpp)
 # `vclay bench` finds the standard scenes here unless told otherwise
 target_compile_definitions(vclay PRIVATE VCLAY_BENCH_SCENES="${PROJECT_SOURCE_DIR}/bench/scenes")
 target_link_libraries(vclay PRIVATE vclay_io vclay_export CLI11::CLI11 nlohmann_json::nlohmann_json OpenVDB::openvdb)

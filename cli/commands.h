@@ -23,6 +23,8 @@ void print_error(const std::string& message);
 
 void add_run_command(CLI::App& app);
 void add_mesh_command(CLI::App& app);
+void add_import_command(CLI::App& app);  // cli/import.cpp
+void add_info_command(CLI::App& app);    // cli/info.cpp
 #ifdef VCLAY_HAVE_APP
 void add_render_command(CLI::App& app);  // cli/render.cpp (built with the application)
 void add_sculpt_command(CLI::App& app);  // cli/sculpt.cpp (built with the application)

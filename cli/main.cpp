@@ -42,6 +42,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   add_run_command(app);
   add_mesh_command(app);
+  add_import_command(app);
+  add_info_command(app);
 #ifdef VCLAY_HAVE_APP
   add_render_command(app);
   add_sculpt_command(app);

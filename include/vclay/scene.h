@@ -42,6 +42,11 @@ using Result = std::variant<T, InputError>;
 Result<Scene> load_scene(const std::string& path);
 Result<Scene> parse_scene(const std::string& json_text, const std::string& path_for_messages);
 
+// The scene's setup as scene-format JSON: grid, params (every field), channels, tools and
+// steps — not the clay (a document keeps that as grids). parse_scene reads it back to equal
+// values, bit for bit.
+std::string scene_setup_json(const Scene& scene);
+
 // The state a scene starts from: its clay entries blended in order, mass accounting started.
 State build_state(const Scene& scene);
 

@@ -86,7 +86,7 @@ openvdb::GridCPtrVec document_grids(const State& s) {
   return grids;
 }
 
-openvdb::MetaMap document_metadata(const State& s) {
+openvdb::MetaMap document_metadata(const State& s, const DocumentExtras& extras) {
   nlohmann::json extra = nlohmann::json::array();
   for (std::size_t c = 2; c < s.channels.size(); ++c)
     extra.push_back({{"name", s.channels[c].name}, {"components", s.channels[c].components}});
@@ -99,6 +99,16 @@ openvdb::MetaMap document_metadata(const State& s) {
   meta.insertMeta("vclay_added", openvdb::DoubleMetadata(s.added));
   meta.insertMeta("vclay_removed", openvdb::DoubleMetadata(s.removed));
   meta.insertMeta("vclay_extra_channels", openvdb::StringMetadata(extra.dump()));
+  if (extras.params) {
+    // the scene's setup, in scene-format JSON (no clay: that is the grids)
+    Scene scene;
+    scene.grid = s.grid;
+    scene.params = *extras.params;
+    scene.extra_channels.assign(s.channels.begin() + 2, s.channels.end());
+    scene.tools = extras.tools;
+    meta.insertMeta("vclay_scene", openvdb::StringMetadata(scene_setup_json(scene)));
+  }
+  if (extras.import_scale) meta.insertMeta("vclay_import_scale", openvdb::FloatMetadata(*extras.import_scale));
   return meta;
 }
 
@@ -184,6 +194,28 @@ void read_channel(openvdb::io::File& file, const Transform& t, State& s, Channel
   }
 }
 
+// The parameters, tools and import scale in the file's metadata, checked against the state.
+DocumentExtras read_extras(const openvdb::MetaMap& meta, const State& s, const std::string& path) {
+  DocumentExtras x;
+  if (meta["vclay_import_scale"]) {
+    x.import_scale = metadata<openvdb::FloatMetadata>(meta, "vclay_import_scale");
+    if (!(std::isfinite(*x.import_scale) && *x.import_scale > 0.0f))
+      throw Problem{"metadata 'vclay_import_scale' is not a positive number"};
+  }
+  if (!meta["vclay_scene"]) return x;
+  Result<Scene> r = parse_scene(metadata<openvdb::StringMetadata>(meta, "vclay_scene"), path);
+  if (const InputError* e = std::get_if<InputError>(&r))
+    throw Problem{"metadata 'vclay_scene': " + (e->where.empty() ? "" : e->where + ": ") + e->message};
+  const Scene& scene = std::get<Scene>(r);
+  bool same = scene.grid.size == s.grid.size && scene.grid.cell == s.grid.cell && scene.extra_channels.size() + 2 == s.channels.size();
+  for (std::size_t c = 0; same && c < scene.extra_channels.size(); ++c)
+    same = scene.extra_channels[c].name == s.channels[c + 2].name && scene.extra_channels[c].components == s.channels[c + 2].components;
+  if (!same) throw Problem{"metadata 'vclay_scene' describes another grid or other channels than the document's"};
+  x.params = scene.params;
+  x.tools = scene.tools;
+  return x;
+}
+
 State read_document(openvdb::io::File& file) {
   const openvdb::MetaMap::Ptr meta = file.getMetadata();
   GridSpec g;
@@ -221,12 +253,12 @@ State read_document(openvdb::io::File& file) {
 
 }  // namespace
 
-std::string save_document(const State& s, const std::string& path) {
+std::string save_document(const State& s, const std::string& path, const DocumentExtras& extras) {
   initialize_openvdb();
   const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
   try {
     openvdb::io::File file(tmp);
-    file.write(document_grids(s), document_metadata(s));
+    file.write(document_grids(s), document_metadata(s, extras));
     file.close();
   } catch (const std::exception& e) {
     std::remove(tmp.c_str());
@@ -241,6 +273,12 @@ std::string save_document(const State& s, const std::string& path) {
 }
 
 Result<State> load_document(const std::string& path) {
+  Result<Document> d = load_document_full(path);
+  if (const InputError* e = std::get_if<InputError>(&d)) return *e;
+  return std::move(std::get<Document>(d).state);
+}
+
+Result<Document> load_document_full(const std::string& path) {
   initialize_openvdb();
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) return InputError{path, "", "no such file"};
@@ -254,7 +292,9 @@ Result<State> load_document(const std::string& path) {
     return InputError{path, "", std::string("not an OpenVDB file (") + e.what() + ")"};
   }
   try {
-    return read_document(file);
+    Document d{read_document(file), {}};
+    d.extras = read_extras(*file.getMetadata(), d.state, path);
+    return d;
   } catch (const Problem& p) {
     return InputError{path, "", p.message};
   } catch (const std::exception& e) {

@@ -290,6 +290,8 @@ constexpr ParamField kParamFields[] = {
     {"tension", &Params::tension},
     {"dilation", &Params::dilation},
     {"dilation_sigma", &Params::dilation_sigma},
+    {"dilation_tolerance", &Params::dilation_tolerance},
+    {"dilation_margin", &Params::dilation_margin},
     {"max_substeps", &Params::max_substeps},
 };
 
@@ -562,7 +564,79 @@ std::vector<T> read_list(const Fields& root, std::string_view key, F read) {
   return out;
 }
 
+
+// ---- writing: Scene → JSON (the setup: everything but the clay) ----
+
+json vector_json(const glm::dvec3& v) { return json::array({v.x, v.y, v.z}); }
+
+json params_json(const Params& p) {
+  json o = json::object();
+  for (const ParamField& pf : kParamFields) std::visit([&](auto member) { o[std::string(pf.name)] = p.*member; }, pf.member);
+  return o;
+}
+
+// The property fields of `values` (fluidity, colour, channels) into `o`; a channel named in
+// part is completed with its defaults (the scene format names whole channels).
+void properties_json(const std::vector<PropertyValue>& values, const std::vector<Channel>& layout, json& o) {
+  std::map<int, float> named;
+  for (const PropertyValue& v : values) named[v.component] = v.value;
+  for (std::size_t c = 0; c < layout.size(); ++c) {
+    const Channel& ch = layout[c];
+    json x = json::array();
+    bool any = false;
+    for (int k = 0; k < ch.components; ++k) {
+      auto it = named.find(ch.first + k);
+      any |= it != named.end();
+      x.push_back(it != named.end() ? it->second : ch.default_value[k]);
+    }
+    if (!any) continue;
+    if (c == 0) o["fluidity"] = x[0];
+    else if (c == 1) o["colour"] = x;
+    else o["channels"][ch.name] = ch.components == 1 ? x[0] : x;
+  }
+}
+
+json tool_json(const Tool& t, const std::vector<Channel>& layout) {
+  json o = {{"name", t.name}, {"shape", word_of(kShapes, t.shape.kind)}};
+  switch (t.shape.kind) {
+    case ShapeKind::Sphere: o["radius"] = t.shape.radius; break;
+    case ShapeKind::Box: o["half"] = vector_json(t.shape.half); break;
+    case ShapeKind::Capsule:
+    case ShapeKind::Cylinder:
+      o["radius"] = t.shape.radius;
+      o["half_length"] = t.shape.half_length;
+      break;
+  }
+  o["action"] = word_of(kActions, t.action);
+  if (t.action == Action::Deform) o["grab"] = t.grab;
+  else o["rate"] = t.rate;
+  if (t.action == Action::Add || t.action == Action::Paint) properties_json(t.properties, layout, o);
+  json path = json::array();
+  for (const Key& k : t.path) path.push_back({{"step", k.step}, {"pos", vector_json(k.pose.pos)}, {"rot", vector_json(k.pose.rot)}});
+  o["path"] = path;
+  if (t.active_from != 0 || t.active_to != INT_MAX) o["active"] = {t.active_from, t.active_to};
+  return o;
+}
+
 }  // namespace
+
+std::string scene_setup_json(const Scene& s) {
+  json o;
+  o["grid"] = {{"size", {s.grid.size.x, s.grid.size.y, s.grid.size.z}}, {"cell", s.grid.cell}};
+  o["params"] = params_json(s.params);
+  if (!s.extra_channels.empty()) {
+    json channels = json::array();
+    for (const Channel& c : s.extra_channels)
+      channels.push_back({{"name", c.name}, {"default", c.components == 1 ? json(c.default_value[0]) : json(c.default_value)}});
+    o["channels"] = channels;
+  }
+  const std::vector<Channel> layout = make_state(GridSpec{glm::ivec3(1), 1.0}, s.extra_channels).channels;
+  json tools = json::array();
+  for (const Tool& t : s.tools) tools.push_back(tool_json(t, layout));
+  o["tools"] = tools;
+  o["steps"] = s.steps;
+  return o.dump();
+}
 
 Result<Scene> parse_scene(const std::string& json_text, const std::string& path_for_messages) {
   try {
