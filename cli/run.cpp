@@ -123,7 +123,8 @@ int run(const RunOptions& o) {
   const Clock::time_point start = Clock::now();
   State state = build_state(scene);
   auto save = [&](const std::string& path) {
-    std::string error = save_document(state, path);
+    // the scene's params and tools go with the clay, so the piece reopens where it was
+    std::string error = save_document(state, path, DocumentExtras{scene.params, scene.tools, {}});
     if (!error.empty()) print_error(error);
     return error.empty();
   };

@@ -149,6 +149,107 @@ TEST(DocumentLoad, BadFilesAreErrors) {
   EXPECT_EQ(error_of(dir.path().string()).message, "not a regular file");
 }
 
+// The scene's parameters and tools travel with the clay (metadata vclay_scene) and come back
+// equal field by field, bit for bit; documents without them say so.
+TEST(DocumentRoundTrip, ParamsAndTools) {
+  Result<Scene> r = parse_scene(R"({"grid": {"size": [10, 7, 5], "cell": 0.1},
+    "params": {"max_motion": 0.3, "rho_empty": 0.002, "volume_iterations": 7, "volume_tolerance": 2e-4, "excess_tolerance": 3e-4,
+               "tension": 0.7, "dilation": false, "dilation_sigma": 1.5, "dilation_tolerance": 0.004, "dilation_margin": 0.05,
+               "max_substeps": 99},
+    "channels": [{"name": "temperature", "default": 0.5}, {"name": "wet", "default": [1, 2]}, {"name": "velocity", "default": [0, -1, 0.25]}],
+    "tools": [
+      {"name": "holder", "shape": "box", "half": [0.1, 0.2, 0.3], "path": [{"step": 0, "pos": [0.1, 0.35, 0.25]}]},
+      {"name": "finger", "shape": "sphere", "radius": 0.123456789, "grab": false, "active": [3, 40],
+       "path": [{"step": 0, "pos": [0.5, 0.35, 0.45]}, {"step": 30, "pos": [0.5, 0.35, 0.3], "rot": [10, 20, 30.5]}]},
+      {"name": "nozzle", "shape": "capsule", "radius": 0.05, "half_length": 0, "action": "add", "rate": 0.3,
+       "colour": [0.1, 0.2, 0.3], "channels": {"wet": [5, 6]}, "path": [{"step": 2, "pos": [0.7, 0.3, 0.2]}], "active": [0, 9]},
+      {"name": "drill", "shape": "cylinder", "radius": 0.04, "half_length": 0.2, "action": "remove", "rate": 0.25,
+       "path": [{"step": 0, "pos": [0.2, 0.2, 0.2], "rot": [0, 0, 90]}]},
+      {"name": "brush", "shape": "sphere", "radius": 0.2, "action": "paint", "rate": 0.6, "fluidity": 0.9,
+       "channels": {"temperature": 0.125, "velocity": [1, 2, 3]}, "path": [{"step": 0, "pos": [0.4, 0.4, 0.4]}]}]})",
+                                "setup.json");
+  ASSERT_TRUE(std::holds_alternative<Scene>(r)) << std::get<InputError>(r).text();
+  const Scene& scene = std::get<Scene>(r);
+  State s = build_state(scene);
+  s.step = 12;
+  test::TempDir dir;
+  ASSERT_EQ(save_document(s, dir / "doc.vdb", DocumentExtras{scene.params, scene.tools, 2.5f}), "");
+  Result<Document> loaded = load_document_full(dir / "doc.vdb");
+  ASSERT_TRUE(std::holds_alternative<Document>(loaded)) << std::get<InputError>(loaded).text();
+  const Document& d = std::get<Document>(loaded);
+  EXPECT_EQ(d.state.step, 12);
+  ASSERT_TRUE(d.extras.import_scale.has_value());
+  EXPECT_EQ(*d.extras.import_scale, 2.5f);
+
+  ASSERT_TRUE(d.extras.params.has_value());
+  const Params &p = *d.extras.params, &q = scene.params;
+  EXPECT_EQ(p.max_motion, q.max_motion);
+  EXPECT_EQ(p.rho_empty, q.rho_empty);
+  EXPECT_EQ(p.volume_iterations, q.volume_iterations);
+  EXPECT_EQ(p.volume_tolerance, q.volume_tolerance);
+  EXPECT_EQ(p.excess_tolerance, q.excess_tolerance);
+  EXPECT_EQ(p.tension, q.tension);
+  EXPECT_EQ(p.dilation, q.dilation);
+  EXPECT_EQ(p.dilation_sigma, q.dilation_sigma);
+  EXPECT_EQ(p.dilation_tolerance, q.dilation_tolerance);
+  EXPECT_EQ(p.dilation_margin, q.dilation_margin);
+  EXPECT_EQ(p.max_substeps, q.max_substeps);
+  EXPECT_EQ(q.max_substeps, 99);  // the scene's values, not the defaults
+  EXPECT_FALSE(q.dilation);
+
+  ASSERT_EQ(d.extras.tools.size(), scene.tools.size());
+  for (std::size_t i = 0; i < scene.tools.size(); ++i) {
+    const Tool &a = d.extras.tools[i], &b = scene.tools[i];
+    SCOPED_TRACE(b.name);
+    EXPECT_EQ(a.name, b.name);
+    EXPECT_EQ(a.shape.kind, b.shape.kind);
+    EXPECT_EQ(a.shape.radius, b.shape.radius);
+    EXPECT_EQ(a.shape.half_length, b.shape.half_length);
+    EXPECT_EQ(a.shape.half, b.shape.half);
+    EXPECT_EQ(a.action, b.action);
+    EXPECT_EQ(a.grab, b.grab);
+    EXPECT_EQ(a.rate, b.rate);
+    EXPECT_EQ(a.active_from, b.active_from);
+    EXPECT_EQ(a.active_to, b.active_to);
+    ASSERT_EQ(a.path.size(), b.path.size());
+    for (std::size_t k = 0; k < b.path.size(); ++k) {
+      EXPECT_EQ(a.path[k].step, b.path[k].step);
+      EXPECT_EQ(a.path[k].pose.pos, b.path[k].pose.pos);
+      EXPECT_EQ(a.path[k].pose.rot, b.path[k].pose.rot);
+    }
+    ASSERT_EQ(a.properties.size(), b.properties.size());
+    for (std::size_t k = 0; k < b.properties.size(); ++k) {
+      EXPECT_EQ(a.properties[k].component, b.properties[k].component);
+      EXPECT_EQ(std::bit_cast<std::uint32_t>(a.properties[k].value), std::bit_cast<std::uint32_t>(b.properties[k].value));
+    }
+  }
+  EXPECT_EQ(scene.tools[4].properties.size(), 5u);  // paint: fluidity, temperature, velocity ×3
+
+  // the old call still loads the same clay; a document saved without extras has none
+  EXPECT_EQ(load_ok(dir / "doc.vdb").density, s.density);
+  ASSERT_EQ(save_document(s, dir / "plain.vdb"), "");
+  Result<Document> plain = load_document_full(dir / "plain.vdb");
+  ASSERT_TRUE(std::holds_alternative<Document>(plain));
+  EXPECT_FALSE(std::get<Document>(plain).extras.params.has_value());
+  EXPECT_TRUE(std::get<Document>(plain).extras.tools.empty());
+  EXPECT_FALSE(std::get<Document>(plain).extras.import_scale.has_value());
+}
+
+// A stored setup that does not parse is an error naming the metadata and the JSON path.
+TEST(DocumentLoad, BadSceneMetadataIsAnError) {
+  test::TempDir dir;
+  State s = sample_state();
+  Tool t;
+  t.name = "bad";
+  t.action = Action::Remove;
+  t.rate = std::nan("");  // written as null
+  t.path = {Key{}};
+  ASSERT_EQ(save_document(s, dir / "doc.vdb", DocumentExtras{Params{}, {t}, {}}), "");
+  Result<State> r = load_document(dir / "doc.vdb");
+  ASSERT_TRUE(std::holds_alternative<InputError>(r));
+  EXPECT_EQ(std::get<InputError>(r).text(), dir / "doc.vdb" + ": metadata 'vclay_scene': tools[0].rate: expected a number, got null");
+}
+
 // OpenVDB's Python module reads the saved file: grids, active voxels, values, transform,
 // metadata; and a VDB that is not a vclay document is refused with a clear message.
 const char* kPythonCheck = R"(
