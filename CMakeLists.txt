@@ -8,11 +8,16 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(VCLAY_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(VCLAY_TESTS "Build the test suite" ON)
+option(VCLAY_FUZZ "Build only the libFuzzer targets of fuzz/ and what they need (clang; preset fuzz)" OFF)
 
 # Every stage reproduces bit-identical results on every machine: no fused multiply-add contraction.
 add_compile_options(-Wall -Wextra -ffp-contract=off)
 if(VCLAY_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(VCLAY_FUZZ)  # every object instrumented for libFuzzer and checked by ASan+UBSan
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -44,6 +49,12 @@ add_library(vclay_core
 )
 target_include_directories(vclay_core PUBLIC include PRIVATE src)
 target_link_libraries(vclay_core PUBLIC glm::glm TBB::tbb)
+
+if(VCLAY_FUZZ)  # nothing else: the fuzz targets build their own few sources over the core (fuzz/)
+  enable_testing()
+  add_subdirectory(fuzz)
+  return()
+endif()
 
 # ---- file formats: scenes (JSON), documents (OpenVDB), mesh import (assimp → OpenVDB) ----
 add_library(vclay_io

@@ -6,7 +6,9 @@ pkgs=(cmake ninja-build g++ pkg-config libtbb-dev libglm-dev nlohmann-json3-dev 
       libtinygltf-dev libmeshoptimizer-dev libassimp-dev python3-open3d
       # the sculpting application (docs/app.md): window, GL loader, UI, PNG, headless GL, X tests
       libglfw3-dev libepoxy-dev libimgui-dev libstb-dev libegl-dev libegl1-mesa-dev libgl1-mesa-dri
-      xvfb xauth xdotool)
+      xvfb xauth xdotool
+      # the libFuzzer targets (fuzz/): clang 14 and its runtime (libclang_rt.fuzzer)
+      clang libclang-rt-14-dev)
 missing=()
 for p in "${pkgs[@]}"; do dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p"); done
 if [ ${#missing[@]} -gt 0 ]; then

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs the dependencies, builds the release and the ASan+UBSan presets, and runs the
-# whole test suite under both.
+# whole test suite under both; then builds the libFuzzer targets (clang) and fuzzes each
+# for a short while (fuzz/CMakeLists.txt).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 tools/install-deps.sh
@@ -9,3 +10,6 @@ for preset in release asan; do
   cmake --build --preset "$preset"
   ctest --preset "$preset" -j2
 done
+cmake --preset fuzz
+cmake --build --preset fuzz
+ctest --preset fuzz -j2

@@ -1,0 +1,44 @@
+# libFuzzer targets, one per parser of vclay's own (docs/scene-format.md; README, "Tests"):
+# built with clang by the `fuzz` preset (VCLAY_FUZZ=ON), which builds only vclay_core and
+# the sources listed here, every object instrumented for coverage and checked by ASan+UBSan.
+# ctest runs each target for a short while on its seed corpus (fuzz/corpus/TARGET); the
+# inputs it finds go to the build folder, never into the source tree.
+find_package(nlohmann_json 3 REQUIRED)
+
+set(VCLAY_FUZZ_SECONDS 25 CACHE STRING "How long ctest fuzzes each target (seconds)")
+
+# the scene parser: src/io/scene.cpp over vclay_core (with document.cpp, whose grid names
+# of a channel the parser checks for clashes; the top level found OpenVDB)
+add_library(vclay_fuzz_scene STATIC ${PROJECT_SOURCE_DIR}/src/io/scene.cpp ${PROJECT_SOURCE_DIR}/src/io/document.cpp
+            ${PROJECT_SOURCE_DIR}/src/io/vdb_check.cpp)
+target_include_directories(vclay_fuzz_scene PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(vclay_fuzz_scene PUBLIC vclay_core PRIVATE nlohmann_json::nlohmann_json OpenVDB::openvdb)
+
+# the recorded input of vclay sculpt: app/sculpt.cpp and the app files it calls
+set(VCLAY_FUZZ_APP_SOURCES sculpt.cpp pick.cpp camera.cpp)
+foreach(f edit_ops.cpp history.cpp)
+  if(EXISTS ${PROJECT_SOURCE_DIR}/app/${f})
+    list(APPEND VCLAY_FUZZ_APP_SOURCES ${f})
+  endif()
+endforeach()
+list(TRANSFORM VCLAY_FUZZ_APP_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/app/)
+
+# fuzz_NAME from SOURCES, linked to the libraries after LIBS, with its ctest entry: a short run,
+# new inputs into the build folder's corpus, the committed seeds read only
+function(vclay_fuzz_target name)
+  cmake_parse_arguments(PARSE_ARGV 1 arg "" "" "SOURCES;LIBS")
+  add_executable(fuzz_${name} ${arg_SOURCES})
+  target_include_directories(fuzz_${name} PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(fuzz_${name} PRIVATE ${arg_LIBS} nlohmann_json::nlohmann_json)
+  target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
+  file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/corpus/${name})
+  add_test(NAME fuzz_${name}
+           COMMAND fuzz_${name} -max_total_time=${VCLAY_FUZZ_SECONDS} -rss_limit_mb=2048 -malloc_limit_mb=1024
+                   -timeout=10 -print_final_stats=1
+                   ${CMAKE_CURRENT_BINARY_DIR}/corpus/${name} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
+  set_tests_properties(fuzz_${name} PROPERTIES TIMEOUT 120)
+endfunction()
+
+vclay_fuzz_target(scene SOURCES fuzz_scene.cpp LIBS vclay_fuzz_scene)
+vclay_fuzz_target(vdb SOURCES fuzz_vdb.cpp ${PROJECT_SOURCE_DIR}/src/io/vdb_check.cpp)
+vclay_fuzz_target(events SOURCES fuzz_events.cpp ${VCLAY_FUZZ_APP_SOURCES} LIBS vclay_fuzz_scene)
