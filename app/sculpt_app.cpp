@@ -541,8 +541,9 @@ int run_sculpt(const SculptOptions& o) {
   double replay_clock = 0.0;
   bool replay_done = false, replay_finished = false, quit = false, ask_quit = false, ask_save = false;
   bool ask_recover = recoverable && !o.recover, ask_discard = false, ask_new = false, printed_ready = false,
-       was_busy = false;
+       was_busy = false, idle = false;
   std::size_t shown_undo = 0, shown_redo = 0;
+  ToolKind shown_tool = ToolKind::Grab;
   std::function<void()> after_discard;  // what "discard the unsaved changes?" leads to
   FileDialog dialog;
   enum class DialogFor { None, Open, SaveAs, Export } dialog_for = DialogFor::None;
@@ -754,7 +755,10 @@ int run_sculpt(const SculptOptions& o) {
 
   int exit_status = 0;
   while (!quit) {
-    glfwPollEvents();
+    // At rest with nothing to show, wait for input (a tenth of a second at most) rather than
+    // drawing the same frame again and again.
+    if (idle) glfwWaitEventsTimeout(0.1);
+    else glfwPollEvents();
     if (glfwWindowShouldClose(window)) break;
     int win_w, win_h, fb_w, fb_h;
     glfwGetWindowSize(window, &win_w, &win_h);
@@ -822,8 +826,13 @@ int run_sculpt(const SculptOptions& o) {
 
     // Draw.
     const Published pub = sim.published();
+    idle = !replay && !pub.busy && !job.running() && !input.held;
     if (was_busy && !pub.busy) say("at rest (step " + std::to_string(pub.step) + ")");
     was_busy = pub.busy;
+    if (ctl.settings.kind != shown_tool) {
+      shown_tool = ctl.settings.kind;
+      say(std::string("tool ") + tool_name(shown_tool));
+    }
     if (pub.undo != shown_undo || pub.redo != shown_redo) {
       say("history: undo " + std::to_string(pub.undo) + ", redo " + std::to_string(pub.redo));
       shown_undo = pub.undo;

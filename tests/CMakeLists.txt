@@ -12,5 +12,7 @@ target_compile_definitions(vclay_tests PRIVATE
 add_dependencies(vclay_tests vclay)
 # Two processes: the scene runs are cached within a process, so their tests share one run.
 add_test(NAME behaviour COMMAND vclay_tests --gtest_filter=Scenes*:Behaviour*)
-add_test(NAME units COMMAND vclay_tests --gtest_filter=-Scenes*:Behaviour*)
-set_tests_properties(behaviour units PROPERTIES TIMEOUT 1200)
+add_test(NAME units COMMAND vclay_tests --gtest_filter=-Scenes*:Behaviour*:AppGui*)
+# The sculpting window driven by xdotool under xvfb-run (tests/test_app_gui.cpp).
+add_test(NAME gui COMMAND vclay_tests --gtest_filter=AppGui*)
+set_tests_properties(behaviour units gui PROPERTIES TIMEOUT 1200)

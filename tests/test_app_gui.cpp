@@ -1,0 +1,400 @@
+// The sculpting window driven like a person would: `vclay sculpt` under a virtual X server
+// (xvfb-run), real mouse and key events from xdotool, and the documents it saves checked
+// with the vclay API. The app prints status lines on stdout ("vclay: ready", "vclay: saved
+// PATH", "vclay: at rest …", "vclay: history: undo U, redo R", "vclay: autosaved PATH",
+// "vclay: autosave found: …", "vclay: recovered …") that the tests wait for (polling, never
+// a fixed sleep for results). Pixels come from projecting world points with the camera the
+// app frames the default piece with (app/camera.h). Skipped without xvfb-run or xdotool
+// (tools/install-deps.sh installs both; CI has them). ctest runs these as `gui`.
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <thread>
+#include <fstream>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <glm/gtc/matrix_transform.hpp>
+#include <gtest/gtest.h>
+
+#include "app/camera.h"
+#include "app/clay_file.h"
+#include "app/pick.h"
+#include "app/sculpt.h"
+#include "temp_dir.h"
+#include "vclay/document.h"
+#include "vclay/measure.h"
+#include "vclay/scene.h"
+
+namespace vclay {
+namespace {
+
+#if defined(VCLAY_HAVE_APP)
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+
+constexpr int kWidth = 1280, kHeight = 800;
+
+bool have(const char* program) { return std::system(("command -v " + std::string(program) + " >/dev/null 2>&1").c_str()) == 0; }
+
+// A process started with /bin/sh -c "exec …" (so the id is the program's), output to a file.
+// `display` is "DISPLAY XAUTHORITY" (as the server reported them) or empty.
+pid_t spawn(const std::string& command, const std::string& display) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    setpgid(0, 0);
+    if (!display.empty()) {
+      const std::size_t space = display.find(' ');
+      setenv("DISPLAY", display.substr(0, space).c_str(), 1);
+      if (space != std::string::npos) setenv("XAUTHORITY", display.substr(space + 1).c_str(), 1);
+    }
+    execl("/bin/sh", "sh", "-c", ("exec " + command).c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  return pid;
+}
+
+// One virtual X server for the suite: xvfb-run around a shell that reports its display.
+class XServer {
+ public:
+  bool start(const std::string& dir) {
+    const std::string info = dir + "/display.txt";
+    pid_ = spawn("xvfb-run -a -s '-screen 0 " + std::to_string(kWidth) + "x" + std::to_string(kHeight) +
+                     "x24' sh -c 'echo \"$$ $DISPLAY $XAUTHORITY\" > " + info + ".tmp && mv " + info + ".tmp " + info + " && exec sleep 900'",
+                 "");
+    for (int i = 0; i < 300; ++i) {
+      std::ifstream in(info);
+      std::string d, auth;
+      long sh = 0;
+      if (in >> sh >> d >> auth) {
+        display_ = d + " " + auth;
+        sleeper_ = pid_t(sh);
+        return true;
+      }
+      std::this_thread::sleep_for(50ms);
+    }
+    return false;
+  }
+  void stop() {
+    if (sleeper_ > 0) kill(sleeper_, SIGTERM);  // xvfb-run then stops its server
+    if (pid_ > 0) waitpid(pid_, nullptr, 0);
+    pid_ = sleeper_ = 0;
+  }
+  const std::string& display() const { return display_; }  // "DISPLAY XAUTHORITY"
+
+ private:
+  pid_t pid_ = 0, sleeper_ = 0;
+  std::string display_;
+};
+
+// `vclay sculpt ARGS` in the virtual display, its stdout read as it grows.
+class App {
+ public:
+  App(const std::string& display, const std::string& args, const std::string& out) : display_(display), out_(out) {
+    pid_ = spawn("'" + std::string(VCLAY_BINARY) + "' sculpt " + args + " >'" + out + "' 2>&1", display);
+  }
+  ~App() { kill9(); }
+
+  // Waits for a line containing `text` after the last one waited for; returns that line.
+  std::optional<std::string> wait_for(const std::string& text, double seconds = 30.0) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    while (std::chrono::steady_clock::now() < until) {
+      const std::string all = test::read_text(out_);
+      const std::size_t at = all.find(text, cursor_);
+      if (at != std::string::npos) {
+        const std::size_t begin = all.rfind('\n', at) == std::string::npos ? 0 : all.rfind('\n', at) + 1;
+        std::size_t end = all.find('\n', at);
+        if (end == std::string::npos) end = all.size();
+        cursor_ = end;
+        return all.substr(begin, end - begin);
+      }
+      if (exited()) return std::nullopt;
+      std::this_thread::sleep_for(30ms);
+    }
+    return std::nullopt;
+  }
+  std::string output() const { return test::read_text(out_); }
+  bool exited() {
+    if (pid_ == 0) return true;
+    int status = 0;
+    if (waitpid(pid_, &status, WNOHANG) == pid_) {
+      pid_ = 0;
+      return true;
+    }
+    return false;
+  }
+  // Waits for the process to end by itself; its exit status (-1 if killed or still running).
+  int wait_exit(double seconds = 20.0) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    while (std::chrono::steady_clock::now() < until) {
+      int status = 0;
+      if (pid_ == 0) return -1;
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = 0;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+      }
+      std::this_thread::sleep_for(30ms);
+    }
+    return -1;
+  }
+  void kill9() {
+    if (pid_ == 0) return;
+    kill(pid_, SIGKILL);
+    waitpid(pid_, nullptr, 0);
+    pid_ = 0;
+  }
+
+  // xdotool, in this display.
+  void xdo(const std::string& args) {
+    const std::size_t space = display_.find(' ');
+    const std::string cmd = "DISPLAY=" + display_.substr(0, space) + " XAUTHORITY='" + display_.substr(space + 1) + "' xdotool " +
+                            args + " >/dev/null 2>&1";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  }
+  // (--sync waits for the pointer to move: never ask it to stay where it is.)
+  void move(int x, int y) {
+    if (glm::ivec2(x, y) == pointer_) return;
+    xdo("mousemove --sync " + std::to_string(x) + " " + std::to_string(y));
+    pointer_ = {x, y};
+  }
+  void key(const std::string& k) { xdo("key " + k); }
+  // Left-drag from a to b in small steps (about `seconds` long), then release.
+  void drag(glm::ivec2 a, glm::ivec2 b, double seconds = 1.0, bool release = true) {
+    move(a.x, a.y);
+    std::this_thread::sleep_for(200ms);
+    xdo("mousedown 1");
+    const int steps = 20;
+    for (int i = 1; i <= steps; ++i) {
+      std::this_thread::sleep_for(std::chrono::duration<double>(seconds / steps));
+      move(a.x + (b.x - a.x) * i / steps, a.y + (b.y - a.y) * i / steps);
+    }
+    std::this_thread::sleep_for(100ms);
+    if (release) xdo("mouseup 1");
+  }
+
+ private:
+  std::string display_, out_;
+  pid_t pid_ = 0;
+  std::size_t cursor_ = 0;
+  static inline glm::ivec2 pointer_{-1, -1};  // the server's pointer, shared by every App
+};
+
+// The default piece and the camera the window frames it with.
+struct DefaultView {
+  State state;
+  app::Camera camera;
+  DefaultView() {
+    Result<Scene> sc = parse_scene(app::default_scene_json(), "default");
+    state = build_state(std::get<Scene>(sc));
+    glm::dvec3 lo, hi;
+    app::clay_bounds(state, lo, hi);
+    camera.frame(lo, hi);
+  }
+  // The window pixel (top-left origin) where world point p appears.
+  glm::ivec2 pixel(const glm::dvec3& p) const {
+    const glm::dvec4 clip = glm::dmat4(camera.projection(double(kWidth) / kHeight)) * glm::dmat4(camera.view()) * glm::dvec4(p, 1.0);
+    const glm::dvec3 ndc = glm::dvec3(clip) / clip.w;
+    return {int(std::lround((ndc.x + 1) * 0.5 * kWidth)), int(std::lround((1 - ndc.y) * 0.5 * kHeight))};
+  }
+  app::Ray ray(glm::ivec2 px) const { return camera.ray(px.x, px.y, kWidth, kHeight); }
+};
+
+State load(const std::string& path) {
+  Result<State> r = load_document(path);
+  if (const InputError* e = std::get_if<InputError>(&r)) ADD_FAILURE() << e->text();
+  return std::holds_alternative<State>(r) ? std::get<State>(std::move(r)) : State{};
+}
+
+class AppGui : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    if (!have("xvfb-run") || !have("xdotool")) return;
+    dir_ = new std::string((fs::temp_directory_path() / ("vclay_gui_" + std::to_string(getpid()))).string());
+    fs::create_directories(*dir_);
+    server_ = new XServer;
+    if (!server_->start(*dir_)) {
+      delete server_;
+      server_ = nullptr;
+    }
+  }
+  static void TearDownTestSuite() {
+    if (server_) server_->stop();
+    delete server_;
+    server_ = nullptr;
+    if (dir_) fs::remove_all(*dir_);
+    delete dir_;
+    dir_ = nullptr;
+  }
+  void SetUp() override {
+    if (!have("xvfb-run")) GTEST_SKIP() << "xvfb-run is not installed (tools/install-deps.sh installs it)";
+    if (!have("xdotool")) GTEST_SKIP() << "xdotool is not installed (tools/install-deps.sh installs it)";
+    ASSERT_NE(server_, nullptr) << "xvfb-run did not start a server";
+  }
+  // Starts the app; waits until its first frame is on the screen.
+  std::unique_ptr<App> start(const std::string& args) {
+    auto a = std::make_unique<App>(server_->display(), args + " --autosave-dir '" + (dir / "autosave") + "'",
+                                   dir / ("out" + std::to_string(++apps_) + ".txt"));
+    EXPECT_TRUE(a->wait_for("vclay: ready", 60.0)) << a->output();
+    return a;
+  }
+  // Ctrl+S and the saved document.
+  State save(App& a, const std::string& path) {
+    a.key("ctrl+s");
+    const std::optional<std::string> line = a.wait_for("vclay: saved " + path);
+    EXPECT_TRUE(line) << a.output();
+    return load(path);
+  }
+
+  test::TempDir dir;
+  DefaultView view;
+  int apps_ = 0;
+  static XServer* server_;
+  static std::string* dir_;
+};
+XServer* AppGui::server_ = nullptr;
+std::string* AppGui::dir_ = nullptr;
+
+const glm::dvec3 kBall(24, 24, 17);  // the default ball's centre (radius 11)
+
+// (a) a Grab drag changes the clay and keeps its mass; (c) Ctrl+Z restores the exact state
+// before it and Ctrl+Shift+Z re-applies it.
+TEST_F(AppGui, GrabDragChangesClayUndoRedoExact) {
+  const std::string doc = dir / "a.vdb";
+  auto app = start("--save-to '" + doc + "'");
+  const State before = save(*app, doc);
+  const glm::ivec2 at = view.pixel(kBall);
+  app->drag(at, at + glm::ivec2(160, -40));
+  ASSERT_TRUE(app->wait_for("vclay: at rest")) << app->output();
+  const State after = save(*app, doc);
+  EXPECT_NE(after.density, before.density);
+  EXPECT_GT(after.step, before.step);
+  EXPECT_NEAR(total_mass(after), total_mass(before), 1e-5 * total_mass(before));
+  EXPECT_GT(glm::length(centre_of_mass(after) - centre_of_mass(before)), 0.2);
+
+  app->key("ctrl+z");
+  ASSERT_TRUE(app->wait_for("redo 1")) << app->output();
+  const State undone = save(*app, doc);
+  EXPECT_EQ(undone.density, before.density);  // bit for bit
+  EXPECT_EQ(undone.props, before.props);
+  EXPECT_EQ(undone.step, before.step);
+
+  app->key("ctrl+shift+z");
+  ASSERT_TRUE(app->wait_for("redo 0")) << app->output();
+  const State redone = save(*app, doc);
+  EXPECT_EQ(redone.density, after.density);
+  EXPECT_EQ(redone.props, after.props);
+  app->key("ctrl+q");  // saved: quits without asking
+  EXPECT_EQ(app->wait_exit(), 0) << app->output();
+  EXPECT_TRUE(fs::is_empty(dir / "autosave") || !fs::exists(dir / "autosave"));  // a clean exit leaves no autosave
+}
+
+// (b) Press (key 2) held on the ball leaves a dent: the surface under the cursor moves in.
+TEST_F(AppGui, PressLeavesDent) {
+  const std::string doc = dir / "b.vdb";
+  auto app = start("--save-to '" + doc + "'");
+  const glm::ivec2 at = view.pixel(kBall);
+  const std::optional<app::Hit> hit0 = app::pick_surface(view.state, view.ray(at));
+  ASSERT_TRUE(hit0);
+  app->key("2");
+  ASSERT_TRUE(app->wait_for("vclay: tool press")) << app->output();
+  app->drag(at, at, 1.5);
+  ASSERT_TRUE(app->wait_for("vclay: at rest")) << app->output();
+  const State after = save(*app, doc);
+  const std::optional<app::Hit> hit1 = app::pick_surface(after, view.ray(at));
+  ASSERT_TRUE(hit1);
+  EXPECT_GT(hit1->t - hit0->t, 2.0 * after.grid.cell) << "surface moved " << hit1->t - hit0->t;
+}
+
+// (d) Paint (key 3) changes the colour where it passes, not the density.
+TEST_F(AppGui, PaintChangesColourNotDensity) {
+  const std::string doc = dir / "d.vdb";
+  auto app = start("--save-to '" + doc + "'");
+  const State before = save(*app, doc);
+  const glm::ivec2 at = view.pixel(kBall);
+  app->key("3");
+  ASSERT_TRUE(app->wait_for("vclay: tool paint")) << app->output();
+  app->drag(at - glm::ivec2(40, 0), at + glm::ivec2(40, 0), 1.0);
+  ASSERT_TRUE(app->wait_for("vclay: at rest")) << app->output();
+  const State after = save(*app, doc);
+  ASSERT_EQ(after.density.size(), before.density.size());
+  // The fresh ball settles while the strokes run: the same steps without paint give the
+  // density the painted clay must have.
+  Result<Scene> sc = parse_scene(app::default_scene_json(), "default");
+  const Scene& scene = std::get<Scene>(sc);
+  app::Sculpt unpainted(build_state(scene), scene.params, scene.tools);
+  while (unpainted.state().step < after.step) unpainted.step();
+  double max_drho = 0.0, max_dcolour = 0.0;
+  for (std::size_t i = 0; i < after.density.size(); ++i) {
+    max_drho = std::max(max_drho, double(std::abs(after.density[i] - unpainted.state().density[i])));
+    if (after.density[i] > 0.5f)
+      for (int c = 0; c < 3; ++c)
+        max_dcolour = std::max(max_dcolour, double(std::abs(after.props[kColour + c][i] - before.props[kColour + c][i])));
+  }
+  EXPECT_LT(max_drho, 1e-6);
+  EXPECT_NEAR(total_mass(after), total_mass(before), 1e-5 * total_mass(before));
+  EXPECT_GT(max_dcolour, 0.1);
+}
+
+// (f) what was saved opens again as it was: saving the opened document gives the same clay.
+TEST_F(AppGui, SaveThenOpenRestoresWork) {
+  const std::string doc = dir / "f.vdb", again = dir / "f2.vdb";
+  {
+    auto app = start("--save-to '" + doc + "'");
+    const glm::ivec2 at = view.pixel(kBall);
+    app->drag(at, at + glm::ivec2(-120, 60));
+    ASSERT_TRUE(app->wait_for("vclay: at rest")) << app->output();
+    save(*app, doc);
+    app->key("ctrl+q");
+    EXPECT_EQ(app->wait_exit(), 0) << app->output();
+  }
+  const State saved = load(doc);
+  auto app = start("'" + doc + "' --save-to '" + again + "'");
+  const State reopened = save(*app, again);
+  EXPECT_EQ(reopened.density, saved.density);
+  EXPECT_EQ(reopened.props, saved.props);
+  EXPECT_EQ(reopened.step, saved.step);
+  Result<Scene> sc = parse_scene(app::default_scene_json(), "default");
+  EXPECT_NE(saved.density, build_state(std::get<Scene>(sc)).density);  // it held the work
+}
+
+// (g) kill -9 in the middle of a stroke; the next start offers the autosave, and --recover
+// loads exactly what was autosaved.
+TEST_F(AppGui, CrashThenRestartOffersAutosave) {
+  std::string autosave;
+  {
+    auto app = start("--autosave-interval 0.3");
+    const glm::ivec2 at = view.pixel(kBall);
+    app->drag(at, at + glm::ivec2(100, 0), 0.6, false);  // still held
+    const std::optional<std::string> line = app->wait_for("vclay: autosaved ");
+    ASSERT_TRUE(line) << app->output();
+    autosave = line->substr(line->find("autosaved ") + 10);
+    std::this_thread::sleep_for(400ms);  // a later autosave may replace it: take the last one
+    app->kill9();
+    app->xdo("mouseup 1");
+  }
+  ASSERT_TRUE(fs::exists(autosave)) << autosave;
+  const State autosaved = load(autosave);
+  {
+    auto app = start("");
+    EXPECT_NE(app->output().find("vclay: autosave found: " + autosave + " from "), std::string::npos) << app->output();
+    app->kill9();  // leaves the offer for the next start
+  }
+  const std::string doc = dir / "g.vdb";
+  auto app = start("--recover --save-to '" + doc + "'");
+  ASSERT_TRUE(app->wait_for("vclay: recovered " + autosave)) << app->output();
+  const State recovered = save(*app, doc);
+  EXPECT_EQ(recovered.density, autosaved.density);
+  EXPECT_EQ(recovered.props, autosaved.props);
+  EXPECT_FALSE(fs::exists(autosave));  // taken: not offered again
+  Result<Scene> sc = parse_scene(app::default_scene_json(), "default");
+  EXPECT_NE(autosaved.density, build_state(std::get<Scene>(sc)).density);  // it held the stroke
+}
+
+#endif
+
+}  // namespace
+}  // namespace vclay
