@@ -1,6 +1,7 @@
 #include "app/sculpt.h"
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -247,6 +248,13 @@ std::optional<InputEvent> event_from_json(const std::string& line, std::string* 
     const nlohmann::json j = nlohmann::json::parse(line);
     InputEvent e;
     e.t = j.at("t").get<double>();
+    // integer fields: whole numbers in int's range (a converted 1e30 would be undefined)
+    auto integer = [&j](const char* key) {
+      const nlohmann::json& v = j.at(key);
+      if (!v.is_number_integer() || v.get<std::int64_t>() < INT_MIN || v.get<std::int64_t>() > INT_MAX)
+        throw std::runtime_error(std::string("'") + key + "' is not an integer");
+      return int(v.get<std::int64_t>());
+    };
     const std::string type = j.at("type").get<std::string>();
     if (type == "move" || type == "button" || type == "wheel") {
       e.x = j.at("x").get<double>();
@@ -255,9 +263,9 @@ std::optional<InputEvent> event_from_json(const std::string& line, std::string* 
     if (type == "move") e.type = InputEvent::Move;
     else if (type == "button" || type == "key") {
       e.type = type == "button" ? InputEvent::Button : InputEvent::Key;
-      e.code = j.at(type == "button" ? "button" : "key").get<int>();
-      e.action = j.at("action").get<int>();
-      e.mods = j.value("mods", 0);
+      e.code = integer(type == "button" ? "button" : "key");
+      e.action = integer("action");
+      e.mods = j.contains("mods") ? integer("mods") : 0;
     } else if (type == "wheel") e.type = InputEvent::Wheel;
     else if (type == "set") {
       e.type = InputEvent::Set;
@@ -305,8 +313,12 @@ std::optional<EventFile> read_events(const std::string& path, std::string* error
       try {
         const nlohmann::json j = nlohmann::json::parse(line);
         if (!j.contains("vclay_events")) throw std::runtime_error("expected the header {\"vclay_events\": 1, …}");
-        f.width = j.value("width", 1280);
-        f.height = j.value("height", 800);
+        // whole numbers of pixels (a converted 1e30 would be undefined)
+        for (const char* key : {"width", "height"})
+          if (j.contains(key) && !(j[key].is_number_integer() && j[key].get<std::int64_t>() >= 1 && j[key].get<std::int64_t>() <= 1 << 16))
+            throw std::runtime_error(std::string("'") + key + "' is not a whole number of pixels from 1 to 65536");
+        f.width = int(j.value("width", std::int64_t(1280)));
+        f.height = int(j.value("height", std::int64_t(800)));
         f.rate = j.value("rate", 30.0);
         if (f.width < 1 || f.height < 1 || !(f.rate > 0)) throw std::runtime_error("bad width, height or rate");
       } catch (const std::exception& ex) {
