@@ -163,5 +163,32 @@ TEST(CliRun, StepsOverrideAndThreads) {
   EXPECT_EQ(std::get<State>(load_document(dir / "c.vdb")).step, 0);
 }
 
+// A saved run reopens where it was: 3 steps, save, 2 more from the document equal 5 steps
+// straight, bit for bit; the document keeps the scene's tools (vclay info shows them).
+TEST(CliRun, ContinuesFromADocument) {
+  test::TempDir dir;
+  test::write_text(dir / "scene.json", kTinyScene);
+  const std::string scene = "'" + (dir / "scene.json") + "'";
+  ASSERT_EQ(vclay(dir, "run " + scene + " --steps 3 --save '" + (dir / "three.vdb") + "'").status, 0);
+  Outcome more = vclay(dir, "run '" + (dir / "three.vdb") + "' --steps 2 --save '" + (dir / "more.vdb") + "'");
+  ASSERT_EQ(more.status, 0) << more.err;
+  ASSERT_EQ(vclay(dir, "run " + scene + " --steps 5 --save '" + (dir / "five.vdb") + "'").status, 0);
+  const State a = std::get<State>(load_document(dir / "more.vdb")), b = std::get<State>(load_document(dir / "five.vdb"));
+  EXPECT_EQ(a.step, 5);
+  EXPECT_EQ(a.density, b.density);
+  EXPECT_EQ(a.props, b.props);
+  EXPECT_EQ(a.initial_mass, b.initial_mass);
+  Outcome info = vclay(dir, "info '" + (dir / "more.vdb") + "' --json");
+  ASSERT_EQ(info.status, 0) << info.err;
+  const nlohmann::json j = nlohmann::json::parse(info.out);
+  ASSERT_EQ(j["tools"].size(), 1u);
+  EXPECT_EQ(j["tools"][0]["name"], "finger");
+  EXPECT_EQ(j["tools"][0]["grab"], false);
+  EXPECT_EQ(j["step"], 5);
+  EXPECT_EQ(j["params"]["volume_iterations"], 16);
+  EXPECT_EQ(j["channels"].size(), 3u);
+  EXPECT_TRUE(j["import_scale"].is_null());
+}
+
 }  // namespace
 }  // namespace vclay

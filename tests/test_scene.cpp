@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <climits>
 #include <cmath>
+#include <filesystem>
 #include <string>
 #include <vector>
 #include <glm/geometric.hpp>
@@ -10,6 +11,8 @@
 #include <nlohmann/json.hpp>
 
 #include "temp_dir.h"
+#include "vclay/document.h"
+#include "vclay/measure.h"
 #include "vclay/scene.h"
 
 namespace vclay {
@@ -265,7 +268,13 @@ const BadScene kBadScenes[] = {
     {"missing radius", with_tool(R"({"shape": "capsule", "half_length": 1, )" + kPath + "}"), "tools[0]", "missing required field 'radius'"},
     {"missing shape", with_tool(R"({"radius": 1, )" + kPath + "}"), "tools[0]", "missing required field 'shape' (one of: sphere, box, capsule, cylinder)"},
     {"bad shape", with_clay(R"({"shape": "cone", "center": [4, 4, 4], "radius": 1})"), "clay[0].shape",
-     "expected one of: sphere, box, capsule, cylinder, got \"cone\""},
+     "expected one of: sphere, box, capsule, cylinder, mesh, document, got \"cone\""},
+    {"mesh without a file", with_clay(R"({"shape": "mesh", "size": 4})"), "clay[0]", "missing required field 'file'"},
+    {"mesh file missing", with_clay(R"({"shape": "mesh", "file": "/no/such/mesh.obj"})"), "clay[0].file", "/no/such/mesh.obj: no such file"},
+    {"document file missing", with_clay(R"({"shape": "document", "file": "/no/such/doc.vdb"})"), "clay[0].file",
+     "/no/such/doc.vdb: no such file"},
+    {"radius on a mesh entry", with_clay(R"({"shape": "mesh", "file": "m.obj", "radius": 2})"), "clay[0].radius",
+     "unknown field 'radius' (expected one of: shape, file, center, size, colour, fluidity, channels)"},
     {"bad action", with_tool(R"({"shape": "sphere", "radius": 1, "action": "smash", )" + kPath + "}"), "tools[0].action",
      "expected one of: deform, add, remove, paint, got \"smash\""},
     {"grab on a paint tool", with_tool(R"({"shape": "sphere", "radius": 1, "action": "paint", "rate": 0.5, "colour": [1, 0, 0], "grab": true, )" + kPath + "}"),
@@ -417,6 +426,117 @@ TEST(SceneBuild, BoxInteriorIsFull) {
       }
   EXPECT_EQ(full, 8 * 6 * 4);
   EXPECT_EQ(st.initial_mass, 8 * 6 * 4);
+}
+
+// ---- clay from meshes and documents ----
+
+const char* kCubeObj = "v -1 -1 -1\nv 1 -1 -1\nv -1 1 -1\nv 1 1 -1\nv -1 -1 1\nv 1 -1 1\nv -1 1 1\nv 1 1 1\n"
+                       "f 1 3 4\nf 1 4 2\nf 5 6 8\nf 5 8 7\nf 1 2 6\nf 1 6 5\nf 3 7 8\nf 3 8 4\nf 1 5 7\nf 1 7 3\nf 2 4 8\nf 2 8 6\n";
+
+// A mesh entry: the file relative to the scene, its box centred on `center`, its longest side
+// `size` world units; the colour it names; blended over the clay before it.
+TEST(SceneMesh, PlacedScaledAndBlended) {
+  test::TempDir dir;
+  std::filesystem::create_directories(dir / "meshes");
+  test::write_text(dir / "meshes/cube.obj", kCubeObj);
+  test::write_text(dir / "scene.json", R"({"grid": {"size": [24, 20, 20], "cell": 0.5},
+    "clay": [{"shape": "box", "min": [0, 0, 0], "max": [12, 10, 1]},
+             {"shape": "mesh", "file": "meshes/cube.obj", "center": [5, 5, 5], "size": 4, "colour": [0.1, 0.2, 0.9]}]})");
+  Result<Scene> r = load_scene(dir / "scene.json");
+  ASSERT_TRUE(std::holds_alternative<Scene>(r)) << std::get<InputError>(r).text();
+  const Scene& scene = std::get<Scene>(r);
+  ASSERT_EQ(scene.clay.size(), 2u);
+  ASSERT_TRUE(scene.clay[1].field);
+  EXPECT_FALSE(scene.clay[1].document);
+  State s = build_state(scene);
+  // the cube spans world 3…7 on every axis: cells 6…13 full, with the entry's colour
+  for (int k = 0; k < 20; ++k)
+    for (int j = 0; j < 20; ++j)
+      for (int i = 0; i < 24; ++i) {
+        const std::size_t c = s.grid.index(i, j, k);
+        const bool cube = i >= 6 && i < 14 && j >= 6 && j < 14 && k >= 6 && k < 14;
+        const bool base = k < 2;
+        ASSERT_EQ(s.density[c], cube || base ? 1.0f : 0.0f) << i << "," << j << "," << k;
+        if (cube) ASSERT_EQ(s.props[kColour + 2][c], 0.9f);
+        if (base) ASSERT_EQ(s.props[kColour][c], kClayColour[0]);
+      }
+  EXPECT_EQ(s.initial_mass, 8 * 8 * 8 + 24 * 20 * 2);
+  EXPECT_EQ(s.step, 0);
+
+  // without center and size: the grid's centre, the mesh's own units
+  test::write_text(dir / "plain.json", R"({"grid": {"size": [10, 10, 10]}, "clay": [{"shape": "mesh", "file": "meshes/cube.obj"}]})");
+  Result<Scene> plain = load_scene(dir / "plain.json");
+  ASSERT_TRUE(std::holds_alternative<Scene>(plain)) << std::get<InputError>(plain).text();
+  EXPECT_EQ(build_state(std::get<Scene>(plain)).initial_mass, 8.0);
+}
+
+// A document entry: a scene without a grid, params, channels or tools takes the document's;
+// alone, it continues the document exactly; with more clay, the accounting starts again at
+// the document's step.
+TEST(SceneDocument, TakesGridChannelsParamsAndTools) {
+  test::TempDir dir;
+  Scene made = parse_ok(R"({"grid": {"size": [12, 10, 8], "cell": 0.5}, "params": {"tension": 0.5},
+    "channels": [{"name": "temperature", "default": 0.25}],
+    "clay": [{"shape": "sphere", "center": [3, 2.5, 2], "radius": 1.5, "channels": {"temperature": 0.75}}],
+    "tools": [{"name": "finger", "shape": "sphere", "radius": 0.5, "path": [{"step": 0, "pos": [3, 2.5, 4]}]}]})");
+  State saved = build_state(made);
+  saved.step = 9;
+  saved.added = 0.5;
+  ASSERT_EQ(save_document(saved, dir / "piece.vdb", DocumentExtras{made.params, made.tools, {}}), "");
+
+  test::write_text(dir / "continue.json", R"({"clay": [{"shape": "document", "file": "piece.vdb"}], "steps": 4})");
+  Result<Scene> r = load_scene(dir / "continue.json");
+  ASSERT_TRUE(std::holds_alternative<Scene>(r)) << std::get<InputError>(r).text();
+  const Scene& scene = std::get<Scene>(r);
+  EXPECT_EQ(scene.grid.size, glm::ivec3(12, 10, 8));
+  EXPECT_EQ(scene.grid.cell, 0.5);
+  EXPECT_EQ(scene.params.tension, 0.5);
+  ASSERT_EQ(scene.extra_channels.size(), 1u);
+  EXPECT_EQ(scene.extra_channels[0].name, "temperature");
+  ASSERT_EQ(scene.tools.size(), 1u);
+  EXPECT_EQ(scene.tools[0].name, "finger");
+  EXPECT_EQ(scene.steps, 4);
+  State s = build_state(scene);
+  EXPECT_EQ(s.step, 9);
+  EXPECT_EQ(s.added, 0.5);
+  EXPECT_EQ(s.initial_mass, saved.initial_mass);
+  EXPECT_EQ(s.density, saved.density);
+  EXPECT_EQ(s.props, saved.props);
+
+  // a .vdb given as the scene reads the same
+  Result<Scene> direct = load_scene(dir / "piece.vdb");
+  ASSERT_TRUE(std::holds_alternative<Scene>(direct)) << std::get<InputError>(direct).text();
+  EXPECT_EQ(build_state(std::get<Scene>(direct)).density, saved.density);
+  EXPECT_EQ(std::get<InputError>(load_scene(dir / "none.vdb")).text(), dir / "none.vdb" + ": no such file");
+
+  // with more clay: blended, accounting from the result, the document's step; scene fields win
+  test::write_text(dir / "more.json", R"({"params": {"tension": 0.25}, "clay": [{"shape": "document", "file": "piece.vdb"},
+    {"shape": "box", "min": [0, 0, 0], "max": [6, 5, 0.5], "channels": {"temperature": 1}}]})");
+  Result<Scene> more = load_scene(dir / "more.json");
+  ASSERT_TRUE(std::holds_alternative<Scene>(more)) << std::get<InputError>(more).text();
+  EXPECT_EQ(std::get<Scene>(more).params.tension, 0.25);
+  State m = build_state(std::get<Scene>(more));
+  EXPECT_EQ(m.step, 9);
+  EXPECT_EQ(m.added, 0.0);
+  EXPECT_EQ(m.initial_mass, total_mass(m));
+  EXPECT_NEAR(m.initial_mass, total_mass(saved) + 12 * 10, 1e-3);
+  const std::size_t floor_cell = m.grid.index(5, 5, 0);
+  EXPECT_EQ(m.props[4][floor_cell], 1.0f);
+  const std::size_t ball = m.grid.index(6, 5, 4);
+  EXPECT_EQ(m.props[4][ball], saved.props[4][ball]);
+
+  // a grid that differs from the document's, a channel the scene does not declare
+  test::write_text(dir / "grid.json", R"({"grid": {"size": [12, 10, 9], "cell": 0.5}, "clay": [{"shape": "document", "file": "piece.vdb"}]})");
+  Result<Scene> bad = load_scene(dir / "grid.json");
+  ASSERT_TRUE(std::holds_alternative<InputError>(bad));
+  EXPECT_EQ(std::get<InputError>(bad).where, "clay[0].file");
+  EXPECT_NE(std::get<InputError>(bad).message.find("the document has a 12×10×8 grid of cell 0.5, the scene a 12×10×9 grid"), std::string::npos)
+      << std::get<InputError>(bad).text();
+  test::write_text(dir / "channels.json", R"({"channels": [], "clay": [{"shape": "document", "file": "piece.vdb"}]})");
+  bad = load_scene(dir / "channels.json");
+  ASSERT_TRUE(std::holds_alternative<InputError>(bad));
+  EXPECT_NE(std::get<InputError>(bad).message.find("the document's channel 'temperature' (1 components) is not declared"), std::string::npos)
+      << std::get<InputError>(bad).text();
 }
 
 }  // namespace

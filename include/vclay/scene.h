@@ -1,6 +1,7 @@
 // vclay/scene.h — scene files (JSON): the grid, parameters, initial clay and tools
 // (docs/scene-format.md). Scene input is untrusted: every problem is reported, never assumed.
 #pragma once
+#include <memory>
 #include <optional>
 #include <string>
 #include <variant>
@@ -13,8 +14,13 @@ namespace vclay {
 
 // One entry of the scene's "clay" list: a shape blended over the earlier entries.
 struct ClayEntry {
-  Tool shape;                          // the shape and its pose (action unused)
-  std::vector<PropertyValue> values;   // properties it sets (colour, fluidity, extras)
+  Tool shape;                          // the shape and its pose (action unused; not for fields)
+  std::vector<PropertyValue> values;   // properties it sets (colour, fluidity, extras); for a
+                                       // field, only those the entry names (they override the field's)
+  // Entries of shape "mesh" and "document": their clay already on the scene's grid (density =
+  // coverage, per-cell properties in the scene's channel layout), read when the scene is.
+  std::shared_ptr<const State> field;
+  bool document = false;               // the field is a document (step and accounting as saved)
 };
 
 struct Scene {
@@ -39,7 +45,11 @@ struct InputError {
 template <class T>
 using Result = std::variant<T, InputError>;
 
+// A scene file; a document (.vdb) reads as the scene {"clay": [{"shape": "document", "file": …}]}
+// (its grid, channels, params and tools; 0 steps).
 Result<Scene> load_scene(const std::string& path);
+// Files named by clay entries ("mesh", "document") are relative to the directory of
+// `path_for_messages` (the working directory when it has none).
 Result<Scene> parse_scene(const std::string& json_text, const std::string& path_for_messages);
 
 // The scene's setup as scene-format JSON: grid, params (every field), channels, tools and
@@ -47,7 +57,9 @@ Result<Scene> parse_scene(const std::string& json_text, const std::string& path_
 // values, bit for bit.
 std::string scene_setup_json(const Scene& scene);
 
-// The state a scene starts from: its clay entries blended in order, mass accounting started.
+// The state a scene starts from: its clay entries blended in order, mass accounting started,
+// at step 0 or the step of its first document entry. A scene whose clay is one document entry
+// naming no properties continues that document exactly (its step and accounting).
 State build_state(const Scene& scene);
 
 }  // namespace vclay

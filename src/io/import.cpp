@@ -461,7 +461,11 @@ Result<State> mesh_to_clay(const ImportedMesh& mesh, const GridSpec& g, const Pl
           const Neighbour& o = neighbours26()[n];
           beside_inside = g.inside(i + o.di, j + o.dj, k + o.dk) && dist[g.index(i + o.di, j + o.dj, k + o.dk)] < 0.0f;
         }
-        s.density[c] = beside_inside ? float(std::clamp(0.5 - double(dist[c]) / h, 0.0, 1.0)) : 0.0f;
+        // the conversion works in floats: within 1e-5 of empty or full is empty or full
+        double rho = beside_inside ? std::clamp(0.5 - double(dist[c]) / h, 0.0, 1.0) : 0.0;
+        if (rho < 1e-5) rho = 0.0;
+        if (rho > 1.0 - 1e-5) rho = 1.0;
+        s.density[c] = float(rho);
       }
 
   std::size_t from_mesh = 0;

@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "vclay/document.h"
+#include "vclay/import.h"
 
 namespace vclay {
 
@@ -261,7 +262,7 @@ json parse_json(const std::string& text) {
 // ---- grid, params, channels ----
 
 GridSpec read_grid(const Fields& root) {
-  Fields f(root.required("grid", "an object with 'size' and optionally 'cell'"), "grid");
+  Fields f(root.required("grid", "an object with 'size' and optionally 'cell'; or a clay entry of shape 'document' to take it from"), "grid");
   f.only({"size", "cell"});
   GridSpec g;
   std::vector<int> size = fixed_array(f.required("size", "an array of 3 integers"), f.at("size"), 3, "integers",
@@ -514,8 +515,81 @@ Tool read_tool(const json& v, std::size_t index, const std::vector<Channel>& lay
   return t;
 }
 
-ClayEntry read_clay_entry(const json& v, std::size_t index, const std::vector<Channel>& layout) {
+// What clay entries of shape "mesh" and "document" need: where their files are, the grid and
+// channels their clay goes into, and the documents read beforehand.
+struct ClayContext {
+  std::filesystem::path base;                 // directory of the scene file
+  GridSpec grid;
+  std::vector<Channel> extra;                 // the scene's extra channels
+  std::map<std::size_t, Document> documents;  // clay index → its document
+};
+
+std::string resolve(const ClayContext& ctx, const std::string& file) {
+  const std::filesystem::path p(file);
+  return p.is_absolute() || ctx.base.empty() ? file : (ctx.base / p).string();
+}
+std::string grid_words(const GridSpec& g) {
+  return std::to_string(g.size.x) + "×" + std::to_string(g.size.y) + "×" + std::to_string(g.size.z) + " grid of cell " + json(g.cell).dump();
+}
+
+// A document's state in the scene's channel layout: channels matched by name (those the
+// document lacks at their default); every channel of the document must be declared.
+State document_field(const Fields& f, const State& doc, const ClayContext& ctx) {
+  if (doc.grid.size != ctx.grid.size || doc.grid.cell != ctx.grid.cell)
+    fail(f.at("file"), "the document has a " + grid_words(doc.grid) + ", the scene a " + grid_words(ctx.grid) +
+                           " (leave out the scene's 'grid' to take the document's)");
+  State s = make_state(ctx.grid, ctx.extra);
+  s.density = doc.density;
+  s.step = doc.step;
+  s.initial_mass = doc.initial_mass;
+  s.added = doc.added;
+  s.removed = doc.removed;
+  for (const Channel& c : doc.channels) {
+    const Channel* to = s.channel(c.name);
+    if (!to || to->components != c.components)
+      fail(f.at("file"), "the document's channel " + in_quotes(c.name) + " (" + std::to_string(c.components) +
+                             " components) is not declared by the scene with as many components");
+    for (int k = 0; k < c.components; ++k) s.props[to->first + k] = doc.props[c.first + k];
+  }
+  refresh_occupied(s);
+  return s;
+}
+
+// {"shape": "mesh", "file", "center", "size"} and {"shape": "document", "file"}, with optional properties.
+ClayEntry read_clay_field(const Fields& f, std::size_t index, bool mesh, const std::vector<Channel>& layout, const ClayContext& ctx) {
+  Names allowed = {"shape", "file"};
+  if (mesh) allowed.insert(allowed.end(), {"center", "size"});
+  allowed.insert(allowed.end(), kPropertyFields.begin(), kPropertyFields.end());
+  f.only(allowed);
+  ClayEntry e;
+  e.shape.name = index_path("clay", index);
+  e.values = read_properties(f, layout, false);
+  if (!mesh) {
+    e.document = true;
+    e.field = std::make_shared<const State>(document_field(f, ctx.documents.at(index).state, ctx));
+    return e;
+  }
+  const std::string file = string(f.required("file", "a mesh file (.obj, .ply, .stl, .gltf, .glb)"), f.at("file"));
+  Result<ImportedMesh> read = read_mesh(resolve(ctx, file));
+  if (const InputError* err = std::get_if<InputError>(&read)) fail(f.at("file"), err->text());
+  const ImportedMesh& m = std::get<ImportedMesh>(read);
+  Placement place;
+  place.centre = glm::dvec3(ctx.grid.size) * ctx.grid.cell / 2.0;
+  if (const json* c = f.optional("center")) place.centre = vec3(*c, f.at("center"));
+  if (const json* size = f.optional("size")) place.scale = positive(*size, f.at("size")) / m.longest_side();
+  if (!(m.longest_side() > 0.0)) fail(f.at("file"), m.path + ": the mesh's bounding box has no extent");
+  Result<State> clay = mesh_to_clay(m, ctx.grid, place, ctx.extra);
+  if (const InputError* err = std::get_if<InputError>(&clay)) fail(f.path(), err->text());
+  e.field = std::make_shared<const State>(std::move(std::get<State>(clay)));
+  return e;
+}
+
+ClayEntry read_clay_entry(const json& v, std::size_t index, const std::vector<Channel>& layout, const ClayContext& ctx) {
   Fields f(v, index_path("clay", index));
+  const json& shape = f.required("shape", "one of: sphere, box, capsule, cylinder, mesh, document");
+  if (shape == "mesh" || shape == "document") return read_clay_field(f, index, shape == "mesh", layout, ctx);
+  const bool primitive = std::any_of(std::begin(kShapes), std::end(kShapes), [&](const auto& k) { return shape == k.first; });
+  if (!primitive) expected(f.at("shape"), "one of: sphere, box, capsule, cylinder, mesh, document", shape);
   ShapeKind kind = read_shape_kind(f);
   Names geometry = kind == ShapeKind::Sphere ? Names{"center", "radius"}
                    : kind == ShapeKind::Box  ? Names{"min", "max"}
@@ -551,6 +625,21 @@ ClayEntry read_clay_entry(const json& v, std::size_t index, const std::vector<Ch
   e.shape.path = {Key{0, pose}};
   e.values = read_properties(f, layout, true);
   return e;
+}
+
+// Reads the documents that clay entries of shape "document" name, into ctx.documents.
+void read_documents(const Fields& root, ClayContext& ctx) {
+  const json* clay = root.optional("clay");
+  if (!clay || !clay->is_array()) return;
+  for (std::size_t i = 0; i < clay->size(); ++i) {
+    const json& v = (*clay)[i];
+    if (!v.is_object() || !v.contains("shape") || v["shape"] != "document") continue;
+    Fields f(v, index_path("clay", i));
+    const std::string file = string(f.required("file", "a document (.vdb)"), f.at("file"));
+    Result<Document> d = load_document_full(resolve(ctx, file));
+    if (const InputError* e = std::get_if<InputError>(&d)) fail(f.at("file"), e->text());
+    ctx.documents.emplace(i, std::move(std::get<Document>(d)));
+  }
 }
 
 // A list of the root's objects (clay, tools), each read by `read`.
@@ -645,12 +734,30 @@ Result<Scene> parse_scene(const std::string& json_text, const std::string& path_
     root.only({"grid", "params", "channels", "clay", "tools", "steps"});
     Scene s;
     s.path = path_for_messages;
-    s.grid = read_grid(root);
-    s.params = read_params(root);
-    s.extra_channels = read_channels(root);
+    ClayContext ctx;
+    ctx.base = std::filesystem::path(path_for_messages).parent_path();
+    // documents first: the first one gives the grid, params, channels and tools the scene leaves out
+    read_documents(root, ctx);
+    const Document* first = ctx.documents.empty() ? nullptr : &ctx.documents.begin()->second;
+    const std::vector<Channel> first_extra =
+        first ? std::vector<Channel>(first->state.channels.begin() + 2, first->state.channels.end()) : std::vector<Channel>{};
+    s.grid = first && !root.has("grid") ? first->state.grid : read_grid(root);
+    s.params = first && first->extras.params && !root.has("params") ? *first->extras.params : read_params(root);
+    s.extra_channels = first && !root.has("channels") ? first_extra : read_channels(root);
     const std::vector<Channel> layout = make_state(GridSpec{glm::ivec3(1), 1.0}, s.extra_channels).channels;
-    s.clay = read_list<ClayEntry>(root, "clay", [&](const json& v, std::size_t i) { return read_clay_entry(v, i, layout); });
-    s.tools = read_list<Tool>(root, "tools", [&](const json& v, std::size_t i) { return read_tool(v, i, layout); });
+    ctx.grid = s.grid;
+    ctx.extra = s.extra_channels;
+    s.clay = read_list<ClayEntry>(root, "clay", [&](const json& v, std::size_t i) { return read_clay_entry(v, i, layout, ctx); });
+    if (first && first->extras.params && !root.has("tools")) {
+      // the document's tools name components of its own channel layout
+      bool same = s.extra_channels.size() == first_extra.size();
+      for (std::size_t c = 0; same && c < first_extra.size(); ++c)
+        same = s.extra_channels[c].name == first_extra[c].name && s.extra_channels[c].components == first_extra[c].components;
+      if (!same) fail("channels", "the scene's channels differ from those of the document it takes its tools from; give 'tools' too");
+      s.tools = first->extras.tools;
+    } else {
+      s.tools = read_list<Tool>(root, "tools", [&](const json& v, std::size_t i) { return read_tool(v, i, layout); });
+    }
     if (const json* v = root.optional("steps")) s.steps = integer(*v, "steps", 0);
     return s;
   } catch (const Problem& p) {
@@ -661,6 +768,19 @@ Result<Scene> parse_scene(const std::string& json_text, const std::string& path_
 Result<Scene> load_scene(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) return InputError{path, "", "is a directory, expected a scene file"};
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  if (ext == ".vdb") {
+    // a document: the scene that continues it
+    const json scene = {{"clay", {{{"shape", "document"}, {"file", std::filesystem::path(path).filename().string()}}}}};
+    Result<Scene> r = parse_scene(scene.dump(), path);
+    if (InputError* e = std::get_if<InputError>(&r); e && e->where == "clay[0].file") {
+      // the document's own error, without the made-up scene around it
+      const std::string prefix = path + ": ";
+      if (e->message.rfind(prefix, 0) == 0) *e = InputError{path, "", e->message.substr(prefix.size())};
+    }
+    return r;
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) return InputError{path, "", std::string("cannot open: ") + std::strerror(errno)};
   std::ostringstream text;
@@ -669,11 +789,47 @@ Result<Scene> load_scene(const std::string& path) {
   return parse_scene(text.str(), path);
 }
 
+namespace {
+
+// blend_shape's eq. 4 for a field: coverage = the field's density (at most 1), each property
+// the entry's when it names it, the field cell's otherwise.
+void blend_field(State& s, const State& field, const std::vector<PropertyValue>& named) {
+  std::vector<std::optional<float>> value(std::size_t(s.components()));
+  for (const PropertyValue& v : named) value[std::size_t(v.component)] = v.value;
+  for (std::size_t c = 0; c < s.grid.cells(); ++c) {
+    const double cov = std::min(1.0, double(field.density[c]));
+    if (cov <= 0.0) continue;
+    const double w_old = (1.0 - cov) * s.density[c];
+    const double rho = cov + w_old;
+    for (int k = 0; k < s.components(); ++k) {
+      float& nu = s.props[k][c];
+      nu = float((cov * value[k].value_or(field.props[k][c]) + w_old * nu) / rho);
+    }
+    s.density[c] = float(rho);
+  }
+  refresh_occupied(s);
+}
+
+}  // namespace
+
 State build_state(const Scene& scene) {
+  if (scene.clay.size() == 1 && scene.clay[0].document && scene.clay[0].values.empty()) {
+    State s = *scene.clay[0].field;  // the document goes on where it was
+    refresh_occupied(s);
+    return s;
+  }
   State s = make_state(scene.grid, scene.extra_channels);
-  for (const ClayEntry& e : scene.clay) blend_shape(s, e.shape, e.values);
+  int step = -1;
+  for (const ClayEntry& e : scene.clay) {
+    if (!e.field) {
+      blend_shape(s, e.shape, e.values);
+      continue;
+    }
+    blend_field(s, *e.field, e.values);
+    if (e.document && step < 0) step = e.field->step;
+  }
   reset_accounting(s);
-  s.step = 0;
+  s.step = std::max(step, 0);
   return s;
 }
 
