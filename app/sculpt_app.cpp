@@ -31,6 +31,7 @@
 #include "app/sculpt.h"
 #include "app/settings.h"
 #include "vclay/document.h"
+#include "vclay/import.h"
 #include "vclay/measure.h"
 #include "vclay/mesh_export.h"
 #include "vclay/scene.h"
@@ -164,6 +165,19 @@ class Simulation {
     return pub_;
   }
   double steps_per_second() const { return sps_.load(); }
+
+  // Runs an edit `f` on the sculpt between ticks; the surface is rebuilt after it.
+  template <class F>
+  auto edit(F&& f) {
+    std::lock_guard lock(mutex_);
+    drain();
+    auto r = f(sculpt_);
+    mesh_stale_ = true;
+    ++changes_;
+    publish(false);
+    cv_.notify_all();
+    return r;
+  }
 
   // Runs `f` on the sculpt between ticks.
   template <class F>
@@ -367,6 +381,18 @@ double quantile(std::vector<double>& v, double q) {
   return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
 }
 
+// Replaces the clay as one undoable edit where the session has Sculpt::replace_state (app/sculpt.h);
+// false (nothing done) where it has not.
+template <class S>
+bool replace_clay(S& sculpt, State& st, const std::string& label) {
+  if constexpr (requires { sculpt.replace_state(std::move(st), label, std::vector<Tool>{}); }) {
+    sculpt.replace_state(std::move(st), label, std::vector<Tool>{});
+    return true;
+  } else {
+    return false;
+  }
+}
+
 void say(const std::string& line) {
   std::printf("vclay: %s\n", line.c_str());
   std::fflush(stdout);
@@ -546,7 +572,8 @@ int run_sculpt(const SculptOptions& o) {
   ToolKind shown_tool = ToolKind::Grab;
   std::function<void()> after_discard;  // what "discard the unsaved changes?" leads to
   FileDialog dialog;
-  enum class DialogFor { None, Open, SaveAs, Export } dialog_for = DialogFor::None;
+  enum class DialogFor { None, Open, SaveAs, Export, Import } dialog_for = DialogFor::None;
+  int import_grid = std::max({g.size.x, g.size.y, g.size.z});
   int new_size = 48;
   float new_cell = 1.0f;
   // Latency (realtime replays): commands numbered, inputs waiting for a frame that shows them.
@@ -609,6 +636,17 @@ int run_sculpt(const SculptOptions& o) {
       return err;
     });
     return true;
+  };
+  // The view follows a new grid.
+  auto adopt_view = [&](const State& st) {
+    g = st.grid;
+    extent = glm::dvec3(g.size) * g.cell;
+    view.floor_centre = 0.5 * extent;
+    view.floor_spacing = kBlock * g.cell;
+    view.floor_extent = 1.5 * std::max({extent.x, extent.y, extent.z});
+    glm::dvec3 lo, hi;
+    clay_bounds(st, lo, hi);
+    ctl.camera.frame(lo, hi);
   };
   // Another piece in the window: the view follows its grid.
   auto show_piece = [&](State st, const Params& prm, std::vector<Tool> tls, const std::string& title_path) {
@@ -705,6 +743,49 @@ int run_sculpt(const SculptOptions& o) {
       for (glm::vec3& v : m.positions) v = glm::vec3(glm::dvec3(v) * scale);
       progress.set(0.3f);
       return write_mesh(m, path, *format);
+    });
+  };
+  // Import: the mesh read, fitted and voxelised on the job's thread (Cancel between the stages),
+  // then the clay replaced as one undoable edit.
+  auto import_from = [&](const std::string& path) {
+    if (job.running()) {
+      message = "busy: " + job.label();
+      return;
+    }
+    auto made = std::make_shared<std::optional<State>>();
+    const int grid_cells = import_grid;
+    job_done = [&, made, path](const std::string& err) {
+      if (!err.empty()) {
+        message = "import failed: " + err;
+        std::fprintf(stderr, "vclay: error: %s\n", err.c_str());
+        return;
+      }
+      State st = std::move(**made);
+      adopt_view(st);
+      const std::string name = std::filesystem::path(path).filename().string();
+      const bool undoable = sim.edit([&](Sculpt& sc) { return replace_clay(sc, st, "import " + name); });
+      if (!undoable) sim.reset(Sculpt(std::move(st), base_params, {}));  // a session without replace_state
+      message = "imported " + path;
+      say("imported " + path);
+    };
+    job.start("Importing " + path, true, [made, path, grid_cells](Progress& progress) -> std::string {
+      Result<ImportedMesh> mesh = read_mesh(path);
+      if (const InputError* e = std::get_if<InputError>(&mesh)) return e->text();
+      if (progress.cancelled()) return "cancelled";
+      progress.set(0.3f);
+      ImportFit fit;
+      fit.grid = grid_cells;
+      Result<FittedGrid> fitted = fit_grid(std::get<ImportedMesh>(mesh), fit);
+      if (const InputError* e = std::get_if<InputError>(&fitted)) return e->text();
+      if (progress.cancelled()) return "cancelled";
+      progress.set(0.4f);
+      const FittedGrid& f = std::get<FittedGrid>(fitted);
+      Result<State> clay = mesh_to_clay(std::get<ImportedMesh>(mesh), f.grid, f.placement);
+      if (const InputError* e = std::get_if<InputError>(&clay)) return e->text();
+      if (progress.cancelled()) return "cancelled";
+      *made = std::move(std::get<State>(clay));
+      progress.set(1.0f);
+      return "";
     });
   };
   // Asks before an action that would lose unsaved changes.
@@ -816,7 +897,7 @@ int run_sculpt(const SculptOptions& o) {
       }
     }
     if (realtime && !replay_done && next_event == replay->events.size() && !sim.published().busy &&
-        (waiting.empty() || replay_clock > replay->events.back().t + 30.0)) {
+        (waiting.empty() || replay_clock > replay->events.back().t + 120.0)) {
       replay_done = true;
       replay_end = Clock::now();
       steps_at_end = sim.published().step;
@@ -895,9 +976,15 @@ int run_sculpt(const SculptOptions& o) {
             }
           };
         }
-        ImGui::MenuItem("Import mesh...", nullptr, false, false);
-        if (ImGui::IsItemHovered(ImGuiHoveredFlags_AllowWhenDisabled))
-          ImGui::SetTooltip("not available yet: mesh import (include/vclay/import.h) has not landed");
+        if (ImGui::MenuItem("Import mesh...", nullptr, false, idle)) {
+          dialog_for = DialogFor::Import;
+          dialog.open("Import a mesh as clay", FileDialog::Mode::Open, start_dir(), "",
+                      {{"Meshes (.obj, .ply, .stl, .gltf, .glb)", {".obj", ".ply", ".stl", ".gltf", ".glb"}}, {"All files", {}}});
+          dialog.extra = [&] {
+            ImGui::SetNextItemWidth(200);
+            ImGui::SliderInt("Grid (cells along the longest side + 8)", &import_grid, 24, 512);
+          };
+        }
         if (ImGui::BeginMenu("Recent files", idle && !settings.recent.empty())) {
           for (const std::string& f : settings.recent) {
             if (ImGui::MenuItem(f.c_str())) {
@@ -990,6 +1077,7 @@ int run_sculpt(const SculptOptions& o) {
         case DialogFor::Open: open_file(*chosen); break;
         case DialogFor::SaveAs: save_to(*chosen); break;
         case DialogFor::Export: export_to(*chosen); break;
+        case DialogFor::Import: import_from(*chosen); break;
         case DialogFor::None: break;
       }
       dialog_for = DialogFor::None;
