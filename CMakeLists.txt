@@ -94,6 +94,8 @@ add_library(vclay_app_core
   app/pick.cpp
   app/clay_file.cpp
   app/sculpt.cpp
+  app/history.cpp
+  app/edit_ops.cpp
   app/settings.cpp
   app/autosave.cpp
   app/file_browse.cpp

@@ -7,39 +7,51 @@
 #include <nlohmann/json.hpp>
 
 #include "app/pick.h"
+#include "vclay/scene.h"
 #include "vclay/step.h"
 
 namespace vclay::app {
 namespace {
 
-constexpr int kSettleSteps = 90;  // steps the clay may keep moving after a stroke ends
+constexpr int kSettleSteps = 90;  // steps the clay may keep moving after an edit
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kTwistPerStep = 6.0;  // degrees a Twist tool turns at most per step
 
-const char* kToolNames[] = {"grab", "press", "paint", "add", "carve"};
+const char* kToolNames[] = {"grab", "press", "paint", "add", "carve", "twist", "pin", "wet", "dry", "smooth"};
 const char* kShapeNames[] = {"sphere", "box", "capsule", "cylinder"};
-
-std::size_t state_bytes(const State& s) {
-  std::size_t b = s.density.size() * sizeof(float);
-  for (const auto& p : s.props) b += p.size() * sizeof(float);
-  return b;
-}
 
 }  // namespace
 
 const char* tool_name(ToolKind k) { return kToolNames[int(k)]; }
 
 std::optional<ToolKind> tool_from_name(const std::string& name) {
-  for (int i = 0; i < 5; ++i)
+  for (int i = 0; i < kToolCount; ++i)
     if (name == kToolNames[i]) return ToolKind(i);
   return std::nullopt;
 }
 
-std::string default_scene_json() {
-  return R"({
-  "grid": {"size": [48, 48, 44], "cell": 1.0},
-  "clay": [{"shape": "sphere", "center": [24, 24, 17], "radius": 11}],
-  "tools": [{"name": "base", "shape": "box", "half": [18, 18, 3], "path": [{"step": 0, "pos": [24, 24, 3]}]}]
-})";
+std::string new_piece_json(const NewPiece& p) {
+  const glm::ivec3 n = glm::max(p.size, glm::ivec3(8));
+  const double h = p.cell > 0 ? p.cell : 1.0;
+  nlohmann::ordered_json j;
+  j["grid"] = {{"size", {n.x, n.y, n.z}}, {"cell", h}};
+  // The turntable: a box 3/4 of the grid wide, 6 cells high (less on flat grids), centred.
+  const double base_half = std::max(1.0, std::min(3.0, n.z / 8.0));
+  const double cx = 0.5 * n.x * h, cy = 0.5 * n.y * h;
+  j["tools"] = nlohmann::ordered_json::array();
+  j["tools"].push_back({{"name", "base"},
+                        {"shape", "box"},
+                        {"half", {0.375 * n.x * h, 0.375 * n.y * h, base_half * h}},
+                        {"path", {{{"step", 0}, {"pos", {cx, cy, base_half * h}}}}}});
+  j["clay"] = nlohmann::ordered_json::array();
+  if (p.ball) {
+    const double r = std::max(2.0, std::min(std::round(0.23 * std::min(n.x, n.y)), std::floor((n.z - 2 * base_half) / 2.6)));
+    j["clay"].push_back({{"shape", "sphere"}, {"center", {cx, cy, (2 * base_half + r) * h}}, {"radius", r * h}});
+  }
+  return j.dump(2);
 }
+
+std::string default_scene_json() { return new_piece_json(NewPiece{}); }
 
 Sculpt::Sculpt(State state, Params params, std::vector<Tool> fixed_tools)
     : state_(std::move(state)), params_(params) {
@@ -49,19 +61,59 @@ Sculpt::Sculpt(State state, Params params, std::vector<Tool> fixed_tools)
     for (const Key& k : t.path) moves |= k.pose.pos != t.path.front().pose.pos || k.pose.rot != t.path.front().pose.rot;
     if (!moves && t.is_deform()) {
       t.path.resize(1);
+      t.path.front().step = 0;
       t.active_from = 0;
       t.active_to = std::numeric_limits<int>::max();
-      fixed_.push_back(std::move(t));
+      if (is_pin(t)) next_pin_ = std::max(next_pin_, std::atoi(t.name.c_str() + 4) + 1);
+      tools_.push_back(std::move(t));
     }
   }
   refresh_occupied(state_);
+  history_.reset(state_);
+  dirty_blocks_.assign(state_.grid.block_count(), 0);
 }
 
-std::size_t Sculpt::undo_bytes() const {
-  std::size_t b = 0;
-  for (const State& s : undo_) b += state_bytes(s);
-  for (const State& s : redo_) b += state_bytes(s);
-  return b;
+std::size_t Sculpt::pin_count() const {
+  std::size_t n = 0;
+  for (const Tool& t : tools_) n += is_pin(t);
+  return n;
+}
+
+bool Sculpt::selected(std::size_t i) const { return std::find(selected_.begin(), selected_.end(), i) != selected_.end(); }
+
+void Sculpt::select(std::size_t i, bool add) {
+  if (i >= tools_.size() || !is_pin(tools_[i])) return;
+  if (!add) selected_.clear();
+  auto it = std::find(selected_.begin(), selected_.end(), i);
+  if (it != selected_.end() && add) selected_.erase(it);
+  else if (it == selected_.end()) selected_.push_back(i);
+}
+
+void Sculpt::delete_selected_pins() {
+  if (selected_.empty()) return;
+  if (stroke_) end_stroke();
+  begin_edit("delete pins", true);
+  std::vector<Tool> kept;
+  for (std::size_t i = 0; i < tools_.size(); ++i)
+    if (!selected(i)) kept.push_back(tools_[i]);
+  tools_ = std::move(kept);
+  selected_.clear();
+  commit();
+  message_ = "deleted pins";
+}
+
+glm::dvec3 Sculpt::symmetry_centre() const { return 0.5 * glm::dvec3(state_.grid.size) * state_.grid.cell; }
+
+glm::dvec2 Sculpt::turntable_axis() const {
+  for (const Tool& t : tools_)
+    if (t.name == "base") return {t.path.front().pose.pos.x, t.path.front().pose.pos.y};
+  const glm::dvec3 c = symmetry_centre();
+  return {c.x, c.y};
+}
+
+bool Sculpt::surface_tool(ToolKind k) const {
+  return k == ToolKind::Paint || k == ToolKind::Add || k == ToolKind::Carve || k == ToolKind::Wet || k == ToolKind::Dry ||
+         k == ToolKind::Smooth;
 }
 
 Tool Sculpt::make_tool(const ToolSettings& s, const Pose& pose) const {
@@ -75,28 +127,41 @@ Tool Sculpt::make_tool(const ToolSettings& s, const Pose& pose) const {
   t.path = {Key{state_.step, pose}};
   const double k = std::clamp(s.strength, 0.0, 1.0);
   switch (s.kind) {
-    case ToolKind::Grab: t.action = Action::Deform; t.grab = true; break;
+    case ToolKind::Grab:
+    case ToolKind::Twist:
+    case ToolKind::Pin: t.action = Action::Deform; t.grab = true; break;
     case ToolKind::Press: t.action = Action::Deform; t.grab = false; break;
     case ToolKind::Paint:
       t.action = Action::Paint;
       t.rate = 0.05 + 0.45 * k;
       for (int c = 0; c < 3; ++c) t.properties.push_back({kColour + c, s.colour[c]});
       break;
+    case ToolKind::Wet:
+    case ToolKind::Dry:
+      t.action = Action::Paint;
+      t.rate = 0.02 + 0.28 * k;
+      t.properties.push_back({kFluidity, s.kind == ToolKind::Wet ? 1.0f : 0.0f});
+      break;
     case ToolKind::Add: t.action = Action::Add; t.rate = 0.02 + 0.18 * k; break;
     case ToolKind::Carve: t.action = Action::Remove; t.rate = 0.02 + 0.28 * k; break;
+    case ToolKind::Smooth: t.action = Action::Paint; t.rate = 0.0; break;  // a region for smooth_pass
   }
+  if (s.kind == ToolKind::Pin) t.name = "pin-" + std::to_string(next_pin_);
   return t;
 }
 
-// Where a tool starts for a ray: Grab touches the surface from outside (overlapping it by
-// half a cell, so it holds the clay), Press rests on it, the material tools sit on it.
+// Where a tool starts for a ray: Grab, Twist and Pin touch the surface from outside
+// (overlapping it by half a cell, so they hold the clay), Press rests on it, the surface
+// tools sit on it.
 std::optional<Pose> Sculpt::place(const ToolSettings& s, const Ray& ray, const glm::dvec3& view, glm::dvec3* anchor) const {
   const std::optional<Hit> hit = pick_surface(state_, ray);
   if (!hit) return std::nullopt;
   const double h = state_.grid.cell, r = std::max(0.5, s.size) * h;
   Pose p;
   switch (s.kind) {
-    case ToolKind::Grab: p.pos = hit->point + hit->normal * std::max(0.0, r - 0.75 * h); break;
+    case ToolKind::Grab:
+    case ToolKind::Twist:
+    case ToolKind::Pin: p.pos = hit->point + hit->normal * std::max(0.0, r - 0.75 * h); break;
     case ToolKind::Press: p.pos = hit->point - view * (r + 0.25 * h); break;
     default: p.pos = hit->point; break;
   }
@@ -107,13 +172,86 @@ std::optional<Pose> Sculpt::place(const ToolSettings& s, const Ray& ray, const g
     if (glm::length(x) > 1e-6) {
       x = glm::normalize(x);
       const glm::dvec3 axis = glm::cross(glm::dvec3(1, 0, 0), x);
-      const double angle = std::atan2(glm::length(axis), glm::dot(glm::dvec3(1, 0, 0), x)) * 180.0 / 3.14159265358979323846;
+      const double angle = std::atan2(glm::length(axis), glm::dot(glm::dvec3(1, 0, 0), x)) * 180.0 / kPi;
       if (glm::length(axis) > 1e-9) p.rot = glm::normalize(axis) * angle;
       else if (x.x < 0) p.rot = glm::dvec3(0, 0, 180);
     }
   }
   if (anchor) *anchor = p.pos;
   return p;
+}
+
+std::optional<std::pair<std::size_t, double>> Sculpt::pick_pin(const Ray& ray) const {
+  std::optional<std::pair<std::size_t, double>> best;
+  const glm::dvec3 ext = glm::dvec3(state_.grid.size) * state_.grid.cell;
+  const double far = glm::length(ray.origin - 0.5 * ext) + glm::length(ext), dt = 0.25 * state_.grid.cell;
+  for (std::size_t i = 0; i < tools_.size(); ++i) {
+    if (!is_pin(tools_[i])) continue;
+    const Pose pose = tools_[i].path.front().pose;
+    for (double t = 0; t < far && (!best || t < best->second); t += dt)
+      if (tool_sdf(tools_[i], pose, ray.origin + t * ray.dir) <= 0.0) {
+        best = std::make_pair(i, t);
+        break;
+      }
+  }
+  return best;
+}
+
+void Sculpt::begin_edit(const std::string& label, bool save_tools) {
+  commit();
+  pending_ = true;
+  pending_label_ = label;
+  if (save_tools) pending_tools_ = tools_;
+  dirty_ = true;
+}
+
+void Sculpt::commit() {
+  if (!pending_) return;
+  if (dirty_blocks_.size() != state_.grid.block_count()) mark_all_blocks();
+  history_.commit(state_, dirty_blocks_, pending_label_, std::move(pending_tools_));
+  pending_tools_.reset();
+  std::fill(dirty_blocks_.begin(), dirty_blocks_.end(), 0);
+  pending_ = false;
+}
+
+void Sculpt::mark_all_blocks() { dirty_blocks_.assign(state_.grid.block_count(), 1); }
+
+void Sculpt::begin_pin(const Command& c) {
+  const bool add = c.mods & mods::Shift;
+  const std::optional<Hit> clay = pick_surface(state_, c.ray);
+  const auto pin = pick_pin(c.ray);
+  if (pin && (!clay || pin->second <= clay->t + 0.5 * state_.grid.cell)) {
+    // On a pin: select it (Shift: add to / remove from the selection) and drag the selection.
+    if (add && selected(pin->first)) {
+      select(pin->first, true);  // Shift-click on a selected pin deselects it: no drag
+      return;
+    }
+    if (!selected(pin->first)) select(pin->first, add);  // a click on a selected pin keeps the selection
+    begin_edit("move pins", true);
+    Stroke s;
+    s.settings = c.settings;
+    s.view = c.view;
+    s.drag_start = s.anchor = c.ray.origin + pin->second * c.ray.dir;
+    for (std::size_t i : selected_) s.pins.emplace_back(i, tools_[i].path.front().pose.pos);
+    s.tool = tools_[pin->first];
+    s.pose.pos = s.target.pos = s.drag_start;
+    stroke_ = std::move(s);
+    return;
+  }
+  // On the clay: a new pin there, selected.
+  const std::optional<Pose> pose = place(c.settings, c.ray, c.view, nullptr);
+  if (!pose) {
+    if (!add) selected_.clear();
+    return;
+  }
+  begin_edit("place pin", true);
+  Tool t = make_tool(c.settings, *pose);
+  t.path = {Key{0, *pose}};
+  ++next_pin_;
+  tools_.push_back(std::move(t));
+  select(tools_.size() - 1, add);
+  settle_left_ = kSettleSteps;
+  message_ = "placed " + tools_.back().name;
 }
 
 void Sculpt::apply(const Command& c) {
@@ -126,13 +264,14 @@ void Sculpt::apply(const Command& c) {
     case Command::Begin: {
       if (stroke_) end_stroke();
       hover_.reset();
+      if (c.settings.kind == ToolKind::Pin) {
+        begin_pin(c);
+        return;
+      }
       glm::dvec3 anchor;
       const std::optional<Pose> pose = place(c.settings, c.ray, c.view, &anchor);
       if (!pose) return;
-      // The state before the stroke, for undo (oldest dropped beyond the memory cap).
-      redo_.clear();
-      undo_.push_back(state_);
-      while (undo_.size() > 1 && undo_bytes() > undo_cap_) undo_.pop_front();
+      begin_edit(std::string(tool_name(c.settings.kind)) + " stroke", false);
       Stroke s;
       s.settings = c.settings;
       s.pose = s.target = *pose;
@@ -141,36 +280,61 @@ void Sculpt::apply(const Command& c) {
       s.last_ray = c.ray;
       s.tool = make_tool(c.settings, *pose);
       stroke_ = std::move(s);
-      dirty_ = true;
       return;
     }
     case Command::Move: {
       if (!stroke_) return;
       Stroke& s = *stroke_;
-      s.last_ray = c.ray;
-      if (s.settings.kind == ToolKind::Grab || s.settings.kind == ToolKind::Press) {
+      if (s.pin_drag() || !surface_tool(s.settings.kind)) {
         // Follow the cursor on the plane facing the view through the first contact.
         if (auto p = ray_plane(c.ray, s.anchor, s.view)) {
           s.anchor = *p;
           s.target.pos = s.anchor + s.view * s.push;
         }
-      } else if (auto p = place(s.settings, c.ray, s.view, nullptr)) {
-        s.target.pos = p->pos;
-        s.anchor = p->pos;
+      } else {
+        // Surface tools follow the surface: a fast motion is split into rays at most half a
+        // tool radius apart on the surface, so the stroke passes over the surface between.
+        const double r = std::max(0.5, s.settings.size) * state_.grid.cell;
+        const std::optional<Pose> end = place(s.settings, c.ray, s.view, nullptr);
+        if (end) {
+          const glm::dvec3 from = s.path.empty() ? s.target.pos : s.path.back();
+          const int n = std::clamp(int(std::ceil(glm::length(end->pos - from) / (0.5 * r))), 1, 64);
+          for (int i = 1; i < n; ++i) {
+            const double f = double(i) / n;
+            Ray ray{glm::mix(s.last_ray.origin, c.ray.origin, f), glm::normalize(glm::mix(s.last_ray.dir, c.ray.dir, f))};
+            if (auto p = place(s.settings, ray, s.view, nullptr)) s.path.push_back(p->pos);
+          }
+          s.path.push_back(end->pos);
+          s.target.pos = end->pos;
+          s.anchor = end->pos;
+        }
       }
+      s.last_ray = c.ray;
       return;
     }
     case Command::End: end_stroke(); return;
+    case Command::Twist:
+      if (stroke_ && stroke_->settings.kind == ToolKind::Twist) stroke_->twist += c.angle;
+      return;
+    case Command::DeletePins: delete_selected_pins(); return;
+    case Command::Turn: {
+      std::string err;
+      if (!turn(c.angle, &err)) message_ = err;
+      return;
+    }
     case Command::Undo:
     case Command::Redo: {
       if (stroke_) end_stroke();
-      auto& from = c.type == Command::Undo ? undo_ : redo_;
-      auto& to = c.type == Command::Undo ? redo_ : undo_;
-      if (from.empty()) return;
-      to.push_back(std::move(state_));
-      state_ = std::move(from.back());
-      from.pop_back();
+      commit();
+      std::optional<std::string> what = c.type == Command::Undo ? history_.undo(state_, tools_) : history_.redo(state_, tools_);
+      if (!what) return;
+      message_ = (c.type == Command::Undo ? "undid " : "redid ") + *what;
       refresh_occupied(state_);
+      dirty_blocks_.assign(state_.grid.block_count(), 0);
+      std::vector<std::size_t> keep;
+      for (std::size_t i : selected_)
+        if (i < tools_.size() && is_pin(tools_[i])) keep.push_back(i);
+      selected_ = std::move(keep);
       settle_left_ = 0;
       dirty_ = true;
       ++edits_;
@@ -184,39 +348,196 @@ void Sculpt::apply(const Command& c) {
 
 void Sculpt::end_stroke() {
   if (!stroke_) return;
+  if (stroke_->pin_drag()) {
+    for (auto& [i, start] : stroke_->pins)
+      tools_[i].path = {Key{0, {start + (stroke_->pose.pos - stroke_->drag_start), tools_[i].path.front().pose.rot}}};
+  }
   stroke_.reset();
   settle_left_ = kSettleSteps;
 }
 
 std::optional<Tool> Sculpt::stroke_tool() const {
-  if (!stroke_) return std::nullopt;
+  if (!stroke_ || stroke_->pin_drag()) return std::nullopt;
   Tool t = stroke_->tool;
   t.path = {Key{state_.step, stroke_->pose}};
   return t;
 }
 
+std::vector<Tool> Sculpt::stroke_images() const {
+  std::optional<Tool> t = stroke_tool();
+  if (!t) return {};
+  return with_images(*t, stroke_->settings.symmetry, symmetry_centre());
+}
+
 bool Sculpt::busy() const { return stroke_.has_value() || settle_left_ > 0; }
 
 void Sculpt::step() {
-  std::vector<Tool> tools = fixed_;
+  if (!pending_) begin_edit("settling", false);
+  std::vector<Tool> tools = tools_;
+  std::vector<Tool> stroke_tools;
   if (stroke_) {
     Stroke& s = *stroke_;
-    if (s.settings.kind == ToolKind::Press) {
-      // Pushed along the view while held, up to a tool's diameter past the first contact.
-      const double r = std::max(0.5, s.settings.size) * state_.grid.cell;
-      s.push = std::min(s.push + (0.1 + 0.6 * s.settings.strength) * state_.grid.cell, 2.0 * r);
-      s.target.pos = s.anchor + s.view * s.push;
+    const double h = state_.grid.cell, r = std::max(0.5, s.settings.size) * h;
+    if (s.pin_drag()) {
+      // The selected pins move together, by the drag on the view plane.
+      const glm::dvec3 d_now = s.pose.pos - s.drag_start, d_next = s.target.pos - s.drag_start;
+      for (auto& [i, start] : s.pins) {
+        Tool& t = tools[i];
+        const glm::dvec3 rot = t.path.front().pose.rot;
+        t.path = {Key{state_.step, {start + d_now, rot}}, Key{state_.step + 1, {start + d_next, rot}}};
+        tools_[i].path = {Key{0, {start + d_next, rot}}};
+      }
+      s.pose = s.target;
+    } else {
+      if (s.settings.kind == ToolKind::Press) {
+        // Pushed along the view while held, up to a tool's diameter past the first contact.
+        s.push = std::min(s.push + (0.1 + 0.6 * s.settings.strength) * h, 2.0 * r);
+        s.target.pos = s.anchor + s.view * s.push;
+      }
+      if (s.settings.kind == ToolKind::Twist && s.twist != 0.0) {
+        // Counter-clockwise as the viewer sees it: about −view.
+        const double d = std::clamp(s.twist, -kTwistPerStep, kTwistPerStep);
+        s.twist -= d;
+        const glm::dquat q = glm::angleAxis(d * kPi / 180.0, -glm::normalize(s.view)) * rotation_of(s.target);
+        s.target.rot = rotation_vector(glm::mat3_cast(q), s.target.rot);
+      }
+      // The path this step: through the surface points (surface tools), else straight.
+      std::vector<glm::dvec3> pts{s.pose.pos};
+      if (surface_tool(s.settings.kind)) pts.insert(pts.end(), s.path.begin(), s.path.end());
+      if (pts.size() == 1 || pts.back() != s.target.pos) pts.push_back(s.target.pos);
+      double total = 0.0;
+      for (std::size_t i = 1; i < pts.size(); ++i) total += glm::length(pts[i] - pts[i - 1]);
+      const std::size_t segs = pts.size() - 1;
+      for (std::size_t i = 1; i < pts.size(); ++i) {
+        Tool t = s.tool;
+        // Each segment gets its share of the step (as the engine's sub-steps would), so a
+        // slow stroke with many points acts as strongly as one key pair.
+        const double share = total > 0 ? glm::length(pts[i] - pts[i - 1]) / total : 1.0 / double(segs);
+        t.rate *= share;
+        const Pose a{pts[i - 1], i == 1 ? s.pose.rot : s.target.rot}, b{pts[i], s.target.rot};
+        t.path = {Key{state_.step, a}, Key{state_.step + 1, b}};
+        t.active_from = state_.step;
+        if (s.settings.kind == ToolKind::Smooth) {
+          // Smooth moves clay itself, at points at most half a radius apart, then the engine settles it.
+          const int n = std::max(1, int(std::ceil(glm::length(b.pos - a.pos) / (0.5 * r))));
+          for (int k = (i == 1 ? 0 : 1); k <= n; ++k) {
+            Pose p{glm::mix(a.pos, b.pos, double(k) / n), b.rot};
+            Tool at = t;
+            at.path = {Key{state_.step, p}};
+            for (const Tool& im : with_images(at, s.settings.symmetry, symmetry_centre()))
+              smooth_pass(state_, im, im.path.front().pose, s.settings.strength / std::max(1.0, double(n) / 2.0), dirty_blocks_);
+          }
+          continue;
+        }
+        for (Tool& im : with_images(t, s.settings.symmetry, symmetry_centre())) stroke_tools.push_back(std::move(im));
+      }
+      s.path.clear();
+      s.pose = s.target;
     }
-    Tool t = s.tool;
-    t.path = {Key{state_.step, s.pose}, Key{state_.step + 1, s.target}};
-    t.active_from = state_.step;
-    tools.push_back(std::move(t));
-    s.pose = s.target;
   } else if (settle_left_ > 0) {
     --settle_left_;
   }
+  for (Tool& t : stroke_tools) tools.push_back(std::move(t));
   vclay::step(params_, tools, state_);
+  for (std::uint32_t b : state_.changed) dirty_blocks_[b] = 1;
   if (!stroke_ && state_.last.at_rest) settle_left_ = 0;
+  if (!busy()) commit();
+}
+
+// ---- edits outside the engine ----
+
+void Sculpt::replace_state(State s, const std::string& label, std::optional<std::vector<Tool>> tools) {
+  if (stroke_) end_stroke();
+  commit();
+  state_ = std::move(s);
+  refresh_occupied(state_);
+  std::optional<std::vector<Tool>> before;
+  if (tools) {
+    before = tools_;
+    tools_.clear();
+    for (Tool& t : *tools)
+      if (t.is_deform()) {
+        t.path.resize(1);
+        t.path.front().step = 0;
+        t.active_from = 0;
+        t.active_to = std::numeric_limits<int>::max();
+        tools_.push_back(std::move(t));
+      }
+    selected_.clear();
+  }
+  history_.commit_whole(state_, label, std::move(before));
+  dirty_blocks_.assign(state_.grid.block_count(), 0);
+  settle_left_ = 0;
+  hover_.reset();
+  message_ = label;
+  dirty_ = true;
+  ++edits_;
+}
+
+void Sculpt::new_piece(const NewPiece& p) {
+  Result<Scene> sc = parse_scene(new_piece_json(p), "new piece");
+  if (const InputError* e = std::get_if<InputError>(&sc)) {
+    message_ = e->text();
+    return;
+  }
+  const Scene& scene = std::get<Scene>(sc);
+  replace_state(build_state(scene), "new piece", scene.tools);
+}
+
+bool Sculpt::paste(const Clip& clip, glm::ivec3 at, std::string* error) {
+  if (stroke_) end_stroke();
+  begin_edit("paste", false);
+  std::string err;
+  const double added = paste_clip(state_, clip, at, dirty_blocks_, &err);
+  if (!err.empty()) {
+    if (error) *error = err;
+    commit();
+    return false;
+  }
+  settle_left_ = kSettleSteps;
+  message_ = "pasted " + std::to_string(added) + " cells of clay";
+  ++edits_;
+  return true;
+}
+
+bool Sculpt::resample_to(double cell, std::string* error) {
+  if (!(cell > 0) || !std::isfinite(cell)) {
+    if (error) *error = "the cell size must be a positive number";
+    return false;
+  }
+  const glm::dvec3 ext = glm::dvec3(state_.grid.size) * state_.grid.cell / cell;
+  if (ext.x * ext.y * ext.z > 512.0 * 512.0 * 512.0) {
+    if (error) *error = "a cell of " + std::to_string(cell) + " gives more than 512³ cells";
+    return false;
+  }
+  replace_state(resample(state_, cell), "resample");
+  return true;
+}
+
+bool Sculpt::turn(double degrees, std::string* error) {
+  if (stroke_) end_stroke();
+  const glm::dvec2 axis = turntable_axis();
+  begin_edit("turn", true);
+  if (!rotate_about_z(state_, degrees, axis.x, axis.y, error)) {
+    pending_tools_.reset();
+    commit();
+    return false;
+  }
+  mark_all_blocks();
+  // Pins and the base turn with the clay.
+  const glm::dquat q = glm::angleAxis(degrees * kPi / 180.0, glm::dvec3(0, 0, 1));
+  for (Tool& t : tools_) {
+    if (!is_pin(t) && t.name != "base") continue;
+    Pose& p = t.path.front().pose;
+    const glm::dvec3 rel = p.pos - glm::dvec3(axis.x, axis.y, p.pos.z);
+    p.pos = glm::dvec3(axis.x, axis.y, p.pos.z) + q * rel;
+    p.rot = rotation_vector(glm::mat3_cast(q * rotation_of(p)), p.rot);
+  }
+  if (!exact_turn(state_.grid, degrees, axis.x, axis.y)) settle_left_ = kSettleSteps;  // spread what passed capacity
+  else commit();
+  message_ = "turned " + std::to_string(int(std::lround(degrees))) + "°";
+  ++edits_;
+  return true;
 }
 
 // ---- events ----
@@ -238,6 +559,13 @@ std::string event_to_json(const InputEvent& e) {
       j["size"] = e.settings.size;
       j["strength"] = e.settings.strength;
       j["colour"] = {e.settings.colour.r, e.settings.colour.g, e.settings.colour.b};
+      if (e.settings.symmetry.active()) {
+        const Symmetry& y = e.settings.symmetry;
+        j["mirror"] = {y.mirror[0], y.mirror[1], y.mirror[2]};
+        j["radial"] = y.radial;
+        j["radial_axis"] = y.radial_axis;
+      }
+      if (e.settings.turn_step != ToolSettings{}.turn_step) j["turn_step"] = e.settings.turn_step;
       break;
   }
   return j.dump();
@@ -282,6 +610,15 @@ std::optional<InputEvent> event_from_json(const std::string& line, std::string* 
       e.settings.strength = j.value("strength", 0.5);
       if (j.contains("colour"))
         for (int c = 0; c < 3; ++c) e.settings.colour[c] = j["colour"].at(c).get<float>();
+      if (j.contains("mirror"))
+        for (int a = 0; a < 3; ++a) e.settings.symmetry.mirror[a] = j["mirror"].at(a).get<bool>();
+      e.settings.symmetry.radial = j.value("radial", 1);
+      e.settings.symmetry.radial_axis = j.value("radial_axis", 2);
+      if (e.settings.symmetry.radial < 1 || e.settings.symmetry.radial > 64)
+        throw std::runtime_error("radial must be 1 to 64, not " + std::to_string(e.settings.symmetry.radial));
+      if (e.settings.symmetry.radial_axis < 0 || e.settings.symmetry.radial_axis > 2)
+        throw std::runtime_error("radial_axis must be 0, 1 or 2");
+      e.settings.turn_step = j.value("turn_step", ToolSettings{}.turn_step);
     } else
       throw std::runtime_error("unknown event type '" + type + "'");
     return e;
@@ -355,6 +692,13 @@ Requests Controller::handle(const InputEvent& e, double width, double height, co
     c.ray = camera.ray(x_, y_, width, height);
     c.view = c.ray.dir;
     c.settings = settings;
+    c.mods = e.mods;
+    send(c);
+  };
+  auto twist = [&](double degrees) {
+    Command c;
+    c.type = Command::Twist;
+    c.angle = degrees;
     send(c);
   };
   switch (e.type) {
@@ -364,6 +708,7 @@ Requests Controller::handle(const InputEvent& e, double width, double height, co
       y_ = e.y;
       if (orbit_) camera.orbit(dx, dy);
       else if (pan_) camera.pan(dx, dy, height);
+      else if (stroke_ && ctrl_twist_) twist(-0.5 * dx);  // Ctrl+drag on Twist: right turns clockwise
       else command(stroke_ ? Command::Move : Command::Hover);
       break;
     }
@@ -375,11 +720,13 @@ Requests Controller::handle(const InputEvent& e, double width, double height, co
           (e.mods & mods::Shift ? pan_ : orbit_) = true;
         } else if (e.code == button::Left && !stroke_ && !orbit_ && !pan_) {
           stroke_ = true;
+          ctrl_twist_ = settings.kind == ToolKind::Twist && (e.mods & mods::Ctrl);
           command(Command::Begin);
         }
       } else if (e.action == 0) {
         if (e.code == button::Left && stroke_) {
           stroke_ = false;
+          ctrl_twist_ = false;
           command(Command::End);
         }
         if (e.code == button::Middle || e.code == button::Left) orbit_ = pan_ = false;
@@ -388,6 +735,7 @@ Requests Controller::handle(const InputEvent& e, double width, double height, co
     }
     case InputEvent::Wheel:
       if (!stroke_) camera.zoom(e.y);
+      else if (settings.kind == ToolKind::Twist) twist(15.0 * e.y);  // a notch up: 15° counter-clockwise
       break;
     case InputEvent::Key: {
       if (e.action == 0) break;
@@ -399,7 +747,15 @@ Requests Controller::handle(const InputEvent& e, double width, double height, co
       else if (!ctrl && e.code == key::M) req.toggle_look = true;
       else if (!ctrl && e.code == key::LeftBracket) settings.size = std::max(0.5, settings.size / 1.15);
       else if (!ctrl && e.code == key::RightBracket) settings.size = std::min(64.0, settings.size * 1.15);
-      else if (!ctrl && e.code >= key::One && e.code < key::One + 5) settings.kind = ToolKind(e.code - key::One);
+      else if (!ctrl && e.code >= key::One && e.code < key::One + 9) settings.kind = ToolKind(e.code - key::One);
+      else if (!ctrl && e.code == key::Zero) settings.kind = ToolKind::Smooth;
+      else if (!ctrl && (e.code == key::Delete || e.code == key::Backspace)) command(Command::DeletePins);
+      else if (!ctrl && (e.code == key::Comma || e.code == key::Period)) {
+        Command c;
+        c.type = Command::Turn;
+        c.angle = e.code == key::Period ? settings.turn_step : -settings.turn_step;
+        send(c);
+      }
       break;
     }
     case InputEvent::Set: settings = e.settings; break;

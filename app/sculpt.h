@@ -1,6 +1,8 @@
-// app/sculpt.h — the sculpting session without any window: the clay and its tools, strokes
-// made of commands (begin / move / end, with a ray from the cursor), undo and redo, and the
-// mapping from input events (mouse, keys, wheel, with timestamps) to the camera and commands.
+// app/sculpt.h — the sculpting session without any window: the clay and its tools (bases and
+// pins), strokes made of commands (begin / move / end, with a ray from the cursor), symmetry,
+// block-level undo and redo (app/history.h), copy / paste, resample, new piece, the
+// turntable, and the mapping from input events (mouse, keys, wheel, with timestamps) to the
+// camera and commands.
 // The window (app/sculpt_app.cpp) and the replay of recorded events drive the same code, so
 // replays are deterministic: simulation ticks follow the events' timestamps.
 #pragma once
@@ -12,13 +14,17 @@
 #include <vector>
 
 #include "app/camera.h"
+#include "app/edit_ops.h"
+#include "app/history.h"
 #include "vclay/params.h"
 #include "vclay/state.h"
 #include "vclay/tool.h"
 
 namespace vclay::app {
 
-enum class ToolKind { Grab, Press, Paint, Add, Carve };
+// Keys 1–9 and 0 pick them in this order.
+enum class ToolKind { Grab, Press, Paint, Add, Carve, Twist, Pin, Wet, Dry, Smooth };
+inline constexpr int kToolCount = 10;
 const char* tool_name(ToolKind k);
 std::optional<ToolKind> tool_from_name(const std::string& name);
 
@@ -28,46 +34,99 @@ struct ToolSettings {
   double size = 5.0;      // radius (half extent for boxes), in cells
   double strength = 0.5;  // 0–1: press speed, paint/add/carve rate
   glm::vec3 colour{0.22f, 0.42f, 0.85f};  // paint colour
+  Symmetry symmetry;      // images of every stroke's tool
+  double turn_step = 90.0;  // turntable: degrees per `,` / `.`
   bool operator==(const ToolSettings&) const = default;
 };
 
 // A request from the user to the simulation, applied between steps.
 struct Command {
-  enum Type { Hover, Begin, Move, End, Undo, Redo } type = Hover;
+  enum Type { Hover, Begin, Move, End, Undo, Redo, Twist, DeletePins, Turn } type = Hover;
   Ray ray;                  // Hover, Begin, Move: the ray under the cursor
   glm::dvec3 view{0, 0, -1};  // Begin: the view direction (unit)
   ToolSettings settings;    // Begin
+  int mods = 0;             // Begin: modifier bits (Shift adds a pin to the selection)
+  double angle = 0.0;       // Twist: degrees, counter-clockwise as the viewer sees it; Turn: degrees
 };
+
+// A new piece: grid size (cells), cell size, and a ball on the turntable base or just the base.
+struct NewPiece {
+  glm::ivec3 size{48, 48, 44};
+  double cell = 1.0;
+  bool ball = true;
+};
+// The scene of a new piece (the default piece is NewPiece{}).
+std::string new_piece_json(const NewPiece& p);
 
 // The default piece: a ball of clay resting on a static base (docs/app.md).
 std::string default_scene_json();
 
-// The clay, its fixed tools (a scene's static tools: bases, holders) and the stroke in progress.
+// The clay, its fixed tools (a scene's static tools: bases, holders; and the pins the user
+// placed), the stroke in progress, and the undo history.
+//
+// Every change of the clay belongs to an edit: a stroke and the settling after it, a pin
+// placed, moved or deleted, a paste, a resample, a turn of the turntable, a replaced state.
+// An edit is committed to the history when the next one begins, when the clay comes to rest,
+// or before undo / redo; undo restores the clay exactly as it was before the edit.
 class Sculpt {
  public:
   Sculpt(State state, Params params, std::vector<Tool> fixed_tools);
 
   void apply(const Command& c);
-  // One engine step with the fixed tools and the stroke's tool moving to its latest target.
+  // One engine step with the fixed tools, the pins and the stroke's tool (with its symmetry
+  // images) moving to their latest targets.
   void step();
-  // Something to do: a stroke is held, or the clay still moves after one (bounded settling).
+  // Something to do: a stroke is held, or the clay still moves after an edit (bounded settling).
   bool busy() const;
 
   const State& state() const { return state_; }
-  State& state_for_edit() { return state_; }
-  const std::vector<Tool>& fixed_tools() const { return fixed_; }
-  // The stroke's tool as it is now, or where the cursor would place it (hover).
+  const Params& params() const { return params_; }
+  // Bases and pins, as the engine gets them (pins are named "pin-N").
+  const std::vector<Tool>& fixed_tools() const { return tools_; }
+  static bool is_pin(const Tool& t) { return t.name.rfind("pin-", 0) == 0; }
+  std::size_t pin_count() const;
+  // Whether fixed tool i is a selected pin.
+  bool selected(std::size_t i) const;
+  // Pin selection (fixed tool indices); deleting the selected pins is an edit.
+  void select(std::size_t i, bool add);
+  void clear_selection() { selected_.clear(); }
+  void delete_selected_pins();
+
+  // The stroke's tool as it is now, its symmetry images, or where the cursor would place it (hover).
   std::optional<Tool> stroke_tool() const;
+  std::vector<Tool> stroke_images() const;
   std::optional<Tool> hover_tool() const { return hover_; }
   bool stroking() const { return stroke_.has_value(); }
+  // The centre of the symmetry planes and axes: the grid's centre.
+  glm::dvec3 symmetry_centre() const;
 
-  std::size_t undo_depth() const { return undo_.size(); }
-  std::size_t redo_depth() const { return redo_.size(); }
-  std::size_t undo_bytes() const;
-  void set_undo_cap(std::size_t bytes) { undo_cap_ = bytes; }
+  // ---- edits outside the engine ----
+  // Replaces the whole state (an import, a new piece) as one undoable edit; `tools` replaces
+  // the bases and pins when given.
+  void replace_state(State s, const std::string& label, std::optional<std::vector<Tool>> tools = std::nullopt);
+  void new_piece(const NewPiece& p);
+  Clip copy(glm::ivec3 lo, glm::ivec3 hi) const { return copy_box(state_, lo, hi); }
+  // Pastes with the clip's first cell at `at` (app/edit_ops.h: added, capped at capacity).
+  bool paste(const Clip& clip, glm::ivec3 at, std::string* error);
+  // Resamples the clay to cells of size `cell` (app/edit_ops.h).
+  bool resample_to(double cell, std::string* error);
+  // Turns the turntable (and the clay and pins on it) by `degrees` about its vertical axis.
+  bool turn(double degrees, std::string* error);
+  // The turntable's axis (x, y): the base's centre, or the grid's centre without a base.
+  glm::dvec2 turntable_axis() const;
+  // Commits the edit in progress (the history then holds everything done so far).
+  void commit();
+
+  // ---- undo ----
+  std::size_t undo_depth() const { return history_.undo_depth(); }
+  std::size_t redo_depth() const { return history_.redo_depth(); }
+  std::size_t undo_bytes() const { return history_.bytes(); }
+  void set_undo_cap(std::size_t bytes) { history_.set_cap(bytes); }
+  const History& history() const { return history_; }
+  const std::string& message() const { return message_; }  // what the last undo / redo / edit did
   bool dirty() const { return dirty_; }
   void mark_saved() { dirty_ = false; }
-  // Bumped whenever the clay changes outside step() (undo, redo): the mesher must look again.
+  // Bumped whenever the clay changes outside step() (undo, redo, edits): the mesher must look again.
   std::uint64_t edits() const { return edits_; }
 
  private:
@@ -76,23 +135,40 @@ class Sculpt {
     Tool tool;
     Pose pose;               // the pose at the current step
     Pose target;             // where the cursor wants it by the next step
+    std::vector<glm::dvec3> path;  // surface tools: points on the surface to pass through by the next step
     glm::dvec3 anchor{0.0};  // on the plane the tool follows (through the first contact)
     glm::dvec3 view{0.0};    // the view direction at the start
     double push = 0.0;       // Press: how far it has been pushed along the view
+    double twist = 0.0;      // Twist: degrees still to turn (counter-clockwise seen by the viewer)
     Ray last_ray;
+    // Pin drag: the selected pins' start positions, and the plane point where the drag began.
+    std::vector<std::pair<std::size_t, glm::dvec3>> pins;
+    glm::dvec3 drag_start{0.0};
+    bool pin_drag() const { return !pins.empty(); }
   };
   Tool make_tool(const ToolSettings& s, const Pose& pose) const;
   std::optional<Pose> place(const ToolSettings& s, const Ray& ray, const glm::dvec3& view, glm::dvec3* anchor) const;
+  bool surface_tool(ToolKind k) const;
+  void begin_pin(const Command& c);
+  std::optional<std::pair<std::size_t, double>> pick_pin(const Ray& ray) const;
   void end_stroke();
+  void begin_edit(const std::string& label, bool save_tools);
+  void mark_all_blocks();
 
   State state_;
   Params params_;
-  std::vector<Tool> fixed_;
+  std::vector<Tool> tools_;  // bases, then pins
+  std::vector<std::size_t> selected_;  // indices into tools_ of selected pins
+  int next_pin_ = 1;
   std::optional<Stroke> stroke_;
   std::optional<Tool> hover_;
   int settle_left_ = 0;
-  std::deque<State> undo_, redo_;
-  std::size_t undo_cap_ = std::size_t(1) << 30;
+  History history_;
+  bool pending_ = false;  // an edit is in progress
+  std::string pending_label_;
+  std::optional<std::vector<Tool>> pending_tools_;
+  std::vector<std::uint8_t> dirty_blocks_;  // blocks changed by the edit in progress
+  std::string message_;
   bool dirty_ = false;
   std::uint64_t edits_ = 0;
 };
@@ -101,7 +177,8 @@ class Sculpt {
 
 // Codes as GLFW numbers them (the recorded files use them).
 namespace key {
-inline constexpr int Z = 90, S = 83, Q = 81, F = 70, M = 77, LeftBracket = 91, RightBracket = 93, One = 49;
+inline constexpr int Z = 90, S = 83, Q = 81, F = 70, M = 77, LeftBracket = 91, RightBracket = 93, One = 49, Zero = 48,
+                     Comma = 44, Period = 46, Delete = 261, Backspace = 259;
 }
 namespace mods {
 inline constexpr int Shift = 1, Ctrl = 2, Alt = 4;
@@ -150,6 +227,7 @@ class Controller {
  private:
   double x_ = 0, y_ = 0;
   bool stroke_ = false, orbit_ = false, pan_ = false;
+  bool ctrl_twist_ = false;  // Twist with Ctrl held at the press: horizontal motion turns the tool
 };
 
 }  // namespace vclay::app
