@@ -1,6 +1,7 @@
 // The application's settings file (recent files, export size) and autosave / crash recovery
 // (app/settings.h, app/autosave.h), without a window.
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <thread>
 #include <sys/wait.h>
@@ -8,10 +9,13 @@
 #include <gtest/gtest.h>
 
 #include "app/autosave.h"
+#include "app/clay_file.h"
+#include "app/file_browse.h"
 #include "app/settings.h"
 #include "app/sculpt.h"
 #include "temp_dir.h"
 #include "vclay/document.h"
+#include "vclay/measure.h"
 #include "vclay/scene.h"
 
 namespace vclay {
@@ -161,6 +165,64 @@ TEST(AppAutosave, CrashedSessionIsRecoverable) {
   EXPECT_FALSE(fs::exists(dir / ("autosave-" + id + ".vdb")));
   EXPECT_FALSE(fs::exists(dir / ("autosave-" + id + ".json")));
   EXPECT_FALSE(fs::exists(dir / ("session-" + id + ".lock")));
+}
+
+TEST(AppFileBrowse, ListsDirectoriesThenMatchingFiles) {
+  test::TempDir dir;
+  fs::create_directories(dir / "b_dir");
+  fs::create_directories(dir / "a_dir");
+  fs::create_directories(dir / ".hidden_dir");
+  test::write_text(dir / "z.vdb", "12345");
+  test::write_text(dir / "m.VDB", "");
+  test::write_text(dir / "scene.json", "{}");
+  test::write_text(dir / ".h.vdb", "");
+  std::string error;
+  std::vector<app::DirEntry> e = app::list_directory(dir.path().string(), {".vdb"}, false, &error);
+  EXPECT_EQ(error, "");
+  ASSERT_EQ(e.size(), 5u);
+  EXPECT_EQ(e[0].name, "..");
+  EXPECT_EQ(e[1].name, "a_dir");
+  EXPECT_TRUE(e[1].is_dir);
+  EXPECT_EQ(e[2].name, "b_dir");
+  EXPECT_EQ(e[3].name, "m.VDB");  // any case
+  EXPECT_EQ(e[4].name, "z.vdb");
+  EXPECT_EQ(e[4].size, 5u);
+  e = app::list_directory(dir.path().string(), {}, true, &error);
+  EXPECT_EQ(e.size(), 1u + 3u + 4u);  // "..", three directories, every file
+  e = app::list_directory(dir / "missing", {}, false, &error);
+  EXPECT_TRUE(e.empty());
+  EXPECT_NE(error.find("missing"), std::string::npos) << error;
+}
+
+TEST(AppFileBrowse, ResolvesTypedNames) {
+  EXPECT_EQ(app::resolve_name("/a/b", "c", {".vdb"}, true), "/a/b/c.vdb");
+  EXPECT_EQ(app::resolve_name("/a/b", "c.VDB", {".vdb"}, true), "/a/b/c.VDB");
+  EXPECT_EQ(app::resolve_name("/a/b", "../c.ply", {".ply", ".obj"}, true), "/a/c.ply");
+  EXPECT_EQ(app::resolve_name("/a/b", "/x/y.obj", {".ply", ".obj"}, true), "/x/y.obj");
+  EXPECT_EQ(app::resolve_name("/a/b", "c", {".vdb"}, false), "/a/b/c");
+  EXPECT_EQ(app::resolve_name("/a/b", "", {".vdb"}, true), "");
+  EXPECT_TRUE(app::has_extension("x.Glb", {".glb"}));
+  EXPECT_FALSE(app::has_extension("x.glb.tmp", {".glb"}));
+}
+
+TEST(AppNewPiece, BallOnBaseScalesWithGrid) {
+  EXPECT_EQ(app::new_piece_json(8, 1.0), "");
+  EXPECT_EQ(app::new_piece_json(64, 0.0), "");
+  for (const auto& [n, cell] : {std::pair{48, 1.0}, std::pair{96, 0.5}}) {
+    Result<Scene> sc = parse_scene(app::new_piece_json(n, cell), "new piece");
+    ASSERT_TRUE(std::holds_alternative<Scene>(sc)) << std::get<InputError>(sc).text();
+    const Scene& scene = std::get<Scene>(sc);
+    const State s = build_state(scene);
+    EXPECT_EQ(s.grid.size, glm::ivec3(n, n, int(std::ceil(n * 44.0 / 48.0))));
+    EXPECT_EQ(s.grid.cell, cell);
+    ASSERT_EQ(scene.tools.size(), 1u);
+    // The ball: 4/3 π r³ cells of clay, r = 11 n / 48 cells.
+    const double r = 11.0 * n / 48.0;
+    EXPECT_NEAR(total_mass(s), 4.0 / 3.0 * M_PI * r * r * r, 0.03 * total_mass(s));
+  }
+  // The default piece's proportions.
+  Result<Scene> a = parse_scene(app::new_piece_json(48, 1.0), "a"), b = parse_scene(app::default_scene_json(), "b");
+  EXPECT_EQ(build_state(std::get<Scene>(a)).density, build_state(std::get<Scene>(b)).density);
 }
 
 }  // namespace
