@@ -241,7 +241,21 @@ class Simulation {
       p.mass = pub_.mass;
       p.seq = pub_.seq;
     }
-    for (const Tool& t : sculpt_.fixed_tools()) p.ghosts.push_back({t.shape, pose_at(t, s.step)});
+    for (std::size_t i = 0; i < sculpt_.fixed_tools().size(); ++i) {
+      const Tool& t = sculpt_.fixed_tools()[i];
+      Ghost g{t.shape, pose_at(t, s.step)};
+      if (sculpt_.selected(i)) g.colour = glm::vec4(1.0f, 0.75f, 0.25f, 0.45f);  // selected pins
+      else if (Sculpt::is_pin(t)) g.colour = glm::vec4(0.95f, 0.6f, 0.3f, 0.3f);
+      p.ghosts.push_back(g);
+    }
+    {
+      const std::vector<Tool> images = sculpt_.stroke_images();  // symmetry images, after the tool itself
+      for (std::size_t i = 1; i < images.size(); ++i) {
+        Ghost g{images[i].shape, images[i].path.front().pose};
+        g.colour = glm::vec4(0.55f, 0.75f, 1.0f, 0.2f);
+        p.ghosts.push_back(g);
+      }
+    }
     auto tinted = [&](const Tool& t, float a) {
       Ghost g{t.shape, t.path.front().pose};
       g.colour = glm::vec4(0.55f, 0.75f, 1.0f, a);
@@ -398,7 +412,7 @@ void say(const std::string& line) {
   std::fflush(stdout);
 }
 
-const char* kToolLabels[] = {"Grab", "Press", "Paint colour", "Add", "Carve"};
+const char* kToolLabels[] = {"Grab", "Press", "Paint colour", "Add", "Carve", "Twist", "Pin", "Wet", "Dry", "Smooth"};
 const char* kShapeLabels[] = {"Sphere", "Box", "Capsule", "Cylinder"};
 
 }  // namespace
@@ -1010,7 +1024,10 @@ int run_sculpt(const SculptOptions& o) {
     ToolSettings s = ctl.settings;
     int kind = int(s.kind), shape = int(s.shape);
     ImGui::Text("Tool");
-    for (int i = 0; i < 5; ++i) ImGui::RadioButton(kToolLabels[i], &kind, i);
+    for (int i = 0; i < kToolCount; ++i) {
+      if (i % 2) ImGui::SameLine(120);
+      ImGui::RadioButton(kToolLabels[i], &kind, i);
+    }
     ImGui::Separator();
     ImGui::Combo("Shape", &shape, kShapeLabels, 4);
     float size = float(s.size), strength = float(s.strength);
@@ -1023,6 +1040,81 @@ int run_sculpt(const SculptOptions& o) {
     s.size = size;
     s.strength = strength;
     s.colour = glm::vec3(colour[0], colour[1], colour[2]);
+    // Symmetry: mirror planes through the grid's centre, radial copies about an axis.
+    ImGui::Separator();
+    ImGui::Text("Symmetry");
+    ImGui::Checkbox("X", &s.symmetry.mirror[0]);
+    ImGui::SameLine();
+    ImGui::Checkbox("Y", &s.symmetry.mirror[1]);
+    ImGui::SameLine();
+    ImGui::Checkbox("Z", &s.symmetry.mirror[2]);
+    ImGui::SliderInt("Radial", &s.symmetry.radial, 1, 16, s.symmetry.radial > 1 ? "%d copies" : "off");
+    if (s.symmetry.radial > 1) {
+      const char* axes[] = {"x", "y", "z"};
+      ImGui::Combo("Axis", &s.symmetry.radial_axis, axes, 3);
+    }
+    // Turntable: `,` / `.` turn by the step; 90° turns are exact, others resample the clay.
+    ImGui::Separator();
+    {
+      float turn_step = float(s.turn_step);
+      ImGui::SliderFloat("Turn step", &turn_step, 5.0f, 180.0f, "%.0f deg");
+      s.turn_step = std::round(turn_step);
+      auto turn = [&](double a) {
+        Command c = command_of(Command::Turn);
+        c.angle = a;
+        sim.submit(c);
+      };
+      if (ImGui::Button("Turn left")) turn(-s.turn_step);
+      ImGui::SameLine();
+      if (ImGui::Button("Turn right")) turn(s.turn_step);
+    }
+    // Pins: placed with the Pin tool; Shift-click adds to the selection; Delete removes.
+    {
+      const auto [pins, chosen] = sim.with_sculpt([](Sculpt& sc) {
+        std::size_t n = 0, sel = 0;
+        for (std::size_t i = 0; i < sc.fixed_tools().size(); ++i) {
+          n += Sculpt::is_pin(sc.fixed_tools()[i]);
+          sel += sc.selected(i);
+        }
+        return std::make_pair(n, sel);
+      });
+      ImGui::Text("Pins: %zu (%zu selected)", pins, chosen);
+      if (chosen > 0) {
+        ImGui::SameLine();
+        if (ImGui::Button("Delete")) sim.submit(command_of(Command::DeletePins));
+      }
+    }
+    // Copy / paste of a box of cells, resample.
+    ImGui::Separator();
+    {
+      static int box_lo[3] = {0, 0, 0}, box_hi[3] = {16, 16, 16}, paste_at[3] = {0, 0, 0};
+      static Clip clip;
+      static float resample_cell = 0.5f;
+      ImGui::InputInt3("Box from", box_lo);
+      ImGui::InputInt3("Box to", box_hi);
+      if (ImGui::Button("Copy box")) {
+        clip = sim.with_sculpt([&](Sculpt& sc) {
+          return sc.copy({box_lo[0], box_lo[1], box_lo[2]}, {box_hi[0], box_hi[1], box_hi[2]});
+        });
+        message = clip.empty() ? "the box holds no cells" : "copied " + std::to_string(clip.size.x) + "x" + std::to_string(clip.size.y) + "x" + std::to_string(clip.size.z);
+      }
+      ImGui::InputInt3("Paste at", paste_at);
+      if (!clip.empty() && ImGui::Button("Paste")) {
+        std::string err;
+        if (!sim.edit([&](Sculpt& sc) { return sc.paste(clip, {paste_at[0], paste_at[1], paste_at[2]}, &err); })) message = err;
+      }
+      ImGui::InputFloat("New cell", &resample_cell, 0.05f, 0.25f, "%.3f");
+      auto resample = [&](double cell) {
+        std::string err;
+        if (!sim.edit([&](Sculpt& sc) { return sc.resample_to(cell, &err); })) message = err;
+      };
+      const double cell_now = sim.with_sculpt([](Sculpt& sc) { return sc.state().grid.cell; });
+      if (ImGui::Button("Resample")) resample(resample_cell);
+      ImGui::SameLine();
+      if (ImGui::Button("Finer x2")) resample(cell_now / 2);
+      ImGui::SameLine();
+      if (ImGui::Button("Coarser")) resample(cell_now * 2);
+    }
     if (!(s == ctl.settings) && !replay) {
       InputEvent e;
       e.type = InputEvent::Set;
@@ -1052,8 +1144,9 @@ int run_sculpt(const SculptOptions& o) {
     ImGui::TextDisabled("undo %zu, redo %zu", pub.undo, pub.redo);
     ImGui::Separator();
     ImGui::TextWrapped(
-        "Left drag: tool. Middle drag or Alt+left: orbit, Shift: pan. Wheel: zoom. F: frame all. [ ]: size. 1-5: tools. "
-        "M: look. Ctrl+Z / Ctrl+Shift+Z: undo / redo. Ctrl+S: save. Ctrl+Q: quit.");
+        "Left drag: tool. Middle drag or Alt+left: orbit, Shift: pan. Wheel: zoom. F: frame all. [ ]: size. 1-9, 0: tools. "
+        "Twist: wheel or Ctrl+drag while held. Pin: click the clay to place, click a pin to select (Shift adds) and drag; "
+        "Delete removes. , / .: turntable. M: look. Ctrl+Z / Ctrl+Shift+Z: undo / redo. Ctrl+S: save. Ctrl+Q: quit.");
     if (!message.empty()) ImGui::TextWrapped("%s", message.c_str());
     ImGui::End();
 
