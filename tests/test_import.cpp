@@ -73,7 +73,9 @@ TEST(ImportMesh, SpotAt128CellsKeepsItsVolume) {
     for (int j = 0; j < s.grid.size.y; ++j)
       for (int i = 0; i < s.grid.size.x; ++i) {
         const bool margin = std::min({i, j, k}) < 3 || i >= s.grid.size.x - 3 || j >= s.grid.size.y - 3 || k >= s.grid.size.z - 3;
-        if (margin) ASSERT_EQ(s.density[s.grid.index(i, j, k)], 0.0f) << i << "," << j << "," << k;
+        if (margin) {
+          ASSERT_EQ(s.density[s.grid.index(i, j, k)], 0.0f) << i << "," << j << "," << k;
+        }
       }
   EXPECT_EQ(s.initial_mass, total_mass(s));
   EXPECT_EQ(s.step, 0);

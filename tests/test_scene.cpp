@@ -457,8 +457,12 @@ TEST(SceneMesh, PlacedScaledAndBlended) {
         const bool cube = i >= 6 && i < 14 && j >= 6 && j < 14 && k >= 6 && k < 14;
         const bool base = k < 2;
         ASSERT_EQ(s.density[c], cube || base ? 1.0f : 0.0f) << i << "," << j << "," << k;
-        if (cube) ASSERT_EQ(s.props[kColour + 2][c], 0.9f);
-        if (base) ASSERT_EQ(s.props[kColour][c], kClayColour[0]);
+        if (cube) {
+          ASSERT_EQ(s.props[kColour + 2][c], 0.9f);
+        }
+        if (base) {
+          ASSERT_EQ(s.props[kColour][c], kClayColour[0]);
+        }
       }
   EXPECT_EQ(s.initial_mass, 8 * 8 * 8 + 24 * 20 * 2);
   EXPECT_EQ(s.step, 0);

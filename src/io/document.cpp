@@ -203,7 +203,11 @@ DocumentExtras read_extras(const openvdb::MetaMap& meta, const State& s, const s
       throw Problem{"metadata 'vclay_import_scale' is not a positive number"};
   }
   if (!meta["vclay_scene"]) return x;
-  Result<Scene> r = parse_scene(metadata<openvdb::StringMetadata>(meta, "vclay_scene"), path);
+  const std::string text = metadata<openvdb::StringMetadata>(meta, "vclay_scene");
+  // a setup only: clay entries could name other files, and a document never writes them
+  const nlohmann::json setup = nlohmann::json::parse(text, nullptr, false);
+  if (setup.is_object() && setup.contains("clay")) throw Problem{"metadata 'vclay_scene' holds clay (a document's setup has none)"};
+  Result<Scene> r = parse_scene(text, path);
   if (const InputError* e = std::get_if<InputError>(&r))
     throw Problem{"metadata 'vclay_scene': " + (e->where.empty() ? "" : e->where + ": ") + e->message};
   const Scene& scene = std::get<Scene>(r);

@@ -78,7 +78,11 @@ std::string check_stl(const std::string& bytes_head, std::uintmax_t size) {
 // PLY: the header's element counts against the bytes that follow it (each element needs at
 // least its fixed-size properties in binary, or two characters in ASCII).
 std::string check_ply(const std::string& path, std::uintmax_t size) {
-  std::ifstream in(path, std::ios::binary);
+  // the header lies within the first MiB (bounded memory whatever the file holds)
+  std::ifstream file(path, std::ios::binary);
+  std::string head(std::size_t(std::min<std::uintmax_t>(size, 1 << 20)), '\0');
+  file.read(head.data(), std::streamsize(head.size()));
+  std::istringstream in(head);
   std::string line, format;
   std::uintmax_t header = 0, least = 0;
   std::uintmax_t count = 0, element_bytes = 0;
@@ -125,7 +129,7 @@ std::string check_ply(const std::string& path, std::uintmax_t size) {
       return "";
     }
   }
-  return "truncated PLY: the header has no end_header";
+  return "truncated PLY: no end_header in the file's first MiB";
 }
 
 // ---- reading ----
