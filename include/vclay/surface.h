@@ -11,6 +11,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <utility>
 #include <vector>
 #include <glm/vec3.hpp>
 
@@ -94,18 +95,25 @@ double mesh_volume(const SurfaceMesh& m);
 // Euler characteristic V − E + F of the triangles (2 per closed genus-0 piece).
 long euler_characteristic(const SurfaceMesh& m);
 
+// Pairs (t, u), t < u, of triangles that share no vertex and yet meet (touching counts):
+// Open3D's is_self_intersecting criterion, at most `max_pairs` of them. Near-linear (a
+// uniform grid of cells two mean edges wide); src/surface/simplify.cpp.
+std::vector<std::pair<std::uint32_t, std::uint32_t>> self_intersections(const SurfaceMesh& m, std::size_t max_pairs = SIZE_MAX);
+
 // ---- simplification (meshoptimizer) ----
 
 struct SimplifyReport {
   double ratio = 1.0;   // triangles kept / triangles given
   bool closed = true;   // the result is closed, manifold and oriented (mesh_topology)
+  bool self_intersecting = false;  // two triangles of the result meet (self_intersections)
   int attempts = 0;     // simplification passes tried
 };
 
 // Reduces `m` toward `ratio` × its triangles (0 ≤ ratio ≤ 1) by edge collapses that keep the
 // attributes of the surviving vertices, in passes of at most 30 %, each checked with
-// mesh_topology: a pass that would open the mesh or make it non-manifold is retried milder,
-// and the reduction stops at the last closed mesh (report.ratio says how far it got).
+// mesh_topology and self_intersections: a pass that would open the mesh, make it
+// non-manifold or make two triangles meet is retried milder, and the reduction stops at the
+// last good mesh (report.ratio says how far it got). A mesh free of self-intersections stays so.
 SurfaceMesh simplify_surface(const SurfaceMesh& m, double ratio, SimplifyReport* report = nullptr);
 
 }  // namespace vclay
