@@ -273,7 +273,9 @@ TEST_F(AppGui, GrabDragChangesClayUndoRedoExact) {
   EXPECT_NE(after.density, before.density);
   EXPECT_GT(after.step, before.step);
   EXPECT_NEAR(total_mass(after), total_mass(before), 1e-5 * total_mass(before));
-  EXPECT_GT(glm::length(centre_of_mass(after) - centre_of_mass(before)), 0.2);
+  // The clay moved the way the cursor went (screen right); how far depends on how many steps
+  // the machine made during the drag (fewer under ASan).
+  EXPECT_GT(glm::dot(centre_of_mass(after) - centre_of_mass(before), view.camera.right()), 0.02);
 
   app->key("ctrl+z");
   ASSERT_TRUE(app->wait_for("redo 1")) << app->output();
