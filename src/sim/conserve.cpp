@@ -135,7 +135,7 @@ void narrow_active(const GridSpec& g, Workspace& w) {
   dilate_blocks(g, f);
   for (std::size_t b = 0; b < f.size(); ++b) f[b] &= w.active.flag[b];
   w.active.flag.swap(f);
-  w.active.rebuild_list();
+  rebuild_active(g, w);
 }
 
 // Distance (cells, 6-connected) from every cell of the active blocks to the nearest cell with
@@ -177,7 +177,9 @@ void room_distance(const Params& p, State& s, Workspace& w) {
 void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
   const GridSpec& g = s.grid;
   const Neighbour* nb = neighbours26();
-  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
+  plan_visit(g, w, w.pour_plan);
+  for (std::uint32_t b : w.active.list) w.block_changed[b] = 0;
+  for_blocks(g, w.visit, [&](std::size_t b, BlockRange r) {
     double mx = 0.0, sum = 0.0;
     bool spill = false;
     for (int k = r.lo.z; k < r.hi.z; ++k)
@@ -236,7 +238,7 @@ void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
         }
     w.block_max[b] = mx;
     w.block_sum[b] = sum;
-    w.block_changed[b] = sum > 0.0;
+    w.block_changed[b] = w.pour_plan.work[b] = sum > 0.0;
     w.spill[b] = spill;
   });
   max_e = max_active(w);
@@ -287,13 +289,15 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
   const Neighbour* nb = neighbours26();
   // pass 1: drawers — their deficit and normaliser
   bool any = false;
-  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
+  plan_visit(g, w, w.draw_plan);
+  for (std::uint32_t b : w.active.list) w.block_changed[b] = 0;
+  for_blocks(g, w.visit, [&](std::size_t b, BlockRange r) {
     bool drawers = false, spill = false;
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
           std::size_t c = g.index(i, j, k);
-          w.mode[c] = kNone;
+          w.draw_mode[c] = 0;
           double rho = s.density[c];
           if (w.cover[c] > 0.0f || rho < 0.5 || 1.0 - rho <= p.dilation_tolerance) continue;
           double sum = 0.0;
@@ -301,12 +305,12 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
               g, w, i, j, k, [&](int q, std::size_t n) { sum += draw_weight(p, s, w, c, n, nb[q]); },
               [&](int q, std::size_t n) { spill |= draw_weight(p, s, w, c, n, nb[q]) > 0.0; });
           if (sum <= 0.0) continue;
-          w.mode[c] = 1;
+          w.draw_mode[c] = 1;
           w.norm[c] = float(sum);
           w.amount[c] = float(1.0 - rho);
           drawers = true;
         }
-    w.block_changed[b] = drawers;
+    w.block_changed[b] = w.draw_plan.work[b] = drawers;
     w.spill[b] |= spill;
   });
   for (std::uint32_t b : w.active.list) any |= w.block_changed[b] != 0;
@@ -317,7 +321,7 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
   auto asked_of = [&](int i, int j, int k, std::size_t n) {
     double req = 0.0;
     each_active_neighbour(g, w, i, j, k, [&](int q, std::size_t c) {
-      if (w.mode[c] == 0 || s.density[c] < 0.5f) return;
+      if (w.draw_mode[c] == 0 || s.density[c] < 0.5f) return;
       double wt = draw_weight(p, s, w, c, n, nb[25 - q]);
       if (wt > 0.0) req += double(w.amount[c]) * wt / double(w.norm[c]);
     }, [](int, std::size_t) {});
@@ -342,7 +346,7 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
           std::size_t c = g.index(i, j, k);
           double in = 0.0;
           std::fill(nu.begin(), nu.end(), 0.0);
-          if (w.mode[c] != 0) {
+          if (w.draw_mode[c] != 0) {
             each_active_neighbour(g, w, i, j, k, [&](int q, std::size_t n) {
               double wt = draw_weight(p, s, w, c, n, nb[q]);
               if (wt <= 0.0) return;
@@ -365,6 +369,7 @@ ConserveResult conserve_volume(const Params& p, State& s, Workspace& w) {
   ConserveResult res;
   const double mass = s.initial_mass + s.added - s.removed;
   bool have_room_distance = false, have_blur = false;
+  w.pour_plan.fresh = w.draw_plan.fresh = true;
   for (int it = 0; it < p.volume_iterations; ++it) {
     update_active(s, w, w.tool_boxes);
     if (!have_room_distance) { room_distance(p, s, w); have_room_distance = true; }

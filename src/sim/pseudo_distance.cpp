@@ -8,7 +8,7 @@
 //
 // Reads: ρ, f, grabbing tools' start poses. Writes: owner_slot/owner_list, dist, dist_between,
 // and wakes the blocks of the clay it reaches.
-// Each tool's propagation is serial (Dijkstra with a binary heap); tools run in parallel.
+// Each tool's propagation is serial (Dijkstra with a bucket queue); tools run in parallel.
 #include <algorithm>
 #include <queue>
 #include <tbb/parallel_for.h>
@@ -68,7 +68,25 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
   std::vector<float>& between = w.dist_between[tool];
   between.assign(sub.grabbers.size(), kInf);
 
-  std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> heap;
+  // Dial's bucket queue: bucket b holds the cells whose tentative distance d has
+  // floor(d) = b. Every step costs at least one cell (ℓ ≥ 1, (1 − f)·min(ρ, 1) ≤ 1), so when
+  // bucket b is reached its cells' distances are final and their order does not matter:
+  // the distances equal Dijkstra's bit for bit (each is the same minimum of the same sums).
+  // Buckets more than kWindow ahead wait in a heap (very wet or thin clay makes steps long).
+  constexpr std::size_t kWindow = 1024;
+  std::vector<std::vector<std::uint32_t>>& ring = w.buckets[std::size_t(tool)];
+  ring.resize(kWindow);
+  for (auto& r : ring) r.clear();
+  std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> far;
+  std::size_t cur = 0, queued = 0;
+  // (distances beyond 1e15 cells share one bucket: only absurdly wet or thin clay gets there)
+  auto bucket_of = [](float d) { return d < 1e15f ? std::size_t(d) : std::size_t(1e15); };
+  auto push = [&](float d, std::uint32_t c) {
+    std::size_t b = bucket_of(d);
+    if (b - cur < kWindow) { ring[b % kWindow].push_back(c); ++queued; }
+    else far.push({d, c});
+  };
+
   const CellBox& box = w.owner_boxes[tool];
   for (int k = box.lo.z; k < box.hi.z; ++k)
     for (int j = box.lo.y; j < box.hi.y; ++j)
@@ -77,43 +95,64 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
         if (!owns(w, c, tool)) continue;
         dist[c] = 0.0f;
         touched.push_back(std::uint32_t(c));
-        heap.push({0.0f, std::uint32_t(c)});
+        push(0.0f, std::uint32_t(c));
       }
 
   const Neighbour* nb = neighbours26();
-  while (!heap.empty()) {
-    Entry e = heap.top();
-    heap.pop();
-    if (e.d > dist[e.cell]) continue;
-    int i = int(e.cell % g.size.x), j = int((e.cell / g.size.x) % g.size.y), k = int(e.cell / (std::size_t(g.size.x) * g.size.y));
-    for (int q = 0; q < 26; ++q) {
-      int ni = i + nb[q].di, nj = j + nb[q].dj, nk = k + nb[q].dk;
-      if (!g.inside(ni, nj, nk)) continue;
-      std::size_t b = g.index(ni, nj, nk);
-      std::int32_t slot = w.owner_slot[b];
-      if (slot != 0) {
-        // a tool cell: own cells are seeds; other tools' cells are reached, never passed
-        const auto& l = w.owner_list[std::size_t(slot - 1)];
-        if (std::find(l.begin(), l.end(), tool) != l.end()) continue;
-        float nd = e.d + float(nb[q].length);
-        for (int other : l) between[other] = std::min(between[other], nd);
-        if (nd < dist[b]) {
-          if (dist[b] == kInf) touched.push_back(std::uint32_t(b));
-          dist[b] = nd;
-        }
-        continue;
-      }
-      float rho = s.density[b];
-      if (rho < p.rho_empty) continue;
-      float dry = 1.0f - s.props[kFluidity][b];
-      if (dry <= 0.0f) continue;  // fully liquid: transmits nothing
-      float nd = e.d + float(nb[q].length / (double(dry) * std::min(double(rho), 1.0)));
+  const long sy = g.size.x, sz = long(g.size.x) * g.size.y;
+  long off[26];
+  for (int q = 0; q < 26; ++q) off[q] = nb[q].di + nb[q].dj * sy + nb[q].dk * sz;
+  auto relax = [&](float du, std::size_t b, int q) {
+    std::int32_t slot = w.owner_slot[b];
+    if (slot != 0) {
+      // a tool cell: own cells are seeds; other tools' cells are reached, never passed
+      const auto& l = w.owner_list[std::size_t(slot - 1)];
+      if (std::find(l.begin(), l.end(), tool) != l.end()) return;
+      float nd = du + float(nb[q].length);
+      for (int other : l) between[other] = std::min(between[other], nd);
       if (nd < dist[b]) {
         if (dist[b] == kInf) touched.push_back(std::uint32_t(b));
         dist[b] = nd;
-        heap.push({nd, std::uint32_t(b)});
+      }
+      return;
+    }
+    float rho = s.density[b];
+    if (rho < p.rho_empty) return;
+    float dry = 1.0f - s.props[kFluidity][b];
+    if (dry <= 0.0f) return;  // fully liquid: transmits nothing
+    float nd = du + float(nb[q].length / (double(dry) * std::min(double(rho), 1.0)));
+    if (nd < dist[b]) {
+      if (dist[b] == kInf) touched.push_back(std::uint32_t(b));
+      dist[b] = nd;
+      push(nd, std::uint32_t(b));
+    }
+  };
+  while (queued > 0 || !far.empty()) {
+    if (queued == 0) cur = bucket_of(far.top().d);  // jump over empty buckets
+    while (!far.empty() && bucket_of(far.top().d) - cur < kWindow) {
+      Entry e = far.top();
+      far.pop();
+      if (e.d == dist[e.cell]) { ring[bucket_of(e.d) % kWindow].push_back(e.cell); ++queued; }
+    }
+    std::vector<std::uint32_t>& bucket = ring[cur % kWindow];
+    // cells pushed now land in later buckets, never in this one
+    for (std::size_t n = 0; n < bucket.size(); ++n) {
+      const std::uint32_t u = bucket[n];
+      const float du = dist[u];
+      if (bucket_of(du) != cur) continue;  // improved since: a later copy in an earlier bucket ran
+      int i = int(u % g.size.x), j = int((u / g.size.x) % g.size.y), k = int(u / (std::size_t(g.size.x) * g.size.y));
+      if (i > 0 && j > 0 && k > 0 && i < g.size.x - 1 && j < g.size.y - 1 && k < g.size.z - 1) {
+        for (int q = 0; q < 26; ++q) relax(du, std::size_t(long(u) + off[q]), q);
+      } else {
+        for (int q = 0; q < 26; ++q) {
+          int ni = i + nb[q].di, nj = j + nb[q].dj, nk = k + nb[q].dk;
+          if (g.inside(ni, nj, nk)) relax(du, g.index(ni, nj, nk), q);
+        }
       }
     }
+    queued -= bucket.size();
+    bucket.clear();
+    ++cur;
   }
   for (std::size_t j = 0; j < between.size(); ++j)
     if (int(j) != tool && between[j] < 1.0f) between[j] = 1.0f;
@@ -129,6 +168,7 @@ void pseudo_distances(const Params& p, const SubStep& sub, State& s, Workspace& 
     w.dist.resize(n, std::vector<float>(s.grid.cells(), kInf));
     w.touched.resize(n);
   }
+  if (w.buckets.size() < n) w.buckets.resize(n);
   w.dist_between.resize(n);
   tbb::parallel_for(std::size_t(0), n, [&](std::size_t t) { propagate(p, sub, s, w, int(t)); });
   // the clay the tools reach moves: wake its blocks

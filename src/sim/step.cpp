@@ -55,6 +55,13 @@ void Workspace::prepare(const State& s) {
   norm2.assign(n, 0.0f);
   room_dist.assign(n, kInf);
   mode.assign(n, 0);
+  draw_mode.assign(n, 0);
+  for (PlanSet* ps : {&pour_plan, &draw_plan}) {
+    ps->dirty.assign(s.grid.block_count(), 0);
+    ps->awake_before.assign(s.grid.block_count(), 0);
+    ps->work.assign(s.grid.block_count(), 0);
+    ps->fresh = true;
+  }
   blur.assign(n, 0.0f);
   blur_tmp.assign(n, 0.0f);
   next_density.assign(n, 0.0f);
@@ -63,6 +70,8 @@ void Workspace::prepare(const State& s) {
   block_max.assign(s.grid.block_count(), 0.0);
   block_changed.assign(s.grid.block_count(), 0);
   active.flag.assign(s.grid.block_count(), 0);
+  surrounded.assign(s.grid.block_count(), 0);
+  nblocks = s.grid.blocks();
   recent.assign(s.grid.block_count(), 0);
   changed_now.assign(s.grid.block_count(), 0);
   wake.assign(s.grid.block_count(), 0);
@@ -89,7 +98,27 @@ void update_active(State& s, Workspace& w, const std::vector<CellBox>& extra) {
   dilate_blocks(s.grid, f);
   for (const CellBox& b : w.tool_region) flag_blocks(s.grid, b, f);
   for (const CellBox& b : extra) flag_blocks(s.grid, b, f);
+  rebuild_active(s.grid, w);
+}
+
+void rebuild_active(const GridSpec& g, Workspace& w) {
   w.active.rebuild_list();
+  const glm::ivec3 nb = w.nblocks;
+  const auto& f = w.active.flag;
+  std::fill(w.surrounded.begin(), w.surrounded.end(), 0);
+  (void)g;
+  for (std::uint32_t b : w.active.list) {
+    int x = int(b % std::size_t(nb.x)), y = int((b / std::size_t(nb.x)) % std::size_t(nb.y)), z = int(b / (std::size_t(nb.x) * nb.y));
+    bool all = true;
+    for (int dz = -1; dz <= 1 && all; ++dz)
+      for (int dy = -1; dy <= 1 && all; ++dy)
+        for (int dx = -1; dx <= 1 && all; ++dx) {
+          int X = x + dx, Y = y + dy, Z = z + dz;
+          if (X < 0 || Y < 0 || Z < 0 || X >= nb.x || Y >= nb.y || Z >= nb.z) continue;  // the grid's edge: each_neighbour checks it
+          all = f[std::size_t(X) + std::size_t(nb.x) * (std::size_t(Y) + std::size_t(nb.y) * Z)] != 0;
+        }
+    w.surrounded[b] = all;
+  }
 }
 
 void wake_spilled(const GridSpec& g, Workspace& w) {
@@ -121,12 +150,30 @@ bool commit_next(State& s, Workspace& w) {
       }
     s.occupied.flag[b] = occupied;
     w.block_changed[b] = changed;
+    if (changed) w.pour_plan.dirty[b] = w.draw_plan.dirty[b] = 1;
     w.changed_now[b] |= changed;
   });
   s.occupied.rebuild_list();
   bool any = false;
   for (std::uint32_t b : w.active.list) any |= w.block_changed[b] != 0;
   return any;
+}
+
+void plan_visit(const GridSpec& g, Workspace& w, Workspace::PlanSet& ps) {
+  const auto& awake = w.active.flag;
+  w.visit.clear();
+  if (ps.fresh) {
+    w.visit = w.active.list;
+  } else {
+    std::vector<std::uint8_t> f(awake.size());
+    for (std::size_t b = 0; b < f.size(); ++b) f[b] = ps.dirty[b] | ps.work[b] | (awake[b] & !ps.awake_before[b]);
+    dilate_blocks(g, f);
+    for (std::uint32_t b : w.active.list)
+      if (f[b]) w.visit.push_back(b);
+  }
+  std::fill(ps.dirty.begin(), ps.dirty.end(), 0);
+  ps.awake_before = awake;
+  ps.fresh = false;
 }
 
 double sum_active(const Workspace& w) {

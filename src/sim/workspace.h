@@ -43,6 +43,8 @@ struct Workspace {
   // and no clay moves between it and an active block (so mass is exact); a pass that held
   // back such a flow marks its block in `spill`, and the neighbours of spilled blocks wake.
   BlockSet active;
+  std::vector<std::uint8_t> surrounded;   // active blocks whose 26 neighbour blocks are all active
+  glm::ivec3 nblocks{0};                  // blocks per axis
   std::vector<std::uint8_t> recent;       // blocks changed in the previous step
   std::vector<std::uint8_t> changed_now;  // blocks changed so far in this step
   std::vector<std::uint8_t> wake;         // blocks woken during this step
@@ -60,6 +62,7 @@ struct Workspace {
   std::vector<CellBox> owner_boxes;
   std::vector<std::vector<float>> dist;      // pseudo-distance per grabbing tool (cells), +inf unreached
   std::vector<std::vector<std::uint32_t>> touched;  // cells each distance field set (to reset)
+  std::vector<std::vector<std::vector<std::uint32_t>>> buckets;  // each propagation's bucket queue
   std::vector<std::vector<float>> dist_between;     // d_ij (cells), floored at 1, +inf unreachable
   std::vector<glm::vec3> disp;               // δ per cell (cells), valid on reached clay cells
   std::vector<std::uint8_t> reached;         // 1 where δ was set this sub-step
@@ -72,11 +75,25 @@ struct Workspace {
   std::vector<float> room_dist;  // distance (cells) to the nearest cell with room (layer 2)
   std::vector<float> limit;      // a source's share of what it is asked for (dilation)
   std::vector<std::uint8_t> mode;
+  std::vector<std::uint8_t> draw_mode;  // 1 where a cell draws void (dilation), else 0
   std::vector<float> blur, blur_tmp;  // ρ̃: density blurred by a Gaussian (dilation)
 
   // next state of the active blocks
   std::vector<float> next_density;
   std::vector<std::vector<float>> next_props;
+
+  // Layer 2's planning passes revisit only the blocks where their result can differ from
+  // the last time: a cell's plan depends on its 26-neighbourhood (ρ, which blocks are awake)
+  // and on fields fixed during layer 2 (cover, Φ, room distance, ρ̃). So a block that had no
+  // work (no donor, no drawer) keeps having none until a block next to it changes or wakes.
+  struct PlanSet {
+    std::vector<std::uint8_t> dirty;         // blocks changed since this plan last ran
+    std::vector<std::uint8_t> awake_before;  // the active flags when it last ran
+    std::vector<std::uint8_t> work;          // blocks where it found work
+    bool fresh = true;                       // next run visits every active block
+  };
+  PlanSet pour_plan, draw_plan;
+  std::vector<std::uint32_t> visit;          // the blocks the current planning pass visits
 
   // per-block reductions (summed in block order: deterministic)
   std::vector<double> block_sum;
@@ -93,6 +110,12 @@ void update_active(State& s, Workspace& w, const std::vector<CellBox>& extra);
 
 // Wake the neighbours of the blocks marked in w.spill (and clear it).
 void wake_spilled(const GridSpec& g, Workspace& w);
+
+// Rebuild w.active's list and w.surrounded after its flags changed.
+void rebuild_active(const GridSpec& g, Workspace& w);
+
+// Choose the blocks a planning pass visits (w.visit) from `ps`, then reset `ps` for the next run.
+void plan_visit(const GridSpec& g, Workspace& w, Workspace::PlanSet& ps);
 
 // Whether the block holding cell (i,j,k) is active.
 inline bool active_at(const GridSpec& g, const Workspace& w, int i, int j, int k) {
@@ -113,6 +136,14 @@ namespace vclay {
 template <class Fn>
 void for_active_blocks(const GridSpec& g, const Workspace& w, Fn&& fn) {
   const auto& list = w.active.list;
+  tbb::parallel_for(std::size_t(0), list.size(), [&](std::size_t n) {
+    std::size_t b = list[n];
+    fn(b, block_range(g, b));
+  });
+}
+// Run fn(block, range) for every block of `list`, in parallel (a gather, as above).
+template <class Fn>
+void for_blocks(const GridSpec& g, const std::vector<std::uint32_t>& list, Fn&& fn) {
   tbb::parallel_for(std::size_t(0), list.size(), [&](std::size_t n) {
     std::size_t b = list[n];
     fn(b, block_range(g, b));
@@ -142,6 +173,10 @@ inline void each_active_neighbour(const GridSpec& g, const Workspace& w, int i, 
   const int li = i % kBlock, lj = j % kBlock, lk = k % kBlock;
   if (li > 0 && lj > 0 && lk > 0 && li < kBlock - 1 && lj < kBlock - 1 && lk < kBlock - 1) {
     each_neighbour(g, i, j, k, fn);  // all in the cell's own (active) block
+    return;
+  }
+  if (w.surrounded[std::size_t(i / kBlock) + std::size_t(w.nblocks.x) * (std::size_t(j / kBlock) + std::size_t(w.nblocks.y) * (k / kBlock))]) {
+    each_neighbour(g, i, j, k, fn);  // every neighbour block is active
     return;
   }
   const Neighbour* nb = neighbours26();
