@@ -187,6 +187,9 @@ void add_bench_command(CLI::App& app) {
   sub->add_option("--warmup", so->warmup, "scenes: frames run before measuring")->check(CLI::Range(0, 100000));
   sub->add_option("--settle", so->settle_limit, "scenes: most steps to let the initial clay come to rest (untimed)")
       ->check(CLI::Range(0, 100000));
+  sub->add_flag("--reference", so->reference,
+                "scenes: also time the reference engine (every stage over the whole grid) and print the speed-up");
+  sub->add_flag("--child-reference", so->child_reference, "internal: the child runs the reference engine")->group("");
   sub->add_option("--child", so->child, "internal: run --scene here and write its result to FILE")->group("");
   // surface
   sub->add_option("--sizes", o->sizes, "surface: grid sizes (cells per axis)")->type_name("N ...")->check(CLI::Range(16, 1024));

@@ -66,6 +66,7 @@ int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
     ++settle;
   }
   s.step = 0;
+  s.reference = o.child_reference;
   Mesher mesher;
   mesher.update(s);
   std::vector<double> frame, materials, pseudo, transport, conserve, tension, surface;
@@ -119,7 +120,7 @@ std::vector<std::string> scene_names(const std::string& dir) {
 }
 
 // Runs `vclay bench --scene NAME --child OUT.json …` and reads its result.
-int run_child(const SceneBenchOptions& o, const std::string& name, json& out) {
+int run_child(const SceneBenchOptions& o, const std::string& name, bool reference, json& out) {
   const std::string tmp = (std::filesystem::temp_directory_path() /
                            ("vclay_bench_" + std::to_string(getpid()) + "_" + name + ".json")).string();
   std::vector<std::string> args = {"/proc/self/exe", "bench", "--scene", name, "--dir", o.dir,
@@ -127,6 +128,7 @@ int run_child(const SceneBenchOptions& o, const std::string& name, json& out) {
                                    "--frames", std::to_string(o.frames), "--warmup", std::to_string(o.warmup),
                                    "--child", tmp};
   if (o.threads > 0) { args.push_back("--threads"); args.push_back(std::to_string(o.threads)); }
+  if (reference) args.push_back("--child-reference");
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
@@ -176,12 +178,25 @@ int bench_scenes(const SceneBenchOptions& o) {
     print_error(o.dir + ": no scenes (*.json) there");
     return kExitBadInput;
   }
-  json all = {{"threads", o.threads}, {"frames", o.frames}, {"warmup", o.warmup}, {"scenes", json::object()}};
+  json all = {{"threads", o.threads}, {"frames", o.frames}, {"warmup", o.warmup}, {"reference", o.reference},
+              {"scenes", json::object()}};
   for (const std::string& name : names) {
     json r;
-    int rc = run_child(o, name, r);
+    int rc = run_child(o, name, false, r);
     if (rc != kExitOk) return rc;
     print_row(name, r);
+    if (o.reference) {
+      json ref;
+      rc = run_child(o, name, true, ref);
+      if (rc != kExitOk) return rc;
+      print_row(name + " (ref)", ref);
+      const double speedup = ref["frame_ms"].get<double>() / r["frame_ms"].get<double>();
+      std::printf("%-12s speed-up over the reference: %.1f× per frame, peak memory %.0f MB vs %.0f MB\n", name.c_str(),
+                  speedup, r["peak_mb"].get<double>(), ref["peak_mb"].get<double>());
+      std::fflush(stdout);
+      r["reference"] = ref;
+      r["speedup"] = speedup;
+    }
     all["scenes"][name] = r;
   }
   if (!o.json_path.empty()) {

@@ -15,6 +15,8 @@ struct SceneBenchOptions {
   int warmup = 3;          // frames run before measuring
   int settle_limit = 60;   // steps allowed for the initial clay to come to rest
   int threads = 0;         // 0: all cores
+  bool reference = false;  // also time the reference engine (State::reference) on each scene
+  bool child_reference = false;  // internal: this child runs the reference engine
 };
 
 int bench_scenes(const SceneBenchOptions& o);

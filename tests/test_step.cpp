@@ -226,6 +226,7 @@ State row(std::vector<float> rho, std::vector<float> red = {}) {
 TEST(Stages, TransportIsDonorCellAndCarriesProperties) {
   State s = row({1.0f, 1.0f, 0.0f, 0.0f}, {1.0f, 0.0f, 0.0f, 0.0f});
   Workspace& w = workspace(s);
+  w.prepare_layer1(s);  // layer 1's buffers, as a moving grabber would allocate them
   w.disp[0] = w.disp[1] = glm::vec3(0.25f, 0.0f, 0.0f);
   EXPECT_TRUE(transport(Params{}, s, w));
   // faces: 0→1 carries ρ0·0.25, 1→2 (an empty cell) ρ1·δ1 = 0.25
@@ -241,6 +242,7 @@ TEST(Stages, TheFrontAdvancesInWholeCells) {
   // a partly filled cell passes nothing into an empty one: it fills first
   State s = row({1.0f, 0.4f, 0.0f});
   Workspace& w = workspace(s);
+  w.prepare_layer1(s);
   w.disp[0] = w.disp[1] = glm::vec3(0.25f, 0.0f, 0.0f);
   transport(Params{}, s, w);
   EXPECT_FLOAT_EQ(s.density[0], 0.75f);

@@ -75,6 +75,12 @@ struct State {
 
   WorkspaceHandle work;
 
+  // The reference engine (the test oracle, `vclay bench --reference`): every stage runs over
+  // the whole grid — no sleeping blocks, no rest skip, no revisiting shortcuts, Dijkstra with
+  // a binary heap. Same model, straightforward and slow; the optimised engine agrees with it
+  // within the tolerances of docs/performance.md ("The reference").
+  bool reference = false;
+
   int components() const { return int(props.size()); }
   const Channel* channel(const std::string& name) const;
 };

@@ -33,7 +33,6 @@ void update_tool_fields(const Params& p, const SubStep& sub, State& s, Workspace
       for (int j = b.lo.y; j < b.hi.y; ++j)
         for (int i = b.lo.x; i < b.hi.x; ++i) {
           std::size_t c = g.index(i, j, k);
-          w.cover[c] = 0.0f;
           w.phi[c] = kInf;
         }
   w.tool_boxes.clear();
@@ -45,9 +44,7 @@ void update_tool_fields(const Params& p, const SubStep& sub, State& s, Workspace
         for (int i = box.lo.x; i < box.hi.x; ++i) {
           std::size_t c = g.index(i, j, k);
           double d = tool_sdf(*f.tool, f.end, g.centre(i, j, k)) / g.cell;
-          float cov = float(std::clamp(0.5 - d, 0.0, 1.0));
           w.phi[c] = std::min(w.phi[c], float(d));
-          w.cover[c] = std::max(w.cover[c], cov);
         }
     });
   }
@@ -60,7 +57,7 @@ enum : std::uint8_t { kNone = 0, kAway = 1, kRoomInside = 2, kRoom = 3, kToward 
 // Room a cell offers to poured excess. Cells a tool touches offer none: excess poured there
 // would only be poured away from the tool again.
 inline double room(const State& s, const Workspace& w, std::size_t n) {
-  return w.cover[n] > 0.0f ? 0.0 : std::max(0.0, 1.0 - double(s.density[n]));
+  return cover_of(w, n) > 0.0f ? 0.0 : std::max(0.0, 1.0 - double(s.density[n]));
 }
 
 // The weight with which a donor in `mode` at cell c pours into neighbour n (table entry q).
@@ -71,7 +68,7 @@ inline double pour_weight(const State& s, const Workspace& w, std::uint8_t mode,
     case kRoomInside: return s.density[n] >= 0.5f ? q.stencil * room(s, w, n) : 0.0;
     case kRoom: return q.stencil * room(s, w, n) * std::max(double(s.density[n]), 1e-3);
     case kToward: return q.stencil * std::max(0.0, double(w.room_dist[c]) - double(w.room_dist[n])) / q.length;
-    case kFree: return w.cover[n] < 1.0f ? q.stencil : 0.0;
+    case kFree: return cover_of(w, n) < 1.0f ? q.stencil : 0.0;
     default: return 0.0;
   }
 }
@@ -79,7 +76,7 @@ inline double pour_weight(const State& s, const Workspace& w, std::uint8_t mode,
 // The weight with which a drawer at c draws from neighbour n (dilation), 0 if n is no source.
 inline double draw_weight(const Params& p, const State& s, const Workspace& w, std::size_t c, std::size_t n,
                           const Neighbour& q) {
-  if (w.cover[n] > 0.0f || s.density[n] < p.rho_empty) return 0.0;
+  if (cover_of(w, n) > 0.0f || s.density[n] < p.rho_empty) return 0.0;
   double drop = double(w.blur[c]) - double(w.blur[n]);
   if (drop <= p.dilation_margin) return 0.0;
   return q.stencil * drop / q.length;
@@ -119,17 +116,19 @@ void blur_density(const Params& p, State& s, Workspace& w) {
   w.active = grown1;
   dilate_blocks(g, w.active.flag);
   w.active.rebuild_list();
-  pass(0, [&](std::size_t c) { return double(s.density[c]); }, w.blur_tmp);
+  // w.limit is free until the dilation's pass 2 writes it: it holds the passes in between
+  pass(0, [&](std::size_t c) { return double(s.density[c]); }, w.limit);
   w.active = grown1;
-  pass(1, [&](std::size_t c) { return double(w.blur_tmp[c]); }, w.blur);
+  pass(1, [&](std::size_t c) { return double(w.limit[c]); }, w.blur);
   w.active = base;
-  pass(2, [&](std::size_t c) { return double(w.blur[c]); }, w.blur_tmp);
-  std::swap(w.blur, w.blur_tmp);
+  pass(2, [&](std::size_t c) { return double(w.blur[c]); }, w.limit);
+  std::swap(w.blur, w.limit);
 }
 
 // Grow the blocks marked in w.block_changed by one and make those of them that are active
 // the active set.
 void narrow_active(const GridSpec& g, Workspace& w) {
+  if (w.reference) return;  // the reference gathers over the whole grid
   std::vector<std::uint8_t> f(w.active.flag.size(), 0);
   for (std::uint32_t b : w.active.list) f[b] = w.block_changed[b];
   dilate_blocks(g, f);
@@ -163,7 +162,7 @@ void room_distance(const Params& p, State& s, Workspace& w) {
       int m = x[a] + d;
       if (m < 0 || m >= g.size[a]) continue;
       std::size_t n = std::size_t(long(c) + d * stride[a]);
-      if (w.room_dist[n] != kInf || w.cover[n] >= 1.0f) continue;
+      if (w.room_dist[n] != kInf || cover_of(w, n) >= 1.0f) continue;
       int y[3] = {x[0], x[1], x[2]};
       y[a] = m;
       if (!active_at(g, w, y[0], y[1], y[2])) continue;
@@ -186,7 +185,7 @@ void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
           std::size_t c = g.index(i, j, k);
-          double e = double(s.density[c]) - (1.0 - double(w.cover[c]));
+          double e = double(s.density[c]) - (1.0 - double(cover_of(w, c)));
           w.mode[c] = kNone;
           if (e <= 0.0) continue;
           mx = std::max(mx, e);
@@ -198,7 +197,7 @@ void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
           std::uint8_t first = kNone;
           double wsum = 0.0, room_sum = 0.0;
           for (std::uint8_t m : {kAway, kRoomInside, kRoom}) {
-            if (m == kAway && w.cover[c] <= 0.0f) continue;
+            if (m == kAway && cover_of(w, c) <= 0.0f) continue;
             wsum = room_sum = 0.0;
             each_active_neighbour(
                 g, w, i, j, k,
@@ -228,7 +227,7 @@ void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
                   [&](int, std::size_t) { spill = true; });
               if (sum2 > 0.0) {
                 mode |= std::uint8_t(m << 4);
-                w.norm2[c] = float(sum2);
+                w.limit[c] = float(sum2);
                 w.amount2[c] = float(rest);
                 break;
               }
@@ -250,7 +249,7 @@ bool pour_excess(State& s, Workspace& w) {
   const GridSpec& g = s.grid;
   const Neighbour* nb = neighbours26();
   narrow_active(g, w);
-  for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
+  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
     std::vector<double> nu(static_cast<std::size_t>(s.components()));
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
@@ -268,7 +267,7 @@ bool pour_excess(State& s, Workspace& w) {
             }
             if (m >> 4) {
               double wt = pour_weight(s, w, m >> 4, n, c, nb[25 - q]);
-              if (wt > 0.0) f += double(w.amount2[n]) * wt / double(w.norm2[n]);
+              if (wt > 0.0) f += double(w.amount2[n]) * wt / double(w.limit[n]);
             }
             if (f <= 0.0) return;
             in += f;
@@ -277,7 +276,7 @@ bool pour_excess(State& s, Workspace& w) {
           double out = 0.0;
           if (w.mode[c] & 15) out += double(w.amount[c]);
           if (w.mode[c] >> 4) out += double(w.amount2[c]);
-          write_cell(s, w, c, out, in, nu);
+          write_cell(s, w, c, w.next_index(b, i, j, k), out, in, nu);
         }
   });
   return commit_next(s, w);
@@ -299,7 +298,7 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
           std::size_t c = g.index(i, j, k);
           w.draw_mode[c] = 0;
           double rho = s.density[c];
-          if (w.cover[c] > 0.0f || rho < 0.5 || 1.0 - rho <= p.dilation_tolerance) continue;
+          if (cover_of(w, c) > 0.0f || rho < 0.5 || 1.0 - rho <= p.dilation_tolerance) continue;
           double sum = 0.0;
           each_active_neighbour(
               g, w, i, j, k, [&](int q, std::size_t n) { sum += draw_weight(p, s, w, c, n, nb[q]); },
@@ -338,7 +337,7 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
         }
   });
   // pass 3: gather — drawers take, sources give
-  for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
+  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
     std::vector<double> nu(std::size_t(s.components()));
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
@@ -356,8 +355,8 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
             }, [](int, std::size_t) {});
           }
           double out = 0.0;
-          if (s.density[c] >= p.rho_empty && w.cover[c] == 0.0f) out = asked_of(i, j, k, c) * double(w.limit[c]);
-          write_cell(s, w, c, out, in, nu);
+          if (s.density[c] >= p.rho_empty && cover_of(w, c) == 0.0f) out = asked_of(i, j, k, c) * double(w.limit[c]);
+          write_cell(s, w, c, w.next_index(b, i, j, k), out, in, nu);
         }
   });
   return commit_next(s, w);

@@ -39,20 +39,18 @@ Workspace& WorkspaceHandle::ensure() {
 
 void Workspace::prepare(const State& s) {
   const std::size_t n = s.grid.cells();
-  if (cover.size() == n && next_props.size() == s.props.size()) return;
-  cover.assign(n, 0.0f);
+  if (phi.size() == n && next_props.size() == s.props.size()) return;
   phi.assign(n, kInf);
   tool_boxes.clear();
-  owner_slot.assign(n, 0);
+  std::vector<std::int32_t>().swap(owner_slot);  // layer 1: allocated when first needed
   owner_boxes.clear();
-  disp.assign(n, glm::vec3(0.0f));
-  reached.assign(n, 0);
-  fed.assign(n, 0);
+  std::vector<glm::vec3>().swap(disp);
+  std::vector<std::uint8_t>().swap(reached);
+  std::vector<std::uint8_t>().swap(fed);
   amount.assign(n, 0.0f);
   norm.assign(n, 0.0f);
   limit.assign(n, 0.0f);
   amount2.assign(n, 0.0f);
-  norm2.assign(n, 0.0f);
   room_dist.assign(n, kInf);
   mode.assign(n, 0);
   draw_mode.assign(n, 0);
@@ -63,9 +61,9 @@ void Workspace::prepare(const State& s) {
     ps->fresh = true;
   }
   blur.assign(n, 0.0f);
-  blur_tmp.assign(n, 0.0f);
-  next_density.assign(n, 0.0f);
-  next_props.assign(s.props.size(), std::vector<float>(n, 0.0f));
+  slot.assign(s.grid.block_count(), 0);
+  next_density.clear();
+  next_props.assign(s.props.size(), {});
   block_sum.assign(s.grid.block_count(), 0.0);
   block_max.assign(s.grid.block_count(), 0.0);
   block_changed.assign(s.grid.block_count(), 0);
@@ -81,9 +79,19 @@ void Workspace::prepare(const State& s) {
   dist_between.clear();
 }
 
+void Workspace::prepare_layer1(const State& s) {
+  const std::size_t n = s.grid.cells();
+  if (owner_slot.size() == n) return;
+  owner_slot.assign(n, 0);
+  disp.assign(n, glm::vec3(0.0f));
+  reached.assign(n, 0);
+  fed.assign(n, 0);
+}
+
 Workspace& workspace(State& s) {
   Workspace& w = s.work.ensure();
   w.prepare(s);
+  w.reference = s.reference;
   if (s.work.stale) {
     // the clay changed outside step(): wake every block that holds any
     w.recent = s.occupied.flag;
@@ -94,6 +102,11 @@ Workspace& workspace(State& s) {
 
 void update_active(State& s, Workspace& w, const std::vector<CellBox>& extra) {
   auto& f = w.active.flag;
+  if (w.reference) {  // the whole grid, always
+    std::fill(f.begin(), f.end(), 1);
+    rebuild_active(s.grid, w);
+    return;
+  }
   for (std::size_t b = 0; b < f.size(); ++b) f[b] = w.recent[b] | w.changed_now[b] | w.wake[b];
   dilate_blocks(s.grid, f);
   for (const CellBox& b : w.tool_region) flag_blocks(s.grid, b, f);
@@ -103,10 +116,18 @@ void update_active(State& s, Workspace& w, const std::vector<CellBox>& extra) {
 
 void rebuild_active(const GridSpec& g, Workspace& w) {
   w.active.rebuild_list();
+  // the next state's storage: a slot per active block
+  for (std::size_t n = 0; n < w.active.list.size(); ++n) w.slot[w.active.list[n]] = std::int32_t(n);
+  const std::size_t need = w.active.list.size() * Workspace::kBlockCells;
+  if (w.next_density.size() < need) {
+    w.next_density.resize(need);
+    for (auto& v : w.next_props) v.resize(need);
+  }
   const glm::ivec3 nb = w.nblocks;
   const auto& f = w.active.flag;
   std::fill(w.surrounded.begin(), w.surrounded.end(), 0);
   (void)g;
+  if (w.reference) return;  // every neighbour goes through the checked path
   for (std::uint32_t b : w.active.list) {
     int x = int(b % std::size_t(nb.x)), y = int((b / std::size_t(nb.x)) % std::size_t(nb.y)), z = int(b / (std::size_t(nb.x) * nb.y));
     bool all = true;
@@ -137,12 +158,13 @@ bool commit_next(State& s, Workspace& w) {
     bool changed = false, occupied = false;
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j) {
-        std::size_t c0 = g.index(r.lo.x, j, k);
+        const std::size_t c0 = g.index(r.lo.x, j, k), x0 = w.next_index(b, r.lo.x, j, k);
         for (std::size_t c = c0; c < c0 + std::size_t(r.hi.x - r.lo.x); ++c) {
-          float rho = w.next_density[c];
+          const std::size_t x = x0 + (c - c0);
+          float rho = w.next_density[x];
           if (rho != s.density[c]) { s.density[c] = rho; changed = true; }
           for (int q = 0; q < P; ++q) {
-            float v = w.next_props[q][c];
+            float v = w.next_props[q][x];
             if (v != s.props[q][c]) { s.props[q][c] = v; changed = true; }
           }
           occupied |= rho > 0.0f;
@@ -162,7 +184,7 @@ bool commit_next(State& s, Workspace& w) {
 void plan_visit(const GridSpec& g, Workspace& w, Workspace::PlanSet& ps) {
   const auto& awake = w.active.flag;
   w.visit.clear();
-  if (ps.fresh) {
+  if (ps.fresh || w.reference) {
     w.visit = w.active.list;
   } else {
     std::vector<std::uint8_t> f(awake.size());
@@ -302,7 +324,7 @@ void step(const Params& p, const std::vector<Tool>& tools, State& s) {
 
   // rest: the previous step changed nothing and this one has the same static deform tools
   std::vector<int> deform_now = active_deform_tools(tools, n);
-  if (s.settled && step_is_idle(tools, n) && deform_now == s.settled_tools) {
+  if (s.settled && !s.reference && step_is_idle(tools, n) && deform_now == s.settled_tools) {
     rep.at_rest = true;
     rep.excess_left = s.last.excess_left;
     s.changed.clear();

@@ -61,7 +61,7 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
               g, w, i, j, k,
               [&](int q, std::size_t n) {
                 touches_surface |= s.density[n] >= 0.5f;
-                if (w.cover[n] > 0.0f) return;  // layer 2 would pour it straight back out of the tool
+                if (cover_of(w, n) > 0.0f) return;  // layer 2 would pour it straight back out of the tool
                 float rn = s.density[n];
                 if (rn > rc && rn < 1.0f) wsum += nb[q].stencil * (double(rn) - rc);
                 if (rn > rc) wall += nb[q].stencil * (double(rn) - rc);
@@ -86,7 +86,7 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
   });
 
   // pass 2: gather
-  for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
+  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
     std::vector<double> nu(static_cast<std::size_t>(P));
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
@@ -95,7 +95,7 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
           const float rc = s.density[c];
           double in = 0.0;
           std::fill(nu.begin(), nu.end(), 0.0);
-          if (w.cover[c] == 0.0f)
+          if (cover_of(w, c) == 0.0f)
             each_active_neighbour(
                 g, w, i, j, k,
                 [&](int q, std::size_t n) {
@@ -116,7 +116,7 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
                 },
                 [](int, std::size_t) {});
           double out = w.mode[c] == kKeep ? 0.0 : double(w.amount[c]);
-          write_cell(s, w, c, out, in, nu);
+          write_cell(s, w, c, w.next_index(b, i, j, k), out, in, nu);
         }
   });
   wake_spilled(g, w);

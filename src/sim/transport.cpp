@@ -76,7 +76,7 @@ bool transport(const Params& p, State& s, Workspace& w) {
   });
 
   // pass 2: gather — new content = old − outflows + inflows
-  for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
+  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
     std::vector<double> nu(static_cast<std::size_t>(P));
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
@@ -102,7 +102,7 @@ bool transport(const Params& p, State& s, Workspace& w) {
             }
           }
           w.fed[c] = in > out;
-          write_cell(s, w, c, out, in, nu);
+          write_cell(s, w, c, w.next_index(b, i, j, k), out, in, nu);
         }
   });
   wake_spilled(g, w);

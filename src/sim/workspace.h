@@ -43,6 +43,7 @@ struct Workspace {
   // and no clay moves between it and an active block (so mass is exact); a pass that held
   // back such a flow marks its block in `spill`, and the neighbours of spilled blocks wake.
   BlockSet active;
+  bool reference = false;                 // State::reference: every block is always active
   std::vector<std::uint8_t> surrounded;   // active blocks whose 26 neighbour blocks are all active
   glm::ivec3 nblocks{0};                  // blocks per axis
   std::vector<std::uint8_t> recent;       // blocks changed in the previous step
@@ -52,7 +53,6 @@ struct Workspace {
   std::vector<CellBox> tool_region;       // this sub-step's tools (start and end poses), grown
 
   // deform-tool fields at the sub-step's end pose (layer 2)
-  std::vector<float> cover;      // max coverage by any deform tool; capacity = 1 − cover
   std::vector<float> phi;        // smallest signed distance to a deform tool (cells), +inf far away
   std::vector<CellBox> tool_boxes;  // boxes where cover/phi were written (cleared next time)
 
@@ -71,16 +71,24 @@ struct Workspace {
   // shared per-cell scratch of the gather passes
   std::vector<float> amount;     // what a cell gives this pass (density)
   std::vector<float> norm;       // its weight normaliser Σw (or limiter)
-  std::vector<float> amount2, norm2;  // a second share with its own weights (layer 2)
+  std::vector<float> amount2;    // a second share with its own weights (layer 2's pour; its
+                                 // normaliser lives in `limit`, which the pour does not use)
   std::vector<float> room_dist;  // distance (cells) to the nearest cell with room (layer 2)
-  std::vector<float> limit;      // a source's share of what it is asked for (dilation)
+  std::vector<float> limit;      // a source's share of what it is asked for (dilation); the
+                                 // pour's second normaliser; the blur's intermediate passes
   std::vector<std::uint8_t> mode;
   std::vector<std::uint8_t> draw_mode;  // 1 where a cell draws void (dilation), else 0
-  std::vector<float> blur, blur_tmp;  // ρ̃: density blurred by a Gaussian (dilation)
+  std::vector<float> blur;       // ρ̃: density blurred by a Gaussian (dilation)
 
-  // next state of the active blocks
+  // next state of the active blocks, stored block by block: block b of w.active.list has
+  // slot[b] (its place in the list), and cell c of it is next_density[slot·kBlock³ + local(c)]
+  std::vector<std::int32_t> slot;
   std::vector<float> next_density;
   std::vector<std::vector<float>> next_props;
+  std::size_t next_index(std::size_t b, int i, int j, int k) const {
+    return std::size_t(slot[b]) * kBlockCells + std::size_t(i % kBlock + kBlock * (j % kBlock + kBlock * (k % kBlock)));
+  }
+  static constexpr std::size_t kBlockCells = std::size_t(kBlock) * kBlock * kBlock;
 
   // Layer 2's planning passes revisit only the blocks where their result can differ from
   // the last time: a cell's plan depends on its 26-neighbourhood (ρ, which blocks are awake)
@@ -101,9 +109,18 @@ struct Workspace {
   std::vector<std::uint8_t> block_changed;
 
   void prepare(const State& s);
+  // Layer 1's buffers exist only once a grabbing tool has moved.
+  void prepare_layer1(const State& s);
 };
 
 Workspace& workspace(State& s);
+
+// The largest coverage of cell c by any deform tool, clamp(½ − Φ, 0, 1) (coverage falls as
+// the distance grows, so the closest tool covers most); layer 2's capacity is 1 − cover.
+inline float cover_of(const Workspace& w, std::size_t c) {
+  float d = w.phi[c];
+  return d < 0.5f ? float(std::clamp(0.5 - double(d), 0.0, 1.0)) : 0.0f;
+}
 
 // Recompute the active block set (see Workspace::active), plus the blocks of `extra`.
 void update_active(State& s, Workspace& w, const std::vector<CellBox>& extra);
@@ -189,18 +206,20 @@ inline void each_active_neighbour(const GridSpec& g, const Workspace& w, int i, 
 }
 
 // Write the gathered content of cell c: kept + Σ inflows with their properties.
-inline void write_cell(State& s, Workspace& w, std::size_t c, double out, double in, const std::vector<double>& nu) {
+// x: the cell's place in the next state (Workspace::next_index).
+inline void write_cell(State& s, Workspace& w, std::size_t c, std::size_t x, double out, double in,
+                       const std::vector<double>& nu) {
   const int P = s.components();
   if (in == 0.0 && out == 0.0) {
-    w.next_density[c] = s.density[c];
-    for (int v = 0; v < P; ++v) w.next_props[v][c] = s.props[v][c];
+    w.next_density[x] = s.density[c];
+    for (int v = 0; v < P; ++v) w.next_props[v][x] = s.props[v][c];
     return;
   }
   double kept = double(s.density[c]) - out;
   double nr = kept + in;
-  w.next_density[c] = float(std::max(nr, 0.0));
+  w.next_density[x] = float(std::max(nr, 0.0));
   for (int v = 0; v < P; ++v)
-    w.next_props[v][c] = nr > 0.0 ? float((kept * s.props[v][c] + nu[v]) / nr) : s.props[v][c];
+    w.next_props[v][x] = nr > 0.0 ? float((kept * s.props[v][c] + nu[v]) / nr) : s.props[v][c];
 }
 
 // Sum of w.block_sum over the active blocks, in block order.

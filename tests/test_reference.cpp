@@ -1,0 +1,150 @@
+// The optimised engine against the reference engine (State::reference: every stage over the
+// whole grid, Dijkstra with a binary heap): the test oracle of issue 4 (docs/performance.md,
+// "The reference").
+#include <gtest/gtest.h>
+#include <cmath>
+#include <cstring>
+#include <random>
+
+#include "sim/stages.h"
+#include "support.h"
+
+namespace vclay::test {
+namespace {
+
+Key key(int step, glm::dvec3 pos) { Key k; k.step = step; k.pose.pos = pos; return k; }
+
+// The bucket queue gives Dijkstra's distances bit for bit: random densities and fluidities
+// (some very wet cells make steps long enough for the far heap), three grabbing tools.
+TEST(Reference, BucketQueueEqualsDijkstra) {
+  GridSpec g;
+  g.size = {24, 20, 18};
+  State s = make_state(g);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  for (std::size_t c = 0; c < g.cells(); ++c) {
+    float r = u(rng);
+    s.density[c] = r < 0.1f ? 0.0f : std::min(1.0f, 0.2f + r);
+    float f = u(rng);
+    s.props[kFluidity][c] = f < 0.05f ? 0.9999f : (f < 0.3f ? 0.9f * f : 0.0f);
+  }
+  refresh_occupied(s);
+  std::vector<Tool> tools(3);
+  const glm::dvec3 at[3] = {{4, 4, 4}, {19, 15, 9}, {10, 16, 14}};
+  for (int t = 0; t < 3; ++t) {
+    tools[t].shape.kind = ShapeKind::Sphere;
+    tools[t].shape.radius = 2.0;
+    tools[t].grab = true;
+    tools[t].path = {key(0, at[t]), key(1, at[t] + glm::dvec3(0.3, 0, 0))};
+  }
+  SubStep sub;
+  for (const Tool& t : tools) {
+    ToolFrame f;
+    f.tool = &t;
+    f.start = pose_at(t, 0);
+    f.end = pose_at(t, 1);
+    f.motion = motion_between(f.start, f.end);
+    f.moving = true;
+    sub.grabbers.push_back(f);
+  }
+  std::vector<std::vector<float>> fast, slow, fast_between, slow_between;
+  for (bool reference : {false, true}) {
+    s.reference = reference;
+    Workspace& w = workspace(s);
+    pseudo_distances(Params{}, sub, s, w);
+    (reference ? slow : fast) = std::vector<std::vector<float>>(w.dist.begin(), w.dist.begin() + 3);
+    (reference ? slow_between : fast_between) = w.dist_between;
+  }
+  std::size_t finite = 0, far = 0;
+  for (int t = 0; t < 3; ++t) {
+    ASSERT_EQ(std::memcmp(fast[t].data(), slow[t].data(), fast[t].size() * sizeof(float)), 0) << "tool " << t;
+    EXPECT_EQ(fast_between[t], slow_between[t]) << "tool " << t;
+    for (float d : fast[t]) {
+      finite += std::isfinite(d);
+      far += std::isfinite(d) && d > 1024.0f;
+    }
+  }
+  // the field is worth the comparison: most cells reached, some beyond the bucket window
+  EXPECT_GT(finite, 2 * g.cells());
+  EXPECT_GT(far, 10u);
+}
+
+struct Difference {
+  double max_abs = 0.0;  // largest |ρ − ρ_ref| of any cell
+  double l1 = 0.0;       // Σ|ρ − ρ_ref| / mass
+  double mass_error = 0.0, mass_error_ref = 0.0;  // relative mass drift of each engine
+  double ms = 0.0, ms_ref = 0.0;                   // time in step() of each engine
+};
+
+// A wide slab (56×56×8), then a sphere pressing 4 cells into one corner: most of the slab's
+// blocks sleep in the optimised engine.
+Scene corner_press() {
+  Scene sc;
+  sc.grid.size = {64, 64, 16};
+  ClayEntry slab;
+  slab.shape.shape.kind = ShapeKind::Box;
+  slab.shape.shape.half = {28, 28, 4};
+  slab.shape.path = {key(0, {32, 32, 5})};
+  sc.clay.push_back(slab);
+  Tool press;
+  press.shape.kind = ShapeKind::Sphere;
+  press.shape.radius = 4;
+  press.path = {key(0, {12, 12, 13.5}), key(20, {12, 12, 9.5})};
+  sc.tools.push_back(press);
+  sc.steps = 40;
+  return sc;
+}
+
+// Both engines from the same settled clay (the tools held at their first pose until the
+// optimised engine reports rest, at most 150 steps), then `steps` steps of the scene.
+Difference run_both(const Scene& sc, int steps) {
+  State fast = build_state(sc);
+  std::vector<Tool> held = sc.tools;
+  for (Tool& t : held) t.path.resize(1);
+  for (int n = 0; n < 150 && !fast.last.at_rest; ++n) step(sc.params, held, fast);
+  fast.step = 0;
+  State slow = fast;  // a copy starts with fresh scratch
+  slow.reference = true;
+  Difference d;
+  for (int n = 0; n < steps; ++n) {
+    step(sc.params, sc.tools, fast);
+    step(sc.params, sc.tools, slow);
+    d.ms += fast.last.ms.total;
+    d.ms_ref += slow.last.ms.total;
+  }
+  double mass = 0.0, mf = 0.0, ms = 0.0;
+  for (std::size_t c = 0; c < fast.density.size(); ++c) {
+    double e = std::abs(double(fast.density[c]) - double(slow.density[c]));
+    d.max_abs = std::max(d.max_abs, e);
+    d.l1 += e;
+    mf += fast.density[c];
+    ms += slow.density[c];
+  }
+  mass = fast.initial_mass + fast.added - fast.removed;
+  d.l1 /= mass;
+  d.mass_error = std::abs(mf - mass) / mass;
+  d.mass_error_ref = std::abs(ms - (slow.initial_mass + slow.added - slow.removed)) / mass;
+  return d;
+}
+
+// Sleeping blocks hold back flows into clay that is at rest, so the two engines differ a
+// little; both conserve mass. The tolerances are the measured differences with a margin
+// (docs/performance.md lists the measured values).
+TEST(Reference, OptimisedEngineAgreesWithTheReference) {
+  struct Case { const char* scene; int steps; double max_abs, l1; };
+  for (const Case& c : {Case{"corner-press", 25, 0.05, 1e-3}, Case{"press", 30, 0.05, 1e-3},
+                        Case{"bend", 40, 0.05, 1e-3}}) {
+    const Scene sc = std::string(c.scene) == "corner-press" ? corner_press() : scene_file(c.scene);
+    const Difference d = run_both(sc, c.steps);
+    std::printf("[ reference ] %-12s max |Δρ| %.3g   Σ|Δρ|/mass %.3g   mass drift %.2g (reference %.2g)   "
+                "%.0f ms (reference %.0f ms)\n",
+                c.scene, d.max_abs, d.l1, d.mass_error, d.mass_error_ref, d.ms, d.ms_ref);
+    EXPECT_LE(d.max_abs, c.max_abs) << c.scene;
+    EXPECT_LE(d.l1, c.l1) << c.scene;
+    EXPECT_LE(d.mass_error, 1e-5) << c.scene;
+    EXPECT_LE(d.mass_error_ref, 1e-5) << c.scene;
+  }
+}
+
+}  // namespace
+}  // namespace vclay::test
