@@ -15,9 +15,14 @@ Result<ClayFile> load_clay_file(const std::string& path, int steps) {
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
   ClayFile f;
   if (ext == ".vdb") {
-    Result<State> loaded = load_document(path);
+    Result<Document> loaded = load_document_full(path);
     if (const InputError* e = std::get_if<InputError>(&loaded)) return *e;
-    f.state = std::move(std::get<State>(loaded));
+    Document& d = std::get<Document>(loaded);
+    f.state = std::move(d.state);
+    if (d.extras.params) {  // saved with its parameters and tools (the base, pins)
+      f.params = *d.extras.params;
+      f.tools = std::move(d.extras.tools);
+    }
     return f;
   }
   if (ext != ".json") return InputError{path, "file", "expected a document (.vdb) or a scene (.json)"};

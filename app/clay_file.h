@@ -13,8 +13,8 @@ namespace vclay::app {
 
 struct ClayFile {
   State state;
-  Params params;            // the scene's, or the defaults for a document
-  std::vector<Tool> tools;  // the scene's tools (none for a document)
+  Params params;            // the scene's or the document's (defaults when it keeps none)
+  std::vector<Tool> tools;  // the scene's or the document's tools (base, pins)
   bool is_scene = false;
 };
 

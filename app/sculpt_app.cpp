@@ -95,6 +95,15 @@ class Simulation {
     drain();
     return {sculpt_.state(), changes_};
   }
+  // What a saved document keeps besides the clay: the parameters and the fixed tools (the
+  // base, the pins), so that the piece reopens as it was.
+  DocumentExtras extras() {
+    std::lock_guard lock(mutex_);
+    DocumentExtras e;
+    e.params = sculpt_.params();
+    e.tools = sculpt_.fixed_tools();
+    return e;
+  }
   // For the autosave thread: a copy when the clay changed since `last` and is not saved.
   std::optional<State> snapshot_if_changed(std::uint64_t& last) {
     std::lock_guard lock(mutex_);
@@ -631,7 +640,7 @@ int run_sculpt(const SculptOptions& o) {
   auto save_to = [&](const std::string& path, bool wait = false) -> bool {
     if (wait) {
       auto [copy, changes] = sim.copy_state();
-      const std::string err = save_document(copy, path);
+      const std::string err = save_document(copy, path, sim.extras());
       if (err.empty()) sim.mark_saved_if(changes);
       saved(path, err);
       return err.empty();
@@ -643,8 +652,9 @@ int run_sculpt(const SculptOptions& o) {
     job_done = [&saved, path](const std::string& err) { saved(path, err); };
     job.start("Saving " + path, false, [&sim, path](Progress& progress) {
       auto [copy, changes] = sim.copy_state();
+      const DocumentExtras extras = sim.extras();
       progress.set(0.1f);
-      std::string err = save_document(copy, path);
+      std::string err = save_document(copy, path, extras);
       if (err.empty()) sim.mark_saved_if(changes);
       progress.set(1.0f);
       return err;
