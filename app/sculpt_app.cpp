@@ -674,14 +674,7 @@ int run_sculpt(const SculptOptions& o) {
   };
   // Another piece in the window: the view follows its grid.
   auto show_piece = [&](State st, const Params& prm, std::vector<Tool> tls, const std::string& title_path) {
-    g = st.grid;
-    extent = glm::dvec3(g.size) * g.cell;
-    view.floor_centre = 0.5 * extent;
-    view.floor_spacing = kBlock * g.cell;
-    view.floor_extent = 1.5 * std::max({extent.x, extent.y, extent.z});
-    glm::dvec3 lo, hi;
-    clay_bounds(st, lo, hi);
-    ctl.camera.frame(lo, hi);
+    adopt_view(st);
     base_params = prm;
     base_tools = tls;
     sim.reset(Sculpt(std::move(st), prm, std::move(tls)));
