@@ -226,6 +226,10 @@ TEST(ImportErrors, BadFilesNameTheFile) {
   std::string huge = ply;  // a header that declares 4 billion vertices
   huge.replace(huge.find("element vertex 8"), 16, "element vertex 4000000000");
   test::write_text(dir / "huge.ply", huge);
+  // a mangled ASCII header (found by fuzz_mesh) on which assimp allocated over 2 GB
+  test::write_text(dir / "mangled.ply", "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproper\xaey uch0 1 0\n"
+                                        "end_header\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n");
+  test::write_text(dir / "badtype.ply", "ply\nformat ascii 1.0\nelement vertex 4\nproperty flo x\nend_header\n");
   const std::string tet = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n";
   test::write_text(dir / "range.obj", tet + "f 1 2 3\nf 1 2 4\nf 1 3 9\nf 2 3 4\n");
   test::write_text(dir / "nan.obj", "v 0 0 0\nv 1 0 0\nv 0 1 nan\nv 0 0 1\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n");
@@ -242,6 +246,8 @@ TEST(ImportErrors, BadFilesNameTheFile) {
       {"tiny.stl", "truncated binary STL: 50 bytes"},
       {"short.ply", "cannot read as a mesh"},
       {"huge.ply", "truncated PLY: the header declares elements needing at least"},
+      {"mangled.ply", "PLY header line 5: expected format, comment, obj_info, element, property or end_header"},
+      {"badtype.ply", "PLY header line 4: expected 'property TYPE NAME' with a known type"},
       {"range.obj", "out of range"},
       {"nan.obj", "a vertex has a non-finite coordinate (nan)"},
       {"inf.obj", "a vertex has a non-finite coordinate (-inf)"},

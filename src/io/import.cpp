@@ -104,8 +104,23 @@ std::string check_ply(const std::string& path, std::uintmax_t size) {
     std::istringstream words(line);
     std::string word;
     words >> word;
-    if (lines == 0 && word != "ply") return "not a PLY file (no 'ply' on the first line)";
-    if (word == "format") words >> format;
+    if (lines == 0) {
+      if (word != "ply") return "not a PLY file (no 'ply' on the first line)";
+      continue;
+    }
+    const std::string at = "PLY header line " + std::to_string(lines + 1) + ": ";
+    // only the keywords of the format: whatever else is there is refused before the reader
+    // (assimp) sees it, so that a mangled header cannot make it allocate without bound
+    if (word != "format" && word != "comment" && word != "obj_info" && word != "element" && word != "property" &&
+        word != "end_header")
+      return at + "expected format, comment, obj_info, element, property or end_header";
+    if (word == "format") {
+      std::string version;
+      words >> format >> version;
+      if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian")
+        return at + "expected the format ascii, binary_little_endian or binary_big_endian";
+      if (version != "1.0") return at + "expected format version 1.0";
+    }
     if (word == "element") {
       close_element();
       std::string name, n;
@@ -117,11 +132,23 @@ std::string check_ply(const std::string& path, std::uintmax_t size) {
       have_element = true;
     }
     if (word == "property") {
-      std::string type;
+      if (!have_element) return at + "a property before any element";
+      std::string type, name;
       words >> type;
-      element_bytes += type == "list" ? [&] { std::string ct; words >> ct; return type_size(ct); }() : type_size(type);
+      if (type == "list") {
+        std::string count_type, item_type;
+        words >> count_type >> item_type >> name;
+        if (type_size(count_type) == 0 || type_size(item_type) == 0 || name.empty())
+          return at + "expected 'property list COUNT_TYPE ITEM_TYPE NAME' with known types";
+        element_bytes += std::uintmax_t(type_size(count_type));
+      } else {
+        words >> name;
+        if (type_size(type) == 0 || name.empty()) return at + "expected 'property TYPE NAME' with a known type";
+        element_bytes += std::uintmax_t(type_size(type));
+      }
     }
     if (word == "end_header") {
+      if (format.empty()) return at + "end_header before the format line";
       close_element();
       if (least > size - std::min(size, header))
         return "truncated PLY: the header declares elements needing at least " + std::to_string(least) +
