@@ -229,6 +229,11 @@ TEST(ImportErrors, BadFilesNameTheFile) {
   // a mangled ASCII header (found by fuzz_mesh) on which assimp allocated over 2 GB
   test::write_text(dir / "mangled.ply", "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproper\xaey uch0 1 0\n"
                                         "end_header\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n");
+  // faces of no vertices under a face list the loader declared polygons (found by fuzz_mesh):
+  // assimp's triangulation aborted on it
+  test::write_text(dir / "noverts.ply", "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+                                        "property float z\nelement face 4\nproperty list uchar int vertex_indices\nend_header\n"
+                                        "0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n0 0\n3 0 1 3\n3 0 3 2\n");
   test::write_text(dir / "badtype.ply", "ply\nformat ascii 1.0\nelement vertex 4\nproperty flo x\nend_header\n");
   const std::string tet = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n";
   test::write_text(dir / "range.obj", tet + "f 1 2 3\nf 1 2 4\nf 1 3 9\nf 2 3 4\n");
@@ -247,6 +252,7 @@ TEST(ImportErrors, BadFilesNameTheFile) {
       {"short.ply", "cannot read as a mesh"},
       {"huge.ply", "truncated PLY: the header declares elements needing at least"},
       {"mangled.ply", "PLY header line 5: expected format, comment, obj_info, element, property or end_header"},
+      {"noverts.ply", "mesh 0, face 1: no vertices (expected at least 1)"},
       {"badtype.ply", "PLY header line 4: expected 'property TYPE NAME' with a known type"},
       {"range.obj", "out of range"},
       {"nan.obj", "a vertex has a non-finite coordinate (nan)"},

@@ -143,6 +143,20 @@ TEST(VdbCheck, EveryTruncationIsAnError) {
   }
 }
 
+// bytes appended after the last grid (a joined or damaged file; found by fuzz_vdb) are refused
+// at the byte where the last grid ended
+TEST(VdbCheck, BytesAfterTheLastGridAreAnError) {
+  test::TempDir dir;
+  const Bytes b = saved(dir, small_state(0.5f));
+  for (std::size_t extra : {std::size_t(1), std::size_t(7), std::size_t(4096)}) {
+    Bytes joined = b;
+    joined.insert(joined.end(), extra, std::uint8_t('x'));
+    const VdbProblem p = problem(joined);
+    EXPECT_EQ(p.offset, b.size()) << extra;
+    EXPECT_NE(p.message.find(std::to_string(extra) + " bytes after the last grid"), std::string::npos) << p.message;
+  }
+}
+
 TEST(VdbCheck, AbsurdCountsLengthsAndOffsets) {
   test::TempDir dir;
   const Bytes b = saved(dir, small_state(0.5f));

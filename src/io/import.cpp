@@ -219,8 +219,32 @@ Result<ImportedMesh> read_mesh(const std::string& path) {
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
   const aiScene* scene = nullptr;
   try {
-    scene = importer.ReadFile(path, aiProcess_Triangulate | aiProcess_PreTransformVertices | aiProcess_SortByPType |
-                                        aiProcess_ValidateDataStructure);
+    scene = importer.ReadFile(path, aiProcess_ValidateDataStructure);
+    if (scene) {
+      // assimp's post-processing asserts (abort) on faces that disagree with a mesh's primitive
+      // types, which some loaders derive from the header rather than the faces (a PLY found by
+      // fuzz_mesh): the faces are checked, and the types recomputed from them, before it runs
+      for (unsigned mi = 0; mi < scene->mNumMeshes; ++mi) {
+        aiMesh& mesh = *scene->mMeshes[mi];
+        unsigned types = 0;
+        for (unsigned f = 0; f < mesh.mNumFaces; ++f) {
+          const aiFace& face = mesh.mFaces[f];
+          if (face.mNumIndices == 0 || !face.mIndices)
+            return InputError{path, "", "mesh " + std::to_string(mi) + ", face " + std::to_string(f) + ": no vertices (expected at least 1)"};
+          for (unsigned k = 0; k < face.mNumIndices; ++k)
+            if (face.mIndices[k] >= mesh.mNumVertices)
+              return InputError{path, "", "mesh " + std::to_string(mi) + ", face " + std::to_string(f) + ": vertex index " +
+                                              std::to_string(face.mIndices[k]) + " out of range (" + std::to_string(mesh.mNumVertices) +
+                                              " vertices)"};
+          types |= face.mNumIndices == 1   ? aiPrimitiveType_POINT
+                   : face.mNumIndices == 2 ? aiPrimitiveType_LINE
+                   : face.mNumIndices == 3 ? aiPrimitiveType_TRIANGLE
+                                           : aiPrimitiveType_POLYGON;
+        }
+        mesh.mPrimitiveTypes = types;
+      }
+      scene = importer.ApplyPostProcessing(aiProcess_Triangulate | aiProcess_PreTransformVertices | aiProcess_SortByPType);
+    }
   } catch (const std::exception& e) {
     return InputError{path, "", std::string("cannot read as a mesh: ") + e.what()};
   }

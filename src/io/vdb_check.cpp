@@ -568,6 +568,9 @@ VdbSummary check_file(Reader& r, std::uint64_t max_load_bytes) {
       r.fail(offsets_at, grid + ": loading the grids would need " + gib(summary.load_bytes) + " of memory (expected at most " +
                              gib(max_load_bytes) + ")");
   }
+  // OpenVDB writes nothing after the last grid; bytes there are a damaged or joined file
+  if (r.left() > 0)
+    r.fail(r.pos(), str(r.left()) + " bytes after the last grid (expected the file to end at byte " + str(r.pos()) + ")");
   return summary;
 }
 
