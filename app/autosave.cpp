@@ -122,11 +122,11 @@ bool Autosaver::save_now() {
     std::lock_guard lock(mutex_);
     generation = generation_;
   }
-  std::optional<State> s = snapshot_();
-  if (!s) return false;
+  std::optional<Document> d = snapshot_();
+  if (!d) return false;
   std::lock_guard lock(mutex_);
   if (generation != generation_) return false;  // saved meanwhile: this copy is not needed
-  std::string e = save_document(*s, vdb_);
+  std::string e = save_document(d->state, vdb_, d->extras);
   if (e.empty()) {
     nlohmann::json j;
     j["pid"] = std::int64_t(::getpid());

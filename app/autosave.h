@@ -4,9 +4,10 @@
 //   session-PID.lock   written at start, removed at a clean exit: "this session is running";
 //   autosave-PID.vdb   the latest autosave (vclay::save_document, atomic);
 //   autosave-PID.json  what it is: {"pid", "source" (the document or scene it came from), "time"}.
-// Every `interval` seconds a thread asks `snapshot` for a copy of the clay (the callback takes
-// the simulation's lock only for the copy and returns nothing when nothing changed since the
-// last autosave) and writes it; the window never waits for the write. A save or a clean exit
+// Every `interval` seconds a thread asks `snapshot` for a copy of the document — the clay and,
+// as a save keeps them, its parameters and fixed tools (the base, the pins) — (the callback
+// takes the simulation's lock only for the copy and returns nothing when nothing changed since
+// the last autosave) and writes it; the window never waits for the write. A save or a clean exit
 // removes the autosave. An autosave whose session is no longer running (no lock file, or a
 // process id that is not a live vclay) was left by a crash: the next start offers it.
 #pragma once
@@ -20,7 +21,7 @@
 #include <thread>
 #include <vector>
 
-#include "vclay/state.h"
+#include "vclay/document.h"
 
 namespace vclay::app {
 
@@ -43,7 +44,7 @@ std::string format_time(std::time_t t);
 
 class Autosaver {
  public:
-  using Snapshot = std::function<std::optional<State>()>;
+  using Snapshot = std::function<std::optional<Document>()>;
   Autosaver(std::string dir, double interval_s, Snapshot snapshot, std::string source);
   ~Autosaver();
   Autosaver(const Autosaver&) = delete;

@@ -22,6 +22,7 @@ Result<ClayFile> load_clay_file(const std::string& path, int steps) {
     if (d.extras.params) {  // saved with its parameters and tools (the base, pins)
       f.params = *d.extras.params;
       f.tools = std::move(d.extras.tools);
+      f.params_saved = true;
     }
     return f;
   }
@@ -33,6 +34,7 @@ Result<ClayFile> load_clay_file(const std::string& path, int steps) {
   f.params = scene.params;
   f.tools = scene.tools;
   f.is_scene = true;
+  f.params_saved = true;
   for (int n = 0; n < steps; ++n) step(f.params, f.tools, f.state);
   return f;
 }

@@ -16,6 +16,7 @@ struct ClayFile {
   Params params;            // the scene's or the document's (defaults when it keeps none)
   std::vector<Tool> tools;  // the scene's or the document's tools (base, pins)
   bool is_scene = false;
+  bool params_saved = false;  // a document that kept its parameters and tools (or a scene)
 };
 
 // Loads `path`; `steps` > 0 runs a scene that many steps first (ignored for documents).

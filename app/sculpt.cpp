@@ -100,6 +100,7 @@ void Sculpt::delete_selected_pins() {
   selected_.clear();
   commit();
   message_ = "deleted pins";
+  ++edits_;  // the document's tools changed (an autosave must see it)
 }
 
 glm::dvec3 Sculpt::symmetry_centre() const { return 0.5 * glm::dvec3(state_.grid.size) * state_.grid.cell; }
@@ -252,6 +253,7 @@ void Sculpt::begin_pin(const Command& c) {
   select(tools_.size() - 1, add);
   settle_left_ = kSettleSteps;
   message_ = "placed " + tools_.back().name;
+  ++edits_;
 }
 
 void Sculpt::apply(const Command& c) {

@@ -99,17 +99,15 @@ class Simulation {
   // base, the pins), so that the piece reopens as it was.
   DocumentExtras extras() {
     std::lock_guard lock(mutex_);
-    DocumentExtras e;
-    e.params = sculpt_.params();
-    e.tools = sculpt_.fixed_tools();
-    return e;
+    return extras_locked();
   }
-  // For the autosave thread: a copy when the clay changed since `last` and is not saved.
-  std::optional<State> snapshot_if_changed(std::uint64_t& last) {
+  // For the autosave thread: a copy of the document (the clay, its parameters and fixed tools,
+  // as a save writes them) when it changed since `last` and is not saved.
+  std::optional<Document> snapshot_if_changed(std::uint64_t& last) {
     std::lock_guard lock(mutex_);
     if (changes_ == last || !(sculpt_.dirty() || extra_dirty_)) return std::nullopt;
     last = changes_;
-    return sculpt_.state();
+    return Document{sculpt_.state(), extras_locked()};
   }
   std::uint64_t changes() {
     std::lock_guard lock(mutex_);
@@ -196,6 +194,12 @@ class Simulation {
   }
 
  private:
+  DocumentExtras extras_locked() const {
+    DocumentExtras e;
+    e.params = sculpt_.params();
+    e.tools = sculpt_.fixed_tools();
+    return e;
+  }
   void apply(const Command& c) {
     const std::uint64_t before = sculpt_.edits();
     sculpt_.apply(c);
@@ -714,14 +718,18 @@ int run_sculpt(const SculptOptions& o) {
   };
   // The crash's autosave, loaded on the job's thread; the work stays unsaved (and autosaved).
   auto recover = [&](const AutosaveInfo& a) {
-    auto loaded = std::make_shared<std::optional<State>>();
+    auto loaded = std::make_shared<std::optional<ClayFile>>();
     job_done = [&, loaded, a](const std::string& err) {
       if (!err.empty()) {
         message = "recovery failed: " + err;
         std::fprintf(stderr, "vclay: error: %s\n", err.c_str());
         return;
       }
-      show_piece(std::move(**loaded), base_params, base_tools, a.source);
+      // The autosave's parameters and tools (the base, the pins) when it has them (every
+      // autosave written since they are kept), else the session's.
+      ClayFile& cf = **loaded;
+      const bool extras = cf.params_saved;
+      show_piece(std::move(cf.state), extras ? cf.params : base_params, extras ? std::move(cf.tools) : base_tools, a.source);
       if (doc_path.empty() && has_extension(a.source, {".vdb"})) doc_path = a.source;
       sim.mark_dirty();
       remove_autosave(a);
@@ -729,9 +737,9 @@ int run_sculpt(const SculptOptions& o) {
       say("recovered " + a.path);
     };
     job.start("Recovering " + a.path, false, [loaded, a](Progress&) -> std::string {
-      Result<State> st = load_document(a.path);
-      if (const InputError* e = std::get_if<InputError>(&st)) return e->text();
-      *loaded = std::move(std::get<State>(st));
+      Result<ClayFile> f = load_clay_file(a.path);
+      if (const InputError* e = std::get_if<InputError>(&f)) return e->text();
+      *loaded = std::move(std::get<ClayFile>(f));
       return "";
     });
   };

@@ -90,11 +90,11 @@ TEST(AppAutosave, WritesOnlyChangesAndRemovesOnFinish) {
   State state = small_state();
   int calls = 0;
   bool changed = true;
-  app::Autosaver a(dir / "auto", 3600.0, [&]() -> std::optional<State> {
+  app::Autosaver a(dir / "auto", 3600.0, [&]() -> std::optional<Document> {
     ++calls;
     if (!changed) return std::nullopt;
     changed = false;
-    return state;
+    return Document{state, {}};
   }, "piece.vdb");
   ASSERT_EQ(a.start(), "");
   const std::string lock = dir / ("auto/session-" + std::to_string(::getpid()) + ".lock");
@@ -121,10 +121,10 @@ TEST(AppAutosave, ThreadWritesEveryIntervalWithoutTheCaller) {
   test::TempDir dir;
   State state = small_state();
   std::atomic<int> version{1}, seen{0};
-  app::Autosaver a(dir.path().string(), 0.05, [&]() -> std::optional<State> {
+  app::Autosaver a(dir.path().string(), 0.05, [&]() -> std::optional<Document> {
     if (seen.load() == version.load()) return std::nullopt;
     seen = version.load();
-    return state;
+    return Document{state, {}};
   }, "");
   ASSERT_EQ(a.start(), "");
   auto wait_for = [&](int n) {
@@ -136,6 +136,55 @@ TEST(AppAutosave, ThreadWritesEveryIntervalWithoutTheCaller) {
   EXPECT_EQ(a.written(), 1);  // no change: no new autosave
   version = 2;
   EXPECT_EQ(wait_for(2), 2);
+  a.finish();
+}
+
+// An autosave keeps what a save keeps: the scene's parameters and the fixed tools (the base
+// and the pins), so a recovered autosave (load_clay_file, as the recovery reads it) has them.
+TEST(AppAutosave, KeepsParamsAndPins) {
+  test::TempDir dir;
+  Result<Scene> sc = parse_scene(app::default_scene_json(), "default");
+  const Scene& scene = std::get<Scene>(sc);
+  app::Sculpt sculpt(build_state(scene), scene.params, scene.tools);
+  // A pin placed on the ball's top by a click from above.
+  app::Command c;
+  c.type = app::Command::Begin;
+  c.settings.kind = app::ToolKind::Pin;
+  c.settings.size = 3.0;
+  c.ray = {glm::dvec3(20, 24, 60), glm::dvec3(0, 0, -1)};
+  c.view = c.ray.dir;
+  sculpt.apply(c);
+  c.type = app::Command::End;
+  sculpt.apply(c);
+  ASSERT_EQ(sculpt.pin_count(), 1u);
+  Params params = scene.params;
+  params.dilation_tolerance = 0.0375;  // not the default: it must come back as written
+  app::Autosaver a(dir.path().string(), 3600.0, [&]() -> std::optional<Document> {
+    DocumentExtras e;
+    e.params = params;
+    e.tools = sculpt.fixed_tools();
+    return Document{sculpt.state(), e};
+  }, "");
+  ASSERT_EQ(a.start(), "");
+  ASSERT_TRUE(a.save_now());
+  Result<app::ClayFile> back = app::load_clay_file(a.path());
+  ASSERT_TRUE(std::holds_alternative<app::ClayFile>(back)) << std::get<InputError>(back).text();
+  const app::ClayFile& f = std::get<app::ClayFile>(back);
+  EXPECT_TRUE(f.params_saved);
+  EXPECT_EQ(f.params.dilation_tolerance, 0.0375);
+  EXPECT_EQ(f.params.dilation_margin, params.dilation_margin);
+  ASSERT_EQ(f.tools.size(), 2u);
+  EXPECT_EQ(f.tools[0].name, "base");
+  EXPECT_EQ(f.tools[1].name, "pin-1");
+  const glm::dvec3 pin = sculpt.fixed_tools()[1].path.front().pose.pos;
+  EXPECT_EQ(f.tools[1].path.front().pose.pos, pin);
+  EXPECT_NEAR(pin.x, 20.0, 1.5);  // outside where the ray met the ball's top, along its normal
+  EXPECT_GT(pin.z, 17.0 + 8.0);
+  EXPECT_EQ(f.tools[1].shape.radius, 3.0);
+  // A session on the recovered file has the pin among its fixed tools.
+  app::Sculpt recovered(f.state, f.params, f.tools);
+  EXPECT_EQ(recovered.pin_count(), 1u);
+  EXPECT_EQ(recovered.state().density, sculpt.state().density);
   a.finish();
 }
 

@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <optional>
+#include <vector>
 #include <string>
 #include <thread>
 #include <fstream>
@@ -162,6 +163,14 @@ class App {
     pointer_ = {x, y};
   }
   void key(const std::string& k) { xdo("key " + k); }
+  // A left click at a.
+  void click(glm::ivec2 a) {
+    move(a.x, a.y);
+    std::this_thread::sleep_for(150ms);
+    xdo("mousedown 1");
+    std::this_thread::sleep_for(100ms);
+    xdo("mouseup 1");
+  }
   // Left-drag from a to b in small steps (about `seconds` long), then release.
   void drag(glm::ivec2 a, glm::ivec2 b, double seconds = 1.0, bool release = true) {
     move(a.x, a.y);
@@ -207,6 +216,16 @@ State load(const std::string& path) {
   Result<State> r = load_document(path);
   if (const InputError* e = std::get_if<InputError>(&r)) ADD_FAILURE() << e->text();
   return std::holds_alternative<State>(r) ? std::get<State>(std::move(r)) : State{};
+}
+// The document's fixed tools named pin-N.
+std::vector<Tool> pins_in(const std::string& path) {
+  Result<Document> r = load_document_full(path);
+  if (const InputError* e = std::get_if<InputError>(&r)) ADD_FAILURE() << e->text();
+  std::vector<Tool> pins;
+  if (const Document* d = std::get_if<Document>(&r))
+    for (const Tool& t : d->extras.tools)
+      if (app::Sculpt::is_pin(t)) pins.push_back(t);
+  return pins;
 }
 
 class AppGui : public ::testing::Test {
@@ -341,6 +360,67 @@ TEST_F(AppGui, PaintChangesColourNotDensity) {
   EXPECT_GT(max_dcolour, 0.1);
 }
 
+// (e) a pin holds its clay while another tool drags: Pin (key 7) clicked on the ball's left,
+// then a Grab drag (key 1) upward on its right. The clay within 2 cells of the pin changes far
+// less than in the same drag without the pin (the same run with the pin deleted before the drag).
+TEST_F(AppGui, PinHoldsItsClayWhileGrabDrags) {
+  const glm::ivec2 pin_px = view.pixel(kBall - 8.0 * view.camera.right()), grab_px = view.pixel(kBall + 7.0 * view.camera.right());
+  std::vector<Tool> pins;
+  auto run = [&](bool keep_pin, const std::string& doc) {
+    auto app = start("--save-to '" + doc + "'");
+    app->key("7");
+    EXPECT_TRUE(app->wait_for("vclay: tool pin")) << app->output();
+    app->click(pin_px);
+    EXPECT_TRUE(app->wait_for("vclay: at rest")) << app->output();
+    if (!keep_pin) {
+      app->key("Delete");  // the pin just placed is selected
+      EXPECT_TRUE(app->wait_for("vclay: history: undo 2")) << app->output();
+    }
+    const State before = save(*app, doc);
+    if (keep_pin) pins = pins_in(doc);  // the saved document keeps the pin
+    else EXPECT_TRUE(pins_in(doc).empty());
+    app->key("1");
+    EXPECT_TRUE(app->wait_for("vclay: tool grab")) << app->output();
+    app->drag(grab_px, grab_px + glm::ivec2(0, -160), 1.5);
+    EXPECT_TRUE(app->wait_for("vclay: at rest")) << app->output();
+    return std::make_pair(before, save(*app, doc));
+  };
+  const auto [b1, held] = run(true, dir / "e1.vdb");
+  ASSERT_EQ(pins.size(), 1u);
+  const auto [b0, free] = run(false, dir / "e0.vdb");
+  ASSERT_EQ(b1.density, b0.density);  // the same clay before the drag
+  ASSERT_EQ(held.density.size(), b1.density.size());
+  ASSERT_EQ(free.density.size(), b0.density.size());
+  // Σ|Δρ| over the cells within `reach` of a region.
+  auto change_near = [](const State& before, const State& after, const Tool& region, const Pose& pose, double reach) {
+    double sum = 0.0;
+    for (int k = 0; k < before.grid.size.z; ++k)
+      for (int j = 0; j < before.grid.size.y; ++j)
+        for (int i = 0; i < before.grid.size.x; ++i)
+          if (tool_sdf(region, pose, before.grid.centre(i, j, k)) <= reach) {
+            const std::size_t c = before.grid.index(i, j, k);
+            sum += std::abs(double(after.density[c]) - double(before.density[c]));
+          }
+    return sum;
+  };
+  const Pose pin_pose = pins[0].path.front().pose;
+  // The grab region: the cells within 5 cells of where the ray under the grab pixel met the clay.
+  const std::optional<app::Hit> grab_hit = app::pick_surface(b1, view.ray(grab_px));
+  ASSERT_TRUE(grab_hit);
+  Tool point;
+  point.shape.kind = ShapeKind::Sphere;
+  point.shape.radius = 0.0;
+  const Pose grab_pose{grab_hit->point, glm::dvec3(0.0)};
+  const double at_pin = change_near(b1, held, pins[0], pin_pose, 2.0), at_pin_free = change_near(b0, free, pins[0], pin_pose, 2.0);
+  const double at_grab = change_near(b1, held, point, grab_pose, 5.0), at_grab_free = change_near(b0, free, point, grab_pose, 5.0);
+  std::printf("pin (xdotool): sum |drho| within 2 cells of the pin %.3f (%.3f without the pin); within 5 cells of the grab %.3f "
+              "(%.3f without)\n", at_pin, at_pin_free, at_grab, at_grab_free);
+  EXPECT_GT(at_grab, 2.0);              // the drag moved clay
+  EXPECT_GT(at_pin_free, 2.5 * at_pin);  // the pin held its clay (measured: 3.6 times less)
+  EXPECT_GT(at_grab, 3.0 * at_pin);
+  EXPECT_NEAR(total_mass(held), total_mass(b1), 1e-5 * total_mass(b1));
+}
+
 // (f) what was saved opens again as it was: saving the opened document gives the same clay.
 TEST_F(AppGui, SaveThenOpenRestoresWork) {
   const std::string doc = dir / "f.vdb", again = dir / "f2.vdb";
@@ -370,6 +450,11 @@ TEST_F(AppGui, CrashThenRestartOffersAutosave) {
   {
     auto app = start("--autosave-interval 0.3");
     const glm::ivec2 at = view.pixel(kBall);
+    app->key("7");  // a pin on the ball's left: the autosave must keep it
+    ASSERT_TRUE(app->wait_for("vclay: tool pin")) << app->output();
+    app->click(view.pixel(kBall - 8.0 * view.camera.right()));
+    app->key("1");
+    ASSERT_TRUE(app->wait_for("vclay: tool grab")) << app->output();
     app->drag(at, at + glm::ivec2(100, 0), 0.6, false);  // still held
     const std::optional<std::string> line = app->wait_for("vclay: autosaved ");
     ASSERT_TRUE(line) << app->output();
@@ -380,6 +465,8 @@ TEST_F(AppGui, CrashThenRestartOffersAutosave) {
   }
   ASSERT_TRUE(fs::exists(autosave)) << autosave;
   const State autosaved = load(autosave);
+  const std::vector<Tool> autosaved_pins = pins_in(autosave);
+  ASSERT_EQ(autosaved_pins.size(), 1u);
   {
     auto app = start("");
     EXPECT_NE(app->output().find("vclay: autosave found: " + autosave + " from "), std::string::npos) << app->output();
@@ -391,6 +478,11 @@ TEST_F(AppGui, CrashThenRestartOffersAutosave) {
   const State recovered = save(*app, doc);
   EXPECT_EQ(recovered.density, autosaved.density);
   EXPECT_EQ(recovered.props, autosaved.props);
+  // The recovered session has the pin (saved again with the document's tools).
+  const std::vector<Tool> pins = pins_in(doc);
+  ASSERT_EQ(pins.size(), 1u);
+  EXPECT_EQ(pins[0].path.front().pose.pos, autosaved_pins[0].path.front().pose.pos);
+  EXPECT_EQ(pins[0].shape.radius, autosaved_pins[0].shape.radius);
   EXPECT_FALSE(fs::exists(autosave));  // taken: not offered again
   Result<Scene> sc = parse_scene(app::default_scene_json(), "default");
   EXPECT_NE(autosaved.density, build_state(std::get<Scene>(sc)).density);  // it held the stroke
