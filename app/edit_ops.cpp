@@ -380,6 +380,15 @@ State resample(const State& s, double cell) {
 
 // ---- turntable ----
 
+Pose turn_pose(const Pose& p, double degrees, glm::dvec2 axis) {
+  const glm::dquat q = glm::angleAxis(degrees * kPi / 180.0, glm::dvec3(0, 0, 1));
+  const glm::dvec3 on_axis(axis.x, axis.y, p.pos.z);
+  Pose out;
+  out.pos = on_axis + q * (p.pos - on_axis);
+  out.rot = rotation_vector(glm::mat3_cast(q * rotation_of(p)), p.rot);
+  return out;
+}
+
 bool exact_turn(const GridSpec& g, double degrees, double ax, double ay) {
   const double q = degrees / 90.0;
   if (std::abs(q - std::round(q)) > 1e-9) return false;

@@ -103,6 +103,9 @@ State resample(const State& s, double cell);
 // may end slightly above capacity (the engine's layer 2 spreads it). Clay rotated out of the
 // grid makes it fail (returns false, state untouched, error set).
 bool rotate_about_z(State& s, double degrees, double ax, double ay, std::string* error);
+// A pose turned by `degrees` about the vertical axis through (axis.x, axis.y): how the base
+// and the pins move with the turntable.
+Pose turn_pose(const Pose& p, double degrees, glm::dvec2 axis);
 // Whether rotate_about_z by `degrees` would be a permutation.
 bool exact_turn(const GridSpec& g, double degrees, double ax, double ay);
 

@@ -17,16 +17,19 @@ layout(location = 1) in vec3 normal;
 layout(location = 2) in vec3 colour;
 uniform mat4 view_proj;
 uniform mat4 view;
+uniform mat4 model;  // a rigid motion of the clay (the turntable's drag preview)
 out vec3 v_normal_view;
 out vec3 v_normal_world;
 out vec3 v_colour;
 out vec3 v_pos_view;
 void main() {
-  gl_Position = view_proj * vec4(pos, 1.0);
-  v_normal_view = mat3(view) * normal;
-  v_normal_world = normal;
+  vec4 p = model * vec4(pos, 1.0);
+  vec3 n = mat3(model) * normal;
+  gl_Position = view_proj * p;
+  v_normal_view = mat3(view) * n;
+  v_normal_world = n;
   v_colour = colour;
-  v_pos_view = (view * vec4(pos, 1.0)).xyz;
+  v_pos_view = (view * p).xyz;
 }
 )";
 
@@ -387,6 +390,7 @@ void Renderer::draw(const Camera& camera, int width, int height, const ViewOptio
     glUseProgram(clay_prog_);
     glUniformMatrix4fv(glGetUniformLocation(clay_prog_, "view_proj"), 1, GL_FALSE, glm::value_ptr(view_proj));
     glUniformMatrix4fv(glGetUniformLocation(clay_prog_, "view"), 1, GL_FALSE, glm::value_ptr(view));
+    glUniformMatrix4fv(glGetUniformLocation(clay_prog_, "model"), 1, GL_FALSE, glm::value_ptr(opt.clay_model));
     glUniform1i(glGetUniformLocation(clay_prog_, "look"), opt.look == Look::Matcap ? 1 : 0);
     glUniform1i(glGetUniformLocation(clay_prog_, "matcap"), 0);
     glActiveTexture(GL_TEXTURE0);

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <string>
 #include <vector>
+#include <glm/mat4x4.hpp>
 #include <glm/vec4.hpp>
 
 #include "app/camera.h"
@@ -29,6 +30,7 @@ struct ViewOptions {
   glm::dvec3 floor_centre{0.0};  // the grid lines are centred here
   double floor_spacing = 8.0;    // world units between minor lines (every 4th is major)
   double floor_extent = 200.0;   // half the floor's width (world units)
+  glm::mat4 clay_model{1.0f};    // moves the clay's surface rigidly (a turntable drag's preview)
 };
 
 // Background colours (top and bottom of the vertical gradient), 0–1, grey: r = g = b.

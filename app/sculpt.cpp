@@ -112,6 +112,45 @@ glm::dvec2 Sculpt::turntable_axis() const {
   return {c.x, c.y};
 }
 
+std::optional<double> Sculpt::turn_preview() const {
+  if (!turn_drag_) return std::nullopt;
+  return snap_turn(turn_drag_->angle);
+}
+
+double Sculpt::snap_turn(double degrees) {
+  const double quarter = 90.0 * std::round(degrees / 90.0);
+  if (std::abs(degrees - quarter) <= 3.0) return quarter;
+  return std::round(degrees);
+}
+
+// The base's rim under the ray: the ray meets the base (marched in quarter cells against its
+// shape) before any clay, at a point in the outer half of the base (from the axis), so a
+// press on the clay or near the foot of the piece is never taken for a turn.
+std::optional<Sculpt::TurnDrag> Sculpt::pick_rim(const Ray& ray) const {
+  const Tool* base = nullptr;
+  for (const Tool& t : tools_)
+    if (t.name == "base") base = &t;
+  if (!base) return std::nullopt;
+  const Pose pose = base->path.front().pose;
+  const glm::dvec3 ext = glm::dvec3(state_.grid.size) * state_.grid.cell;
+  const double far = glm::length(ray.origin - 0.5 * ext) + 2.0 * glm::length(ext), dt = 0.25 * state_.grid.cell;
+  double t = 0.0;
+  for (; t < far; t += dt)
+    if (tool_sdf(*base, pose, ray.origin + t * ray.dir) <= 0.0) break;
+  if (t >= far) return std::nullopt;
+  const std::optional<Hit> clay = pick_surface(state_, ray);
+  if (clay && clay->t <= t) return std::nullopt;
+  const glm::dvec3 at = ray.origin + t * ray.dir;
+  const glm::dvec2 axis = turntable_axis();
+  const double reach = base->shape.kind == ShapeKind::Box ? std::min(base->shape.half.x, base->shape.half.y) : base->shape.radius;
+  const glm::dvec2 d(at.x - axis.x, at.y - axis.y);
+  if (glm::length(d) < 0.5 * reach) return std::nullopt;
+  TurnDrag drag;
+  drag.z = at.z;
+  drag.last = std::atan2(d.y, d.x) * 180.0 / kPi;
+  return drag;
+}
+
 bool Sculpt::surface_tool(ToolKind k) const {
   return k == ToolKind::Paint || k == ToolKind::Add || k == ToolKind::Carve || k == ToolKind::Wet || k == ToolKind::Dry ||
          k == ToolKind::Smooth;
@@ -259,13 +298,18 @@ void Sculpt::begin_pin(const Command& c) {
 void Sculpt::apply(const Command& c) {
   switch (c.type) {
     case Command::Hover: {
-      if (stroke_) return;
+      if (stroke_ || turn_drag_) return;
       hover_.reset();
       break;
     }
     case Command::Begin: {
       if (stroke_) end_stroke();
+      turn_drag_.reset();
       hover_.reset();
+      if (auto rim = pick_rim(c.ray)) {  // on the turntable's rim: the drag turns it
+        turn_drag_ = rim;
+        return;
+      }
       if (c.settings.kind == ToolKind::Pin) {
         begin_pin(c);
         return;
@@ -285,6 +329,19 @@ void Sculpt::apply(const Command& c) {
       return;
     }
     case Command::Move: {
+      if (turn_drag_) {
+        // The cursor's angle about the axis on the plane through the first contact.
+        const glm::dvec2 axis = turntable_axis();
+        if (auto p = ray_plane(c.ray, glm::dvec3(axis.x, axis.y, turn_drag_->z), glm::dvec3(0, 0, 1))) {
+          const glm::dvec2 d(p->x - axis.x, p->y - axis.y);
+          if (glm::length(d) > 1e-6 * state_.grid.cell) {
+            const double a = std::atan2(d.y, d.x) * 180.0 / kPi;
+            turn_drag_->angle += std::remainder(a - turn_drag_->last, 360.0);
+            turn_drag_->last = a;
+          }
+        }
+        return;
+      }
       if (!stroke_) return;
       Stroke& s = *stroke_;
       if (s.pin_drag() || !surface_tool(s.settings.kind)) {
@@ -314,7 +371,17 @@ void Sculpt::apply(const Command& c) {
       s.last_ray = c.ray;
       return;
     }
-    case Command::End: end_stroke(); return;
+    case Command::End: {
+      if (turn_drag_) {
+        const double a = snap_turn(turn_drag_->angle);
+        turn_drag_.reset();
+        std::string err;
+        if (a != 0.0 && !turn(a, &err)) message_ = err;
+        return;
+      }
+      end_stroke();
+      return;
+    }
     case Command::Twist:
       if (stroke_ && stroke_->settings.kind == ToolKind::Twist) stroke_->twist += c.angle;
       return;
@@ -327,6 +394,7 @@ void Sculpt::apply(const Command& c) {
     case Command::Undo:
     case Command::Redo: {
       if (stroke_) end_stroke();
+      turn_drag_.reset();
       commit();
       std::optional<std::string> what = c.type == Command::Undo ? history_.undo(state_, tools_) : history_.redo(state_, tools_);
       if (!what) return;
@@ -527,14 +595,8 @@ bool Sculpt::turn(double degrees, std::string* error) {
   }
   mark_all_blocks();
   // Pins and the base turn with the clay.
-  const glm::dquat q = glm::angleAxis(degrees * kPi / 180.0, glm::dvec3(0, 0, 1));
-  for (Tool& t : tools_) {
-    if (!is_pin(t) && t.name != "base") continue;
-    Pose& p = t.path.front().pose;
-    const glm::dvec3 rel = p.pos - glm::dvec3(axis.x, axis.y, p.pos.z);
-    p.pos = glm::dvec3(axis.x, axis.y, p.pos.z) + q * rel;
-    p.rot = rotation_vector(glm::mat3_cast(q * rotation_of(p)), p.rot);
-  }
+  for (Tool& t : tools_)
+    if (is_pin(t) || t.name == "base") t.path.front().pose = turn_pose(t.path.front().pose, degrees, axis);
   if (!exact_turn(state_.grid, degrees, axis.x, axis.y)) settle_left_ = kSettleSteps;  // spread what passed capacity
   else commit();
   message_ = "turned " + std::to_string(int(std::lround(degrees))) + "°";

@@ -114,6 +114,14 @@ class Sculpt {
   bool turn(double degrees, std::string* error);
   // The turntable's axis (x, y): the base's centre, or the grid's centre without a base.
   glm::dvec2 turntable_axis() const;
+  // A drag on the turntable's rim (a Begin whose ray meets the base before the clay, in the
+  // outer half of the base, with any tool): the turn it would make now, in degrees about +z
+  // (counter-clockwise seen from above), or nothing when no such drag is held. The clay turns
+  // (one undoable `turn`) when the button is released; meanwhile only this preview changes.
+  std::optional<double> turn_preview() const;
+  // A turn angle as a rim drag applies it: whole degrees, and within 3° of a quarter turn, the
+  // quarter turn (exact: a permutation of cells).
+  static double snap_turn(double degrees);
   // Commits the edit in progress (the history then holds everything done so far).
   void commit();
 
@@ -161,6 +169,13 @@ class Sculpt {
   std::vector<std::size_t> selected_;  // indices into tools_ of selected pins
   int next_pin_ = 1;
   std::optional<Stroke> stroke_;
+  struct TurnDrag {
+    double z = 0.0;          // the height of the plane the cursor's angle is read on
+    double last = 0.0;       // the cursor's angle about the axis at the last move (degrees)
+    double angle = 0.0;      // the turn so far (degrees, unwrapped)
+  };
+  std::optional<TurnDrag> turn_drag_;
+  std::optional<TurnDrag> pick_rim(const Ray& ray) const;
   std::optional<Tool> hover_;
   int settle_left_ = 0;
   History history_;

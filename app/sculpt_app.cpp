@@ -17,6 +17,7 @@
 #include <thread>
 #include <epoxy/gl.h>
 #include <GLFW/glfw3.h>
+#include <glm/gtc/matrix_transform.hpp>
 #include <imgui.h>
 #include <backends/imgui_impl_glfw.h>
 #include <backends/imgui_impl_opengl3.h>
@@ -52,6 +53,8 @@ struct Published {
   bool busy = false, dirty = false;
   std::size_t undo = 0, redo = 0;
   std::uint64_t seq = 0;  // the last command (by sequence number) the mesh reflects
+  double turn = 0.0;      // a rim drag in progress: the turn it would make (degrees about +z)
+  glm::dvec2 turn_axis{0.0};
 };
 
 // The simulation: a Sculpt, its mesher, and (live) a thread stepping at a fixed rate while
@@ -254,11 +257,18 @@ class Simulation {
       p.mass = pub_.mass;
       p.seq = pub_.seq;
     }
+    // A rim drag turns the base and the pins with the clay's preview.
+    const std::optional<double> turning = sculpt_.turn_preview();
+    p.turn = turning.value_or(0.0);
+    p.turn_axis = sculpt_.turntable_axis();
     for (std::size_t i = 0; i < sculpt_.fixed_tools().size(); ++i) {
       const Tool& t = sculpt_.fixed_tools()[i];
       Ghost g{t.shape, pose_at(t, s.step)};
+      const bool base = t.name == "base";
+      if (turning && (base || Sculpt::is_pin(t))) g.pose = turn_pose(g.pose, *turning, p.turn_axis);
       if (sculpt_.selected(i)) g.colour = glm::vec4(1.0f, 0.75f, 0.25f, 0.45f);  // selected pins
       else if (Sculpt::is_pin(t)) g.colour = glm::vec4(0.95f, 0.6f, 0.3f, 0.3f);
+      else if (base && turning) g.colour = glm::vec4(0.75f, 0.85f, 1.0f, 0.4f);  // the turntable in hand
       p.ghosts.push_back(g);
     }
     {
@@ -948,6 +958,14 @@ int run_sculpt(const SculptOptions& o) {
       renderer->set_mesh(*pub.mesh);
       shown_version = pub.version;
       shown_seq = pub.seq;
+    }
+    // A rim drag's preview: the clay drawn turned about the turntable's axis.
+    view.clay_model = glm::mat4(1.0f);
+    if (pub.turn != 0.0) {
+      const glm::vec3 axis(float(pub.turn_axis.x), float(pub.turn_axis.y), 0.0f);
+      view.clay_model = glm::translate(glm::mat4(1.0f), axis) *
+                        glm::rotate(glm::mat4(1.0f), float(pub.turn * 3.14159265358979323846 / 180.0), glm::vec3(0, 0, 1)) *
+                        glm::translate(glm::mat4(1.0f), -axis);
     }
     glBindFramebuffer(GL_FRAMEBUFFER, 0);
     renderer->draw(ctl.camera, fb_w, fb_h, view, pub.ghosts);

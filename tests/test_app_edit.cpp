@@ -8,6 +8,7 @@
 #include <string>
 #include <gtest/gtest.h>
 
+#include "app/clay_file.h"
 #include "app/sculpt.h"
 #include "support.h"
 #include "vclay/measure.h"
@@ -733,6 +734,106 @@ TEST(AppEditTurntable, PinsTurnWithTheClayAndKeysSendTurns) {
   EXPECT_EQ(got[0].type, Command::Turn);
   EXPECT_EQ(got[0].angle, 45.0);
   EXPECT_EQ(got[1].angle, -45.0);
+}
+
+// A left drag on the turntable's rim (off the clay), through the controller and the camera the
+// window frames the default piece with, turns the table by the angle the cursor swept about
+// its axis when released: the clay equals Sculpt::turn by that angle bit for bit (88° snaps to
+// an exact quarter turn), the pins turn with it, and undo gives the start back bit for bit.
+TEST(AppEditTurntable, RimDragTurnsTheTableUndoable) {
+  const double W = 1280, H = 800;
+  State start;
+  Sculpt s = default_sculpt(&start);
+  s.apply(cmd(Command::Begin, {{80, 24, 18}, {-1, 0, 0}}, tool(ToolKind::Pin, 3)));  // a pin on the ball's +x side
+  s.apply(cmd(Command::End));
+  settle(s);
+  const State pinned = s.state();
+  const glm::dvec3 pin = s.fixed_tools().back().path.front().pose.pos;
+  app::Controller ctl;
+  {
+    glm::dvec3 lo, hi;
+    app::clay_bounds(start, lo, hi);
+    ctl.camera.frame(lo, hi);
+  }
+  // The pixel of a point on the base's top (z = 6), 15 cells from the axis (24, 24), at angle a
+  // (degrees) from the direction toward the eye.
+  const glm::dvec3 eye = ctl.camera.eye();
+  const double a0 = std::atan2(eye.y - 24, eye.x - 24);
+  auto pixel = [&](double a) {
+    const double r = a0 + a * kPi / 180.0;
+    const glm::dvec4 p(24 + 15 * std::cos(r), 24 + 15 * std::sin(r), 6.0, 1.0);
+    const glm::dvec4 clip = glm::dmat4(ctl.camera.projection(W / H)) * glm::dmat4(ctl.camera.view()) * p;
+    return glm::dvec2((clip.x / clip.w + 1) * 0.5 * W, (1 - clip.y / clip.w) * 0.5 * H);
+  };
+  auto drag = [&](Sculpt& sc, double degrees, double* preview) {
+    auto send = [&](const Command& c) { sc.apply(c); };
+    app::InputEvent e;
+    e.type = app::InputEvent::Button;
+    e.code = app::button::Left;
+    e.action = 1;
+    const glm::dvec2 p0 = pixel(0);
+    e.x = p0.x;
+    e.y = p0.y;
+    ctl.handle(e, W, H, send);
+    EXPECT_FALSE(sc.stroking());  // not a Grab stroke: the table is in hand
+    EXPECT_EQ(sc.turn_preview(), 0.0);
+    for (int i = 1; i <= 12; ++i) {
+      e.type = app::InputEvent::Move;
+      const glm::dvec2 p = pixel(degrees * i / 12);
+      e.x = p.x;
+      e.y = p.y;
+      ctl.handle(e, W, H, send);
+    }
+    ASSERT_TRUE(sc.turn_preview());
+    *preview = *sc.turn_preview();
+    EXPECT_TRUE(same_grids(sc.state(), pinned));  // nothing turns before the release
+    e.type = app::InputEvent::Button;
+    e.action = 0;
+    ctl.handle(e, W, H, send);
+    EXPECT_FALSE(sc.turn_preview());
+  };
+  double got = 0;
+  drag(s, 40, &got);
+  std::printf("rim drag: swept 40 deg, turned %.0f deg\n", got);
+  EXPECT_NEAR(got, 40.0, 1.0);
+  EXPECT_EQ(got, std::round(got));  // whole degrees
+  Sculpt ref = default_sculpt();
+  ref.apply(cmd(Command::Begin, {{80, 24, 18}, {-1, 0, 0}}, tool(ToolKind::Pin, 3)));
+  ref.apply(cmd(Command::End));
+  settle(ref);
+  std::string err;
+  ASSERT_TRUE(ref.turn(got, &err)) << err;
+  EXPECT_TRUE(same_grids(s.state(), ref.state()));
+  const glm::dvec3 turned = s.fixed_tools().back().path.front().pose.pos;
+  const double rad = got * kPi / 180.0;
+  EXPECT_NEAR(turned.x, 24 + std::cos(rad) * (pin.x - 24) - std::sin(rad) * (pin.y - 24), 1e-9);
+  EXPECT_NEAR(turned.y, 24 + std::sin(rad) * (pin.x - 24) + std::cos(rad) * (pin.y - 24), 1e-9);
+  s.apply(cmd(Command::Undo));
+  EXPECT_TRUE(same_grids(s.state(), pinned));
+  EXPECT_EQ(s.fixed_tools().back().path.front().pose.pos, pin);
+  // Nearly a quarter turn snaps to it, an exact permutation of cells.
+  drag(s, -88, &got);
+  EXPECT_EQ(got, -90.0);
+  Sculpt quarter(pinned, s.params(), {});
+  ASSERT_TRUE(quarter.turn(-90, &err)) << err;
+  EXPECT_TRUE(same_grids(s.state(), quarter.state()));
+  s.apply(cmd(Command::Undo));
+  EXPECT_TRUE(same_grids(s.state(), pinned));
+  EXPECT_EQ(app::Sculpt::snap_turn(2.6), 0.0);
+  EXPECT_EQ(app::Sculpt::snap_turn(3.4), 3.0);
+  EXPECT_EQ(app::Sculpt::snap_turn(-268.0), -270.0);
+  // A press on the clay is a stroke, not a turn.
+  ctl.settings = tool(ToolKind::Grab);
+  app::InputEvent e;
+  e.type = app::InputEvent::Button;
+  e.code = app::button::Left;
+  e.action = 1;
+  const glm::dvec4 c = glm::dmat4(ctl.camera.projection(W / H)) * glm::dmat4(ctl.camera.view()) * glm::dvec4(24, 24, 17, 1);
+  e.x = (c.x / c.w + 1) * 0.5 * W;
+  e.y = (1 - c.y / c.w) * 0.5 * H;
+  ctl.handle(e, W, H, [&](const Command& cm) { s.apply(cm); });
+  EXPECT_TRUE(s.stroking());
+  EXPECT_FALSE(s.turn_preview());
 }
 
 // ---- fast strokes ----

@@ -7,6 +7,8 @@
 #include <string>
 #include <gtest/gtest.h>
 
+#include "app/camera.h"
+#include "app/clay_file.h"
 #include "app/sculpt.h"
 #include "run_vclay.h"
 #include "temp_dir.h"
@@ -144,6 +146,68 @@ TEST(AppSculptReplay, GrabDragChangesClayConservesMassDeterministic) {
   EXPECT_NEAR(total_mass(sa), total_mass(start), 1e-5 * total_mass(start));
   // The clay moved toward the drag (screen right).
   EXPECT_GT(glm::length(centre_of_mass(sa) - centre_of_mass(start)), 0.05);
+}
+
+// A recorded left drag on the turntable's rim, sweeping 88° about its axis, replayed on the
+// default piece with one half red: the saved document is the piece turned by exactly a quarter
+// turn (the drag snaps to it), with no step run, and its base turned with it.
+TEST(AppSculptReplay, RimDragTurnsTheTurntable) {
+  if (!have_xvfb()) GTEST_SKIP() << "xvfb-run is not installed";
+  test::TempDir dir;
+  Result<Scene> sc = parse_scene(app::default_scene_json(), "default");
+  const Scene& scene = std::get<Scene>(sc);
+  // The default piece with its +x half red, so that a quarter turn shows.
+  State start = build_state(scene);
+  for (int k = 0; k < start.grid.size.z; ++k)
+    for (int j = 0; j < start.grid.size.y; ++j)
+      for (int i = 24; i < start.grid.size.x; ++i) start.props[kColour][start.grid.index(i, j, k)] = 1.0f;
+  DocumentExtras extras;
+  extras.params = scene.params;
+  extras.tools = scene.tools;
+  ASSERT_EQ(save_document(start, dir / "half.vdb", extras), "");
+  start = std::get<State>(load_document(dir / "half.vdb"));  // as the app reads it (empty cells at the defaults)
+  app::Camera camera;  // as the window frames the default piece
+  glm::dvec3 lo, hi;
+  app::clay_bounds(start, lo, hi);
+  camera.frame(lo, hi);
+  const glm::dvec3 eye = camera.eye();
+  const double a0 = std::atan2(eye.y - 24, eye.x - 24);
+  std::string rec = app::events_header(1280, 800, 30) + "\n";
+  for (int i = 0; i <= 12; ++i) {
+    // A point on the base's top (z = 6), 15 cells from the axis, toward the eye, then around.
+    const double r = a0 + 88.0 * i / 12 * 3.14159265358979323846 / 180.0;
+    const glm::dvec4 clip = glm::dmat4(camera.projection(1280.0 / 800.0)) * glm::dmat4(camera.view()) *
+                            glm::dvec4(24 + 15 * std::cos(r), 24 + 15 * std::sin(r), 6.0, 1.0);
+    app::InputEvent e;
+    e.t = 0.2 + 0.05 * i;
+    e.x = std::round((clip.x / clip.w + 1) * 640.0);
+    e.y = std::round((1 - clip.y / clip.w) * 400.0);
+    if (i == 0) {
+      e.type = app::InputEvent::Button;
+      e.code = app::button::Left;
+      e.action = 1;
+    }
+    rec += app::event_to_json(e) + "\n";
+  }
+  rec += "{\"t\": 1.0, \"type\": \"button\", \"x\": 0, \"y\": 0, \"button\": 0, \"action\": 0, \"mods\": 0}\n";
+  test::write_text(dir / "turn.jsonl", rec);
+  const std::string cmd = "xvfb-run -a -s '-screen 0 1280x800x24' '" + std::string(VCLAY_BINARY) + "' sculpt '" + (dir / "half.vdb") +
+                          "' --replay '" + (dir / "turn.jsonl") + "' --save-to '" + (dir / "t.vdb") + "' --exit-after-replay >'" + (dir / "out.txt") +
+                          "' 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << test::read_text(dir / "out.txt");
+  Result<Document> d = load_document_full(dir / "t.vdb");
+  ASSERT_TRUE(std::holds_alternative<Document>(d)) << std::get<InputError>(d).text();
+  const Document& doc = std::get<Document>(d);
+  app::Sculpt ref(start, scene.params, scene.tools);
+  std::string err;
+  ASSERT_TRUE(ref.turn(90.0, &err)) << err;
+  EXPECT_EQ(doc.state.step, 0);
+  EXPECT_EQ(doc.state.density, ref.state().density);  // bit for bit
+  EXPECT_EQ(doc.state.props, ref.state().props);
+  EXPECT_NE(doc.state.props, start.props);
+  ASSERT_EQ(doc.extras.tools.size(), 1u);
+  EXPECT_EQ(doc.extras.tools[0].name, "base");
+  EXPECT_NEAR(doc.extras.tools[0].path.front().pose.rot.z, 90.0, 1e-9);  // the base turned a quarter
 }
 
 TEST(AppSculptReplay, BadEventsExitTwo) {
