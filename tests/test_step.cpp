@@ -68,6 +68,29 @@ TEST(Step, RestChangesNothing) {
   EXPECT_LE(s.density[c], 1.0f + 1e-3f);
 }
 
+TEST(Step, ALocalEditWakesOnlyItsBlocks) {
+  // a settled box (no tools, whose regions would wake too); one cell overfilled outside
+  // step(): refresh_occupied with that cell's block wakes only it and its neighbours, and
+  // gives the same clay as waking every block
+  Scene sc = scene_file("press");
+  sc.tools.clear();
+  State s = build_state(sc);
+  for (int i = 0; i < 50 && !s.last.at_rest; ++i) step(sc.params, sc.tools, s);
+  ASSERT_TRUE(s.last.at_rest);
+  const std::size_t c = s.grid.index(24, 24, 10);
+  s.density[c] = 1.5f;
+  State all = s;  // (a copy wakes every block holding clay, as refresh_occupied(all) would)
+  refresh_occupied(all);
+  refresh_occupied(s, {std::uint32_t(s.grid.block_of(24, 24, 10))});
+  step(sc.params, sc.tools, s);
+  step(sc.params, sc.tools, all);
+  EXPECT_FALSE(s.last.at_rest);
+  EXPECT_LE(s.density[c], 1.0f + 1e-3f);
+  EXPECT_TRUE(same_state(s, all));
+  EXPECT_GE(std::size_t(all.last.active_blocks), s.occupied.list.size());
+  EXPECT_LE(s.last.active_blocks, 4 * 27) << "of " << all.last.active_blocks;
+}
+
 TEST(Step, ABendComesToRestAfterItsToolStops) {
   // the carrier stops at step 80; the clay settles and then steps change nothing
   Scene sc = scene_file("bend");

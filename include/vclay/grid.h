@@ -30,6 +30,11 @@ struct GridSpec {
     return {(size.x + kBlock - 1) / kBlock, (size.y + kBlock - 1) / kBlock, (size.z + kBlock - 1) / kBlock};
   }
   std::size_t block_count() const { glm::ivec3 b = blocks(); return std::size_t(b.x) * b.y * b.z; }
+  // the block holding cell (i, j, k)
+  std::size_t block_of(int i, int j, int k) const {
+    glm::ivec3 b = blocks();
+    return std::size_t(i / kBlock) + std::size_t(b.x) * (std::size_t(j / kBlock) + std::size_t(b.y) * std::size_t(k / kBlock));
+  }
 };
 
 // The cell range [lo, hi) of block b (block index x-fastest).

@@ -32,6 +32,7 @@ struct StepReport {
   int conserve_iterations = 0;  // layer-2 iterations over all sub-steps
   double excess_left = 0.0;     // total excess layer 2 left for the next step
   bool at_rest = false;         // the step was skipped: nothing could change
+  int active_blocks = 0;        // the most blocks awake at once (layer 2's, per sub-step)
   StageTimes ms;
 };
 
@@ -48,6 +49,7 @@ struct WorkspaceHandle {
   Workspace* get() const { return p; }
   Workspace& ensure();
   bool stale = true;  // the clay changed outside step(): every block holding clay must wake
+  std::vector<std::uint32_t> woken;  // blocks changed outside step(): they wake for the next step
  private:
   Workspace* p = nullptr;
 };
@@ -100,6 +102,12 @@ void blend_shape(State& s, const Tool& shape_as_tool, const std::vector<Property
 // Recompute State::occupied from the density. Call it after changing the clay outside
 // step(): it also wakes every block for the next step.
 void refresh_occupied(State& s);
+
+// The same after changing only the cells of `blocks` (block indices) outside step(): their
+// occupancy is recomputed and only they wake for the next step (with their neighbours, as
+// any changed block; the blocks the last step changed stay awake too). An undo or a local
+// edit thus costs the next step only the region it touched, not the whole clay.
+void refresh_occupied(State& s, const std::vector<std::uint32_t>& blocks);
 
 // Start the mass accounting from the current clay (initial_mass = Σρ, added = removed = 0).
 void reset_accounting(State& s);

@@ -67,6 +67,24 @@ void refresh_occupied(State& s) {
   });
   s.occupied.rebuild_list();
   s.work.stale = true;
+  s.work.woken.clear();
+  s.settled = false;
+}
+
+void refresh_occupied(State& s, const std::vector<std::uint32_t>& blocks) {
+  const GridSpec& g = s.grid;
+  if (s.occupied.flag.size() != g.block_count()) return refresh_occupied(s);
+  for (std::uint32_t b : blocks) {
+    if (b >= g.block_count()) continue;
+    const BlockRange r = block_range(g, b);
+    std::uint8_t any = 0;
+    for (int k = r.lo.z; k < r.hi.z && !any; ++k)
+      for (int j = r.lo.y; j < r.hi.y && !any; ++j)
+        for (int i = r.lo.x; i < r.hi.x && !any; ++i) any = s.density[g.index(i, j, k)] > 0.0f;
+    s.occupied.flag[b] = any;
+    s.work.woken.push_back(b);
+  }
+  s.occupied.rebuild_list();
   s.settled = false;
 }
 

@@ -22,14 +22,16 @@ namespace vclay {
 
 WorkspaceHandle::WorkspaceHandle() = default;
 WorkspaceHandle::~WorkspaceHandle() { delete p; }
+// A copy starts with empty scratch, so every block holding clay wakes: the stages' fields in
+// sleeping blocks (what the last steps computed there) are not in it.
 WorkspaceHandle::WorkspaceHandle(const WorkspaceHandle&) {}
 WorkspaceHandle& WorkspaceHandle::operator=(const WorkspaceHandle& o) {
-  if (this != &o) { delete p; p = nullptr; stale = true; }
+  if (this != &o) { delete p; p = nullptr; stale = true; woken.clear(); }
   return *this;
 }
-WorkspaceHandle::WorkspaceHandle(WorkspaceHandle&& o) noexcept : stale(o.stale), p(o.p) { o.p = nullptr; }
+WorkspaceHandle::WorkspaceHandle(WorkspaceHandle&& o) noexcept : stale(o.stale), woken(std::move(o.woken)), p(o.p) { o.p = nullptr; }
 WorkspaceHandle& WorkspaceHandle::operator=(WorkspaceHandle&& o) noexcept {
-  if (this != &o) { delete p; p = o.p; stale = o.stale; o.p = nullptr; }
+  if (this != &o) { delete p; p = o.p; stale = o.stale; woken = std::move(o.woken); o.p = nullptr; }
   return *this;
 }
 Workspace& WorkspaceHandle::ensure() {
@@ -97,6 +99,9 @@ Workspace& workspace(State& s) {
     w.recent = s.occupied.flag;
     s.work.stale = false;
   }
+  // blocks changed outside step() (refresh_occupied with blocks): they wake
+  for (std::uint32_t b : s.work.woken) w.recent[b] = 1;
+  s.work.woken.clear();
   return w;
 }
 
@@ -375,6 +380,7 @@ void step(const Params& p, const std::vector<Tool>& tools, State& s) {
     changed |= cr.changed;
     rep.conserve_iterations += cr.iterations;
     rep.excess_left = cr.excess_left;
+    rep.active_blocks = std::max(rep.active_blocks, int(w.active.list.size()));
     rep.ms.conserve += ms_since(t0);
   }
 
