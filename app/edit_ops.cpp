@@ -257,16 +257,26 @@ Clip copy_box(const State& s, glm::ivec3 lo, glm::ivec3 hi) {
   return c;
 }
 
-double paste_clip(State& s, const Clip& clip, glm::ivec3 at, std::vector<std::uint8_t>& blocks, std::string* error) {
-  if (clip.empty()) return 0.0;
+std::optional<PastePlan> plan_paste(const State& s, const Clip& clip, glm::ivec3 at, std::string* error, Progress* progress) {
+  PastePlan plan;
+  plan.at = at;
+  plan.size = clip.size;
+  if (clip.empty()) return plan;
   if (clip.props.size() != s.props.size()) {
     if (error) *error = "the copied clay has " + std::to_string(clip.props.size()) + " property components, this piece " + std::to_string(s.props.size());
-    return 0.0;
+    return std::nullopt;
   }
   const GridSpec& g = s.grid;
-  double added = 0.0;
+  plan.props.assign(s.props.size(), {});
   std::size_t q = 0;
-  for (int k = 0; k < clip.size.z; ++k)
+  for (int k = 0; k < clip.size.z; ++k) {
+    if (progress) {
+      if (progress->cancelled()) {
+        if (error) *error = "cancelled";
+        return std::nullopt;
+      }
+      progress->set(float(k) / float(clip.size.z));
+    }
     for (int j = 0; j < clip.size.y; ++j)
       for (int i = 0; i < clip.size.x; ++i, ++q) {
         const int a = at.x + i, b = at.y + j, c = at.z + k;
@@ -277,15 +287,38 @@ double paste_clip(State& s, const Clip& clip, glm::ivec3 at, std::vector<std::ui
         const float add = std::min(src, std::max(0.0f, 1.0f - old));
         if (add <= 0.0f) continue;
         const float now = old + add;
+        plan.cells.push_back(gi);
+        plan.density.push_back(now);
         for (std::size_t p = 0; p < s.props.size(); ++p)
-          s.props[p][gi] = float((double(old) * s.props[p][gi] + double(add) * clip.props[p][q]) / double(now));
-        s.density[gi] = now;
-        added += double(now) - double(old);  // what the cell actually gained, as stored
+          plan.props[p].push_back(float((double(old) * s.props[p][gi] + double(add) * clip.props[p][q]) / double(now)));
+        plan.added += double(now) - double(old);  // what the cell actually gains, as stored
       }
-  s.added += added;
-  mark_blocks(g, at, at + clip.size, blocks);
+  }
+  if (progress && progress->cancelled()) {
+    if (error) *error = "cancelled";
+    return std::nullopt;
+  }
+  return plan;
+}
+
+double apply_paste(State& s, const PastePlan& plan, std::vector<std::uint8_t>& blocks) {
+  if (plan.cells.empty()) return 0.0;
+  for (std::size_t n = 0; n < plan.cells.size(); ++n) {
+    const std::size_t gi = plan.cells[n];
+    s.density[gi] = plan.density[n];
+    for (std::size_t p = 0; p < s.props.size(); ++p) s.props[p][gi] = plan.props[p][n];
+  }
+  s.added += plan.added;
+  mark_blocks(s.grid, plan.at, plan.at + plan.size, blocks);
   refresh_occupied(s);
-  return added;
+  return plan.added;
+}
+
+double paste_clip(State& s, const Clip& clip, glm::ivec3 at, std::vector<std::uint8_t>& blocks, std::string* error,
+                  Progress* progress) {
+  const std::optional<PastePlan> plan = plan_paste(s, clip, at, error, progress);
+  if (!plan) return 0.0;
+  return apply_paste(s, *plan, blocks);
 }
 
 // ---- resample ----
@@ -312,7 +345,9 @@ std::vector<std::vector<Overlap>> overlaps(int n_old, double h, int n_new, doubl
 
 }  // namespace
 
-State resample(const State& s, double cell) {
+namespace {
+
+std::optional<State> resample_impl(const State& s, double cell, Progress* progress) {
   const GridSpec& g = s.grid;
   GridSpec g2;
   g2.cell = cell;
@@ -326,7 +361,15 @@ State resample(const State& s, double cell) {
   // Separable passes: x, then y, then z, each quantity in double.
   const std::size_t n1 = std::size_t(g2.size.x) * g.size.y * g.size.z, n2 = std::size_t(g2.size.x) * g2.size.y * g.size.z;
   std::vector<double> t1(n1 * nq, 0.0), t2(n2 * nq, 0.0), t3(g2.cells() * nq, 0.0);
-  for (int k = 0; k < g.size.z; ++k)
+  // The three passes take about equal time: a third of the bar each; Cancel checked per slice.
+  auto stop_at = [&](int pass, int k, int n) {
+    if (!progress) return false;
+    if (progress->cancelled()) return true;
+    progress->set((float(pass) + float(k) / float(n)) / 3.0f);
+    return progress->cancelled();
+  };
+  for (int k = 0; k < g.size.z; ++k) {
+    if (stop_at(0, k, g.size.z)) return std::nullopt;
     for (int j = 0; j < g.size.y; ++j)
       for (int I = 0; I < g2.size.x; ++I) {
         double* dst = &t1[(std::size_t(I) + std::size_t(g2.size.x) * (j + std::size_t(g.size.y) * k)) * nq];
@@ -338,7 +381,9 @@ State resample(const State& s, double cell) {
           for (int p = 0; p < nc; ++p) dst[1 + p] += o.w * r * s.props[p][gi];
         }
       }
-  for (int k = 0; k < g.size.z; ++k)
+  }
+  for (int k = 0; k < g.size.z; ++k) {
+    if (stop_at(1, k, g.size.z)) return std::nullopt;
     for (int J = 0; J < g2.size.y; ++J)
       for (int I = 0; I < g2.size.x; ++I) {
         double* dst = &t2[(std::size_t(I) + std::size_t(g2.size.x) * (J + std::size_t(g2.size.y) * k)) * nq];
@@ -347,7 +392,9 @@ State resample(const State& s, double cell) {
           for (int q = 0; q < nq; ++q) dst[q] += o.w * src[q];
         }
       }
-  for (int K = 0; K < g2.size.z; ++K)
+  }
+  for (int K = 0; K < g2.size.z; ++K) {
+    if (stop_at(2, K, g2.size.z)) return std::nullopt;
     for (int J = 0; J < g2.size.y; ++J)
       for (int I = 0; I < g2.size.x; ++I) {
         double* dst = &t3[g2.index(I, J, K) * nq];
@@ -356,6 +403,8 @@ State resample(const State& s, double cell) {
           for (int q = 0; q < nq; ++q) dst[q] += o.w * src[q];
         }
       }
+  }
+  if (progress && progress->cancelled()) return std::nullopt;
   // Renormalise: the clay's volume Σρ·h³ exactly as before.
   double before = 0.0, after = 0.0;
   for (float r : s.density) before += r;
@@ -375,8 +424,15 @@ State resample(const State& s, double cell) {
   out.added = s.added * v;
   out.removed = s.removed * v;
   refresh_occupied(out);
+  if (progress) progress->set(1.0f);
   return out;
 }
+
+}  // namespace
+
+State resample(const State& s, double cell) { return *resample_impl(s, cell, nullptr); }
+
+std::optional<State> resample(const State& s, double cell, Progress& progress) { return resample_impl(s, cell, &progress); }
 
 // ---- turntable ----
 

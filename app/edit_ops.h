@@ -5,11 +5,13 @@
 // leaves the state ready for the next step (refresh_occupied).
 #pragma once
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <glm/mat3x3.hpp>
 
+#include "app/progress.h"
 #include "vclay/state.h"
 #include "vclay/tool.h"
 
@@ -84,7 +86,21 @@ Clip copy_box(const State& s, glm::ivec3 lo, glm::ivec3 hi);
 // and capped at capacity 1: what does not fit is not pasted), its properties the mass-weighted
 // blend of the old and the pasted clay. Cells outside the grid are skipped. The pasted mass
 // is counted in State::added. Returns the mass added; an error text if the channels differ.
-double paste_clip(State& s, const Clip& clip, glm::ivec3 at, std::vector<std::uint8_t>& blocks, std::string* error);
+// With `progress`: its fraction follows the clip's slices, and a cancel leaves `s` and `blocks`
+// exactly as they were (the new cells are computed first, then written): error "cancelled".
+double paste_clip(State& s, const Clip& clip, glm::ivec3 at, std::vector<std::uint8_t>& blocks, std::string* error,
+                  Progress* progress = nullptr);
+
+// The two halves of paste_clip: the pasted cells' new values (nothing if cancelled), then writing them.
+struct PastePlan {
+  glm::ivec3 at{0}, size{0};
+  std::vector<std::size_t> cells;       // grid indices written
+  std::vector<float> density;           // their new ρ
+  std::vector<std::vector<float>> props;  // their new properties, per flat component
+  double added = 0.0;
+};
+std::optional<PastePlan> plan_paste(const State& s, const Clip& clip, glm::ivec3 at, std::string* error, Progress* progress);
+double apply_paste(State& s, const PastePlan& plan, std::vector<std::uint8_t>& blocks);
 
 // ---- resample ----
 
@@ -93,6 +109,9 @@ double paste_clip(State& s, const Clip& clip, glm::ivec3 at, std::vector<std::ui
 // so that Σρ·h³ is exactly the old one (to float rounding), properties mass-weighted. Mass
 // accounting (initial, added, removed, all in cells of clay) is rescaled by (h/h')³.
 State resample(const State& s, double cell);
+// The same with progress (the fraction follows the slices of each pass) and Cancel: nothing
+// when cancelled (`s` is only read).
+std::optional<State> resample(const State& s, double cell, Progress& progress);
 
 // ---- turntable ----
 

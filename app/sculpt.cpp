@@ -554,23 +554,24 @@ void Sculpt::new_piece(const NewPiece& p) {
   replace_state(build_state(scene), "new piece", scene.tools);
 }
 
-bool Sculpt::paste(const Clip& clip, glm::ivec3 at, std::string* error) {
-  if (stroke_) end_stroke();
-  begin_edit("paste", false);
+bool Sculpt::paste(const Clip& clip, glm::ivec3 at, std::string* error, Progress* progress) {
+  // The pasted cells are computed first (cancellable, nothing touched), then written as an edit.
   std::string err;
-  const double added = paste_clip(state_, clip, at, dirty_blocks_, &err);
-  if (!err.empty()) {
+  const std::optional<PastePlan> plan = plan_paste(state_, clip, at, &err, progress);
+  if (!plan) {
     if (error) *error = err;
-    commit();
     return false;
   }
+  if (stroke_) end_stroke();
+  begin_edit("paste", false);
+  const double added = apply_paste(state_, *plan, dirty_blocks_);
   settle_left_ = kSettleSteps;
   message_ = "pasted " + std::to_string(added) + " cells of clay";
   ++edits_;
   return true;
 }
 
-bool Sculpt::resample_to(double cell, std::string* error) {
+bool Sculpt::resample_to(double cell, std::string* error, Progress* progress) {
   if (!(cell > 0) || !std::isfinite(cell)) {
     if (error) *error = "the cell size must be a positive number";
     return false;
@@ -580,7 +581,16 @@ bool Sculpt::resample_to(double cell, std::string* error) {
     if (error) *error = "a cell of " + std::to_string(cell) + " gives more than 512³ cells";
     return false;
   }
-  replace_state(resample(state_, cell), "resample");
+  if (!progress) {
+    replace_state(resample(state_, cell), "resample");
+    return true;
+  }
+  std::optional<State> out = resample(state_, cell, *progress);
+  if (!out) {
+    if (error) *error = "cancelled";
+    return false;
+  }
+  replace_state(std::move(*out), "resample");
   return true;
 }
 

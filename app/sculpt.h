@@ -107,9 +107,11 @@ class Sculpt {
   void new_piece(const NewPiece& p);
   Clip copy(glm::ivec3 lo, glm::ivec3 hi) const { return copy_box(state_, lo, hi); }
   // Pastes with the clip's first cell at `at` (app/edit_ops.h: added, capped at capacity).
-  bool paste(const Clip& clip, glm::ivec3 at, std::string* error);
-  // Resamples the clay to cells of size `cell` (app/edit_ops.h).
-  bool resample_to(double cell, std::string* error);
+  // With `progress` (a background job): Cancel makes it return false with error "cancelled",
+  // the clay, the history and the unsaved flag exactly as before.
+  bool paste(const Clip& clip, glm::ivec3 at, std::string* error, Progress* progress = nullptr);
+  // Resamples the clay to cells of size `cell` (app/edit_ops.h); Cancel as for paste.
+  bool resample_to(double cell, std::string* error, Progress* progress = nullptr);
   // Turns the turntable (and the clay and pins on it) by `degrees` about its vertical axis.
   bool turn(double degrees, std::string* error);
   // The turntable's axis (x, y): the base's centre, or the grid's centre without a base.

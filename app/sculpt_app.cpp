@@ -55,6 +55,9 @@ struct Published {
   std::uint64_t seq = 0;  // the last command (by sequence number) the mesh reflects
   double turn = 0.0;      // a rim drag in progress: the turn it would make (degrees about +z)
   glm::dvec2 turn_axis{0.0};
+  std::size_t pins = 0, pins_selected = 0;  // for the panel, which never takes the simulation's lock
+  double cell = 1.0;
+  glm::ivec3 size{0};
 };
 
 // The simulation: a Sculpt, its mesher, and (live) a thread stepping at a fixed rate while
@@ -181,9 +184,12 @@ class Simulation {
   auto edit(F&& f) {
     std::lock_guard lock(mutex_);
     drain();
+    const std::uint64_t before = sculpt_.edits();
     auto r = f(sculpt_);
-    mesh_stale_ = true;
-    ++changes_;
+    if (sculpt_.edits() != before) {  // (a cancelled edit changed nothing)
+      mesh_stale_ = true;
+      ++changes_;
+    }
     publish(false);
     cv_.notify_all();
     return r;
@@ -266,6 +272,8 @@ class Simulation {
       Ghost g{t.shape, pose_at(t, s.step)};
       const bool base = t.name == "base";
       if (turning && (base || Sculpt::is_pin(t))) g.pose = turn_pose(g.pose, *turning, p.turn_axis);
+      p.pins += Sculpt::is_pin(t);
+      p.pins_selected += sculpt_.selected(i);
       if (sculpt_.selected(i)) g.colour = glm::vec4(1.0f, 0.75f, 0.25f, 0.45f);  // selected pins
       else if (Sculpt::is_pin(t)) g.colour = glm::vec4(0.95f, 0.6f, 0.3f, 0.3f);
       else if (base && turning) g.colour = glm::vec4(0.75f, 0.85f, 1.0f, 0.4f);  // the turntable in hand
@@ -287,6 +295,8 @@ class Simulation {
     if (auto t = sculpt_.stroke_tool()) tinted(*t, 0.35f);
     else if (auto h = sculpt_.hover_tool()) tinted(*h, 0.18f);
     p.step = s.step;
+    p.cell = s.grid.cell;
+    p.size = s.grid.size;
     p.busy = sculpt_.busy();
     p.dirty = sculpt_.dirty() || extra_dirty_;
     p.undo = sculpt_.undo_depth();
@@ -823,6 +833,31 @@ int run_sculpt(const SculptOptions& o) {
       return "";
     });
   };
+  // An edit of the clay that may take long (paste, resample) on the job's thread, with the
+  // progress box and Cancel. It holds the simulation while it runs (no step, no other edit:
+  // the user's input waits in the queue), never the window, which draws from the published
+  // surface. A cancel leaves the clay, the history and the unsaved flag exactly as before.
+  auto edit_job = [&](const std::string& label, const std::string& what,
+                      std::function<bool(Sculpt&, std::string*, Progress&)> f) {
+    if (job.running()) {
+      message = "busy: " + job.label();
+      return;
+    }
+    job_done = [&, what](const std::string& err) {
+      if (err.empty()) {
+        message = what + " done";
+        say(what + " done");
+      } else {
+        message = what + ": " + err;
+        say(what + " " + (err == "cancelled" ? std::string("cancelled") : "failed: " + err));
+      }
+    };
+    job.start(label, true, [&sim, f = std::move(f)](Progress& progress) -> std::string {
+      std::string err;
+      const bool ok = sim.edit([&](Sculpt& sc) { return f(sc, &err, progress); });
+      return ok ? std::string() : err.empty() ? std::string("failed") : err;
+    });
+  };
   // Asks before an action that would lose unsaved changes.
   auto unless_unsaved = [&](std::function<void()> action) {
     if (sim.published().dirty) {
@@ -943,6 +978,15 @@ int run_sculpt(const SculptOptions& o) {
     // Draw.
     const Published pub = sim.published();
     idle = !replay && !pub.busy && !job.running() && !input.held;
+    if (pub.size != g.size || pub.cell != g.cell) {
+      // Another grid (a resample, or its undo): the status bar, the floor and the export follow.
+      g.size = pub.size;
+      g.cell = pub.cell;
+      extent = glm::dvec3(g.size) * g.cell;
+      view.floor_centre = 0.5 * extent;
+      view.floor_spacing = kBlock * g.cell;
+      view.floor_extent = 1.5 * std::max({extent.x, extent.y, extent.z});
+    }
     if (was_busy && !pub.busy) say("at rest (step " + std::to_string(pub.step) + ")");
     was_busy = pub.busy;
     if (ctl.settings.kind != shown_tool) {
@@ -1099,16 +1143,8 @@ int run_sculpt(const SculptOptions& o) {
     }
     // Pins: placed with the Pin tool; Shift-click adds to the selection; Delete removes.
     {
-      const auto [pins, chosen] = sim.with_sculpt([](Sculpt& sc) {
-        std::size_t n = 0, sel = 0;
-        for (std::size_t i = 0; i < sc.fixed_tools().size(); ++i) {
-          n += Sculpt::is_pin(sc.fixed_tools()[i]);
-          sel += sc.selected(i);
-        }
-        return std::make_pair(n, sel);
-      });
-      ImGui::Text("Pins: %zu (%zu selected)", pins, chosen);
-      if (chosen > 0) {
+      ImGui::Text("Pins: %zu (%zu selected)", pub.pins, pub.pins_selected);
+      if (pub.pins_selected > 0) {
         ImGui::SameLine();
         if (ImGui::Button("Delete")) sim.submit(command_of(Command::DeletePins));
       }
@@ -1121,6 +1157,9 @@ int run_sculpt(const SculptOptions& o) {
       static float resample_cell = 0.5f;
       ImGui::InputInt3("Box from", box_lo);
       ImGui::InputInt3("Box to", box_hi);
+      // While a job runs (it may hold the simulation: a paste, a resample) the edits wait.
+      const bool free = !job.running();
+      if (!free) ImGui::BeginDisabled();
       if (ImGui::Button("Copy box")) {
         clip = sim.with_sculpt([&](Sculpt& sc) {
           return sc.copy({box_lo[0], box_lo[1], box_lo[2]}, {box_hi[0], box_hi[1], box_hi[2]});
@@ -1128,21 +1167,21 @@ int run_sculpt(const SculptOptions& o) {
         message = clip.empty() ? "the box holds no cells" : "copied " + std::to_string(clip.size.x) + "x" + std::to_string(clip.size.y) + "x" + std::to_string(clip.size.z);
       }
       ImGui::InputInt3("Paste at", paste_at);
-      if (!clip.empty() && ImGui::Button("Paste")) {
-        std::string err;
-        if (!sim.edit([&](Sculpt& sc) { return sc.paste(clip, {paste_at[0], paste_at[1], paste_at[2]}, &err); })) message = err;
-      }
+      if (!clip.empty() && ImGui::Button("Paste")) edit_job("Pasting", "paste", [at = glm::ivec3(paste_at[0], paste_at[1], paste_at[2])](
+                                                                        Sculpt& sc, std::string* err, Progress& pr) {
+        return sc.paste(clip, at, err, &pr);
+      });
       ImGui::InputFloat("New cell", &resample_cell, 0.05f, 0.25f, "%.3f");
       auto resample = [&](double cell) {
-        std::string err;
-        if (!sim.edit([&](Sculpt& sc) { return sc.resample_to(cell, &err); })) message = err;
+        edit_job("Resampling to cells of " + std::to_string(cell), "resample",
+                 [cell](Sculpt& sc, std::string* err, Progress& pr) { return sc.resample_to(cell, err, &pr); });
       };
-      const double cell_now = sim.with_sculpt([](Sculpt& sc) { return sc.state().grid.cell; });
       if (ImGui::Button("Resample")) resample(resample_cell);
       ImGui::SameLine();
-      if (ImGui::Button("Finer x2")) resample(cell_now / 2);
+      if (ImGui::Button("Finer x2")) resample(pub.cell / 2);
       ImGui::SameLine();
-      if (ImGui::Button("Coarser")) resample(cell_now * 2);
+      if (ImGui::Button("Coarser")) resample(pub.cell * 2);
+      if (!free) ImGui::EndDisabled();
     }
     if (!(s == ctl.settings) && !replay) {
       InputEvent e;

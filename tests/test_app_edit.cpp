@@ -639,6 +639,83 @@ TEST(AppEditResample, KeepsMassColourAndWetness) {
   EXPECT_LT(worst, 1e-5);  // halving is exact: every fine cell lies inside one coarse cell
 }
 
+// ---- progress and cancel (the window runs these as background jobs) ----
+
+// Cancel part-way (when the progress passes one half) leaves the clay bit for bit, the history
+// and the unsaved flag as they were; without a cancel the result equals the edit without
+// progress, and the bar ends at 1.
+TEST(AppEditCancel, ResampleAndPasteCancelLeaveTheStateExactly) {
+  const Scene scene = default_scene();
+  State st = build_state(scene);
+  for (std::size_t c = 0; c < st.grid.cells(); ++c) st.props[kColour][c] = 0.3f;
+  Sculpt s(st, scene.params, scene.tools);
+  std::string err;
+  ASSERT_TRUE(s.paste(s.copy({12, 12, 22}, {36, 36, 30}), {12, 12, 30}, &err)) << err;  // an edit to keep
+  settle(s);
+  const State before = s.state();
+  const std::size_t undo = s.undo_depth(), redo = s.redo_depth();
+  const bool dirty = s.dirty();
+  const std::uint64_t edits = s.edits();
+  auto cancel_at_half = [](app::Progress& p) {
+    if (p.fraction.load() >= 0.5f) p.cancel = true;
+  };
+  auto unchanged = [&](const char* what) {
+    EXPECT_TRUE(same_grids(s.state(), before)) << what;
+    EXPECT_EQ(s.undo_depth(), undo) << what;
+    EXPECT_EQ(s.redo_depth(), redo) << what;
+    EXPECT_EQ(s.dirty(), dirty) << what;
+    EXPECT_EQ(s.edits(), edits) << what;
+  };
+  // Resample to half cells (96×96×88), cancelled half-way.
+  {
+    app::Progress pr;
+    pr.on_set = cancel_at_half;
+    EXPECT_FALSE(s.resample_to(0.5, &err, &pr));
+    EXPECT_EQ(err, "cancelled");
+    EXPECT_GE(pr.fraction.load(), 0.5f);  // it had gone half-way
+    EXPECT_LT(pr.fraction.load(), 1.0f);
+    unchanged("resample");
+  }
+  // A paste of the whole grid's clay 4 cells higher, cancelled half-way.
+  const app::Clip clip = s.copy({0, 0, 0}, s.state().grid.size);
+  {
+    app::Progress pr;
+    pr.on_set = cancel_at_half;
+    EXPECT_FALSE(s.paste(clip, {0, 0, 4}, &err, &pr));
+    EXPECT_EQ(err, "cancelled");
+    EXPECT_GE(pr.fraction.load(), 0.5f);
+    unchanged("paste");
+  }
+  // A cancel before the start changes nothing either.
+  {
+    app::Progress pr;
+    pr.cancel = true;
+    EXPECT_FALSE(s.resample_to(2.0, &err, &pr));
+    EXPECT_FALSE(s.paste(clip, {0, 0, 4}, &err, &pr));
+    unchanged("cancelled at once");
+  }
+  // Not cancelled: the same as without progress.
+  {
+    app::Progress pr;
+    Sculpt plain = s;
+    ASSERT_TRUE(s.resample_to(0.5, &err, &pr)) << err;
+    EXPECT_EQ(pr.fraction.load(), 1.0f);
+    ASSERT_TRUE(plain.resample_to(0.5, &err)) << err;
+    EXPECT_TRUE(same_grids(s.state(), plain.state()));
+    EXPECT_EQ(s.undo_depth(), undo + 1);
+    s.apply(cmd(Command::Undo));
+    EXPECT_TRUE(same_grids(s.state(), before));
+  }
+  {
+    app::Progress pr;
+    Sculpt plain = s;
+    ASSERT_TRUE(s.paste(clip, {0, 0, 4}, &err, &pr)) << err;
+    ASSERT_TRUE(plain.paste(clip, {0, 0, 4}, &err)) << err;
+    EXPECT_TRUE(same_grids(s.state(), plain.state()));
+    EXPECT_GT(s.state().added, before.added);
+  }
+}
+
 // ---- new piece ----
 
 TEST(AppEditNewPiece, GridCellAndShape) {
