@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
 
 #include "vclay/document.h"
@@ -56,26 +55,6 @@ void clay_bounds(const State& s, glm::dvec3& lo, glm::dvec3& hi) {
   }
   lo = glm::dvec3(a) * h;
   hi = (glm::dvec3(b) + 1.0) * h;
-}
-
-}  // namespace vclay::app
-
-namespace vclay::app {
-
-std::string new_piece_json(int n, double cell) {
-  if (n < 16 || n > 512 || !(cell > 0.0) || !std::isfinite(cell)) return "";
-  const double f = n / 48.0;
-  const int nz = int(std::ceil(n * 44.0 / 48.0));
-  const double r = 11.0 * f, half = 18.0 * f, base = 3.0, mid = 0.5 * n;
-  char buf[1024];
-  std::snprintf(buf, sizeof buf,
-                "{\"grid\": {\"size\": [%d, %d, %d], \"cell\": %.17g},\n"
-                " \"clay\": [{\"shape\": \"sphere\", \"center\": [%.17g, %.17g, %.17g], \"radius\": %.17g}],\n"
-                " \"tools\": [{\"name\": \"base\", \"shape\": \"box\", \"half\": [%.17g, %.17g, %.17g],"
-                " \"path\": [{\"step\": 0, \"pos\": [%.17g, %.17g, %.17g]}]}]}\n",
-                n, n, nz, cell, mid * cell, mid * cell, (2 * base + r) * cell, r * cell, half * cell, half * cell,
-                base * cell, mid * cell, mid * cell, base * cell);
-  return buf;
 }
 
 }  // namespace vclay::app

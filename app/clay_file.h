@@ -27,12 +27,3 @@ Result<ClayFile> load_clay_file(const std::string& path, int steps = 0);
 void clay_bounds(const State& s, glm::dvec3& lo, glm::dvec3& hi);
 
 }  // namespace vclay::app
-
-namespace vclay::app {
-
-// A new piece (File > New piece…): a ball of clay resting on a static base, like the default
-// piece (48 cells → the default's proportions), on an n × n × ⌈0.92·n⌉ grid of cells of edge
-// `cell`. `n` in [16, 512], `cell` > 0; else an empty string.
-std::string new_piece_json(int n, double cell);
-
-}  // namespace vclay::app

@@ -51,6 +51,8 @@ std::string new_piece_json(const NewPiece& p) {
   return j.dump(2);
 }
 
+NewPiece ball_on_base(int n, double cell) { return NewPiece{{n, n, int(std::ceil(n * 44.0 / 48.0))}, cell, true}; }
+
 std::string default_scene_json() { return new_piece_json(NewPiece{}); }
 
 Sculpt::Sculpt(State state, Params params, std::vector<Tool> fixed_tools)

@@ -55,8 +55,12 @@ struct NewPiece {
   double cell = 1.0;
   bool ball = true;
 };
-// The scene of a new piece (the default piece is NewPiece{}).
+// The scene of a new piece (the default piece is NewPiece{}): a base 3/4 of the grid wide and
+// a ball of radius ≈ 0.23 of the grid's width resting on it (or the base alone).
 std::string new_piece_json(const NewPiece& p);
+// The File menu's new piece: a ball on the base on an n × n × ⌈n·44/48⌉ grid of cells of edge
+// `cell` (n = 48, cell 1: the default piece).
+NewPiece ball_on_base(int n, double cell);
 
 // The default piece: a ball of clay resting on a static base (docs/app.md).
 std::string default_scene_json();

@@ -1251,7 +1251,7 @@ int run_sculpt(const SculptOptions& o) {
       const int nz = int(std::ceil(new_size * 44.0 / 48.0));
       ImGui::TextDisabled("%d x %d x %d cells, %.1f MB", new_size, new_size, nz, double(new_size) * new_size * nz * 20.0 / 1e6);
       if (ImGui::Button("Create") && new_cell > 0.0f) {
-        Result<Scene> sc = parse_scene(new_piece_json(new_size, new_cell), "new piece");
+        Result<Scene> sc = parse_scene(new_piece_json(ball_on_base(new_size, new_cell)), "new piece");
         if (const Scene* scene = std::get_if<Scene>(&sc)) {
           doc_path = o.save_to;
           show_piece(build_state(*scene), scene->params, scene->tools, "");

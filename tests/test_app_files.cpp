@@ -254,23 +254,23 @@ TEST(AppFileBrowse, ResolvesTypedNames) {
   EXPECT_FALSE(app::has_extension("x.glb.tmp", {".glb"}));
 }
 
+// File > New piece…: the one scene builder (app::new_piece_json), at the menu's proportions.
 TEST(AppNewPiece, BallOnBaseScalesWithGrid) {
-  EXPECT_EQ(app::new_piece_json(8, 1.0), "");
-  EXPECT_EQ(app::new_piece_json(64, 0.0), "");
-  for (const auto& [n, cell] : {std::pair{48, 1.0}, std::pair{96, 0.5}}) {
-    Result<Scene> sc = parse_scene(app::new_piece_json(n, cell), "new piece");
+  for (const auto& [n, cell] : {std::pair{48, 1.0}, std::pair{96, 0.5}, std::pair{20, 2.0}}) {
+    Result<Scene> sc = parse_scene(app::new_piece_json(app::ball_on_base(n, cell)), "new piece");
     ASSERT_TRUE(std::holds_alternative<Scene>(sc)) << std::get<InputError>(sc).text();
     const Scene& scene = std::get<Scene>(sc);
     const State s = build_state(scene);
     EXPECT_EQ(s.grid.size, glm::ivec3(n, n, int(std::ceil(n * 44.0 / 48.0))));
     EXPECT_EQ(s.grid.cell, cell);
     ASSERT_EQ(scene.tools.size(), 1u);
-    // The ball: 4/3 π r³ cells of clay, r = 11 n / 48 cells.
-    const double r = 11.0 * n / 48.0;
+    EXPECT_EQ(scene.tools[0].name, "base");
+    // The ball: 4/3 π r³ cells of clay, r = round(0.23 n) cells (11 at 48).
+    const double r = std::round(0.23 * n);
     EXPECT_NEAR(total_mass(s), 4.0 / 3.0 * M_PI * r * r * r, 0.03 * total_mass(s));
   }
   // The default piece's proportions.
-  Result<Scene> a = parse_scene(app::new_piece_json(48, 1.0), "a"), b = parse_scene(app::default_scene_json(), "b");
+  Result<Scene> a = parse_scene(app::new_piece_json(app::ball_on_base(48, 1.0)), "a"), b = parse_scene(app::default_scene_json(), "b");
   EXPECT_EQ(build_state(std::get<Scene>(a)).density, build_state(std::get<Scene>(b)).density);
 }
 
