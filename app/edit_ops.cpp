@@ -136,6 +136,18 @@ void mark_blocks(const GridSpec& g, glm::ivec3 lo, glm::ivec3 hi, std::vector<st
       for (int bx = b0.x; bx <= b1.x; ++bx) blocks[std::size_t(bx) + std::size_t(nb.x) * (std::size_t(by) + std::size_t(nb.y) * bz)] = 1;
 }
 
+std::vector<std::uint32_t> blocks_in(const GridSpec& g, glm::ivec3 lo, glm::ivec3 hi) {
+  std::vector<std::uint32_t> out;
+  lo = clamp_lo(g, lo);
+  hi = clamp_lo(g, hi);
+  if (lo.x >= hi.x || lo.y >= hi.y || lo.z >= hi.z) return out;
+  const glm::ivec3 nb = g.blocks(), b0 = lo / kBlock, b1 = (hi - 1) / kBlock;
+  for (int bz = b0.z; bz <= b1.z; ++bz)
+    for (int by = b0.y; by <= b1.y; ++by)
+      for (int bx = b0.x; bx <= b1.x; ++bx) out.push_back(std::uint32_t(bx + nb.x * (by + nb.y * bz)));
+  return out;
+}
+
 // ---- smooth ----
 
 double smooth_pass(State& s, const Tool& region, const Pose& pose, double strength, std::vector<std::uint8_t>& blocks) {
@@ -229,7 +241,7 @@ double smooth_pass(State& s, const Tool& region, const Pose& pose, double streng
         s.density[gi] = float(r1);
       }
   mark_blocks(g, lo, hi, blocks);
-  refresh_occupied(s);
+  refresh_occupied(s, blocks_in(g, lo, hi));  // only the tool's box wakes
   return moved;
 }
 
@@ -310,7 +322,7 @@ double apply_paste(State& s, const PastePlan& plan, std::vector<std::uint8_t>& b
   }
   s.added += plan.added;
   mark_blocks(s.grid, plan.at, plan.at + plan.size, blocks);
-  refresh_occupied(s);
+  refresh_occupied(s, blocks_in(s.grid, plan.at, plan.at + plan.size));  // only the pasted box wakes
   return plan.added;
 }
 

@@ -56,6 +56,8 @@ glm::dvec3 rotation_vector(const glm::dmat3& R, const glm::dvec3& near_rot);
 
 // Adds the blocks overlapping the cell box [lo, hi) to `blocks` (a flag per grid block).
 void mark_blocks(const GridSpec& g, glm::ivec3 lo, glm::ivec3 hi, std::vector<std::uint8_t>& blocks);
+// The blocks overlapping the cell box [lo, hi), ascending (what a local edit wakes: refresh_occupied(s, blocks)).
+std::vector<std::uint32_t> blocks_in(const GridSpec& g, glm::ivec3 lo, glm::ivec3 hi);
 
 // ---- Smooth ----
 

@@ -134,11 +134,16 @@ void History::commit_whole(const State& s, const std::string& label, std::option
 }
 
 std::optional<std::string> History::swap(State& s, std::vector<Tool>& tools, std::deque<EditRecord>& from,
-                                         std::deque<EditRecord>& to) {
+                                         std::deque<EditRecord>& to, std::vector<std::uint32_t>* blocks, bool* whole) {
   if (from.empty()) return std::nullopt;
   EditRecord r = std::move(from.back());
   from.pop_back();
   bytes_ -= r.bytes();
+  if (whole) *whole = r.whole.has_value();
+  if (blocks) {
+    if (r.whole) blocks->clear();
+    else *blocks = r.blocks;
+  }
   if (r.whole) {
     std::swap(s, *r.whole);
     mirror_ = s;
@@ -168,7 +173,11 @@ std::optional<std::string> History::swap(State& s, std::vector<Tool>& tools, std
   return label;
 }
 
-std::optional<std::string> History::undo(State& s, std::vector<Tool>& tools) { return swap(s, tools, undo_, redo_); }
-std::optional<std::string> History::redo(State& s, std::vector<Tool>& tools) { return swap(s, tools, redo_, undo_); }
+std::optional<std::string> History::undo(State& s, std::vector<Tool>& tools, std::vector<std::uint32_t>* blocks, bool* whole) {
+  return swap(s, tools, undo_, redo_, blocks, whole);
+}
+std::optional<std::string> History::redo(State& s, std::vector<Tool>& tools, std::vector<std::uint32_t>* blocks, bool* whole) {
+  return swap(s, tools, redo_, undo_, blocks, whole);
+}
 
 }  // namespace vclay::app

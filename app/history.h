@@ -48,8 +48,12 @@ class History {
 
   // The state must equal the mirror (everything committed). Returns the label undone / redone,
   // or nothing when there is nothing to undo / redo. `tools` is swapped when the edit saved them.
-  std::optional<std::string> undo(State& s, std::vector<Tool>& tools);
-  std::optional<std::string> redo(State& s, std::vector<Tool>& tools);
+  // `blocks`, when given, receives the blocks whose cells were swapped (for refresh_occupied),
+  // and `whole` whether the whole state was (then every block changed).
+  std::optional<std::string> undo(State& s, std::vector<Tool>& tools, std::vector<std::uint32_t>* blocks = nullptr,
+                                  bool* whole = nullptr);
+  std::optional<std::string> redo(State& s, std::vector<Tool>& tools, std::vector<std::uint32_t>* blocks = nullptr,
+                                  bool* whole = nullptr);
 
   std::size_t undo_depth() const { return undo_.size(); }
   std::size_t redo_depth() const { return redo_.size(); }
@@ -61,7 +65,8 @@ class History {
   const State& mirror() const { return mirror_; }
 
  private:
-  std::optional<std::string> swap(State& s, std::vector<Tool>& tools, std::deque<EditRecord>& from, std::deque<EditRecord>& to);
+  std::optional<std::string> swap(State& s, std::vector<Tool>& tools, std::deque<EditRecord>& from, std::deque<EditRecord>& to,
+                                  std::vector<std::uint32_t>* blocks, bool* whole);
   void enforce_cap();
 
   State mirror_;

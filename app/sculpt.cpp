@@ -398,10 +398,15 @@ void Sculpt::apply(const Command& c) {
       if (stroke_) end_stroke();
       turn_drag_.reset();
       commit();
-      std::optional<std::string> what = c.type == Command::Undo ? history_.undo(state_, tools_) : history_.redo(state_, tools_);
+      std::vector<std::uint32_t> swapped;
+      bool whole = false;
+      std::optional<std::string> what = c.type == Command::Undo ? history_.undo(state_, tools_, &swapped, &whole)
+                                                                : history_.redo(state_, tools_, &swapped, &whole);
       if (!what) return;
       message_ = (c.type == Command::Undo ? "undid " : "redid ") + *what;
-      refresh_occupied(state_);
+      // Only the blocks the undo swapped wake for the next step (the whole clay after a grid change).
+      if (whole) refresh_occupied(state_);
+      else refresh_occupied(state_, swapped);
       dirty_blocks_.assign(state_.grid.block_count(), 0);
       std::vector<std::size_t> keep;
       for (std::size_t i : selected_)

@@ -557,6 +557,32 @@ TEST(AppEditUndo, ReplaceStateIsUndoable) {
   EXPECT_TRUE(same_grids(s.state(), other));
 }
 
+// An undo wakes only the blocks it swapped back (refresh_occupied with blocks): the step after
+// undoing a small dab on the settled ball is a local one, not a step of the whole clay.
+TEST(AppEditUndo, UndoWakesOnlyTheBlocksItRestored) {
+  Sculpt s = default_sculpt();
+  s.apply(cmd(Command::Begin, down_at(24, 24), tool(ToolKind::Press, 2)));  // settle the fresh ball first
+  s.apply(cmd(Command::End));
+  rest(s, 600);
+  ASSERT_TRUE(s.state().last.at_rest);
+  std::size_t clay_blocks = 0;
+  for (std::uint8_t f : s.state().occupied.flag) clay_blocks += f;
+  s.apply(cmd(Command::Begin, down_at(30, 24), tool(ToolKind::Paint, 2)));
+  s.step();
+  s.apply(cmd(Command::End));
+  settle(s);
+  const State painted = s.state();
+  s.apply(cmd(Command::Undo));
+  ASSERT_FALSE(same_grids(s.state(), painted));
+  Sculpt woken(s.state(), s.params(), s.fixed_tools());  // a copy: every block holding clay wakes
+  s.step();
+  woken.step();
+  const int active = s.state().last.active_blocks, all = woken.state().last.active_blocks;
+  std::printf("undo of a dab: the next step had %d blocks awake, %d when all wake (the clay holds %zu)\n", active, all,
+              clay_blocks);
+  EXPECT_LT(active, all);
+}
+
 // ---- copy / paste ----
 
 TEST(AppEditPaste, AddsCappedMassWithColoursAndUndoes) {
