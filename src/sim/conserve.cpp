@@ -32,8 +32,7 @@ void update_tool_fields(const Params& p, const SubStep& sub, State& s, Workspace
     for (int k = b.lo.z; k < b.hi.z; ++k)
       for (int j = b.lo.y; j < b.hi.y; ++j)
         for (int i = b.lo.x; i < b.hi.x; ++i) {
-          std::size_t c = g.index(i, j, k);
-          w.phi[c] = kInf;
+          w.phi.set(g.index(i, j, k), kInf);
         }
   w.tool_boxes.clear();
   for (const ToolFrame& f : sub.deform) {
@@ -44,7 +43,7 @@ void update_tool_fields(const Params& p, const SubStep& sub, State& s, Workspace
         for (int i = box.lo.x; i < box.hi.x; ++i) {
           std::size_t c = g.index(i, j, k);
           double d = tool_sdf(*f.tool, f.end, g.centre(i, j, k)) / g.cell;
-          w.phi[c] = std::min(w.phi[c], float(d));
+          w.phi.set(c, std::min(w.phi[c], float(d)));
         }
     });
   }
@@ -93,7 +92,7 @@ void blur_density(const Params& p, State& s, Workspace& w) {
   double tot = 0.0;
   for (int r = -R; r <= R; ++r) tot += ker[r + R] = std::exp(-0.5 * r * r / (p.dilation_sigma * p.dilation_sigma));
   for (double& v : ker) v /= tot;
-  auto pass = [&](int axis, auto&& read, std::vector<float>& out) {
+  auto pass = [&](int axis, auto&& read, LazyArray<float>& out) {
     for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
       for (int k = r.lo.z; k < r.hi.z; ++k)
         for (int j = r.lo.y; j < r.hi.y; ++j)
@@ -138,25 +137,23 @@ void narrow_active(const GridSpec& g, Workspace& w) {
 }
 
 // Distance (cells, 6-connected) from every cell of the active blocks to the nearest cell with
-// room, through cells with capacity: the way out for excess in full clay.
+// room, through cells with capacity: the way out for excess in full clay. A breadth-first
+// search level by level: the cells with room (distance 0) are found by a scan, not queued,
+// so the queue holds one shell of the clay at a time, not every cell of the active blocks.
 void room_distance(const Params& p, State& s, Workspace& w) {
   const GridSpec& g = s.grid;
-  std::vector<std::uint32_t> queue;
-  for (std::uint32_t b : w.active.list) {
-    BlockRange r = block_range(g, b);
+  for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
           std::size_t c = g.index(i, j, k);
-          bool seed = room(s, w, c) > p.excess_tolerance;
-          w.room_dist[c] = seed ? 0.0f : kInf;
-          if (seed) queue.push_back(std::uint32_t(c));
+          w.room_dist.set(c, room(s, w, c) > p.excess_tolerance ? 0.0f : kInf);
         }
-  }
+  });
   const long stride[3] = {1, long(g.size.x), long(g.size.x) * g.size.y};
-  for (std::size_t head = 0; head < queue.size(); ++head) {
-    std::size_t c = queue[head];
-    int x[3] = {int(c % g.size.x), int((c / g.size.x) % g.size.y), int(c / (std::size_t(g.size.x) * g.size.y))};
+  std::vector<std::uint32_t> front, next;
+  // cell c (at x) has its distance: give the next one to its free active neighbours
+  auto expand = [&](std::size_t c, const int x[3], float dn) {
     for (int q = 0; q < 6; ++q) {
       int a = q / 2, d = (q & 1) ? -1 : 1;
       int m = x[a] + d;
@@ -166,8 +163,27 @@ void room_distance(const Params& p, State& s, Workspace& w) {
       int y[3] = {x[0], x[1], x[2]};
       y[a] = m;
       if (!active_at(g, w, y[0], y[1], y[2])) continue;
-      w.room_dist[n] = w.room_dist[c] + 1.0f;
-      queue.push_back(std::uint32_t(n));
+      w.room_dist.set(n, dn);
+      next.push_back(std::uint32_t(n));
+    }
+  };
+  for (std::uint32_t b : w.active.list) {
+    BlockRange r = block_range(g, b);
+    for (int k = r.lo.z; k < r.hi.z; ++k)
+      for (int j = r.lo.y; j < r.hi.y; ++j)
+        for (int i = r.lo.x; i < r.hi.x; ++i) {
+          std::size_t c = g.index(i, j, k);
+          if (w.room_dist[c] != 0.0f) continue;
+          const int x[3] = {i, j, k};
+          expand(c, x, 1.0f);
+        }
+  }
+  while (!next.empty()) {
+    front.swap(next);
+    next.clear();
+    for (std::uint32_t c : front) {
+      const int x[3] = {int(c % g.size.x), int((c / g.size.x) % g.size.y), int(c / (std::size_t(g.size.x) * g.size.y))};
+      expand(c, x, w.room_dist[c] + 1.0f);
     }
   }
 }
@@ -249,7 +265,7 @@ bool pour_excess(State& s, Workspace& w) {
   const GridSpec& g = s.grid;
   const Neighbour* nb = neighbours26();
   narrow_active(g, w);
-  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
+  return gather_commit(s, w, [&](std::size_t b, BlockRange r) {
     std::vector<double> nu(static_cast<std::size_t>(s.components()));
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
@@ -279,7 +295,6 @@ bool pour_excess(State& s, Workspace& w) {
           write_cell(s, w, c, w.next_index(b, i, j, k), out, in, nu);
         }
   });
-  return commit_next(s, w);
 }
 
 // One dilation iteration. Returns whether any cell changed.
@@ -337,7 +352,7 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
         }
   });
   // pass 3: gather — drawers take, sources give
-  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
+  return gather_commit(s, w, [&](std::size_t b, BlockRange r) {
     std::vector<double> nu(std::size_t(s.components()));
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
@@ -359,7 +374,6 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
           write_cell(s, w, c, w.next_index(b, i, j, k), out, in, nu);
         }
   });
-  return commit_next(s, w);
 }
 
 }  // namespace

@@ -29,7 +29,7 @@ void displacement_field(const Params& p, const SubStep& sub, State& s, Workspace
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
           std::size_t c = g.index(i, j, kk);
-          w.reached[c] = 0;
+          w.reached()[c] = 0;
           w.disp[c] = glm::vec3(0.0f);
           if (s.density[c] < p.rho_empty) continue;
           // weights
@@ -67,7 +67,7 @@ void displacement_field(const Params& p, const SubStep& sub, State& s, Workspace
             if (k[t] > 0.0) delta += k[t] * (sub.grabbers[t].motion.apply(x) - x);
           double dry = 1.0 - double(s.props[kFluidity][c]);
           w.disp[c] = glm::vec3(delta * (dry / (ksum * g.cell)));
-          w.reached[c] = 1;
+          w.reached()[c] = 1;
         }
   });
 }

@@ -61,10 +61,26 @@ struct Entry {
 
 void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w, int tool) {
   const GridSpec& g = s.grid;
-  std::vector<float>& dist = w.dist[tool];
+  LazyInfFloats& dist = w.dist[tool];
+  // reset the blocks the last propagation set, and mark those this one sets
+  std::vector<std::uint8_t>& seen = w.touched_flag[tool];
   std::vector<std::uint32_t>& touched = w.touched[tool];
-  for (std::uint32_t c : touched) dist[c] = kInf;
+  seen.resize(g.block_count(), 0);
+  for (std::uint32_t b : touched) {
+    const BlockRange r = block_range(g, b);
+    for (int k = r.lo.z; k < r.hi.z; ++k)
+      for (int j = r.lo.y; j < r.hi.y; ++j)
+        for (int i = r.lo.x; i < r.hi.x; ++i) dist.set(g.index(i, j, k), kInf);
+    seen[b] = 0;
+  }
   touched.clear();
+  const std::size_t nx = std::size_t(g.size.x), ny = std::size_t(g.size.y), nbx = std::size_t(g.blocks().x),
+                    nby = std::size_t(g.blocks().y);
+  auto touch = [&](std::size_t c) {  // the first time cell c gets a distance
+    const std::size_t i = c % nx, j = (c / nx) % ny, k = c / (nx * ny);
+    const std::size_t b = i / kBlock + nbx * (j / kBlock + nby * (k / kBlock));
+    if (!seen[b]) { seen[b] = 1; touched.push_back(std::uint32_t(b)); }
+  };
   std::vector<float>& between = w.dist_between[tool];
   between.assign(sub.grabbers.size(), kInf);
 
@@ -93,8 +109,8 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
       for (int i = box.lo.x; i < box.hi.x; ++i) {
         std::size_t c = g.index(i, j, k);
         if (!owns(w, c, tool)) continue;
-        dist[c] = 0.0f;
-        touched.push_back(std::uint32_t(c));
+        dist.set(c, 0.0f);
+        touch(c);
         push(0.0f, std::uint32_t(c));
       }
 
@@ -110,9 +126,10 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
       if (std::find(l.begin(), l.end(), tool) != l.end()) return;
       float nd = du + float(nb[q].length);
       for (int other : l) between[other] = std::min(between[other], nd);
-      if (nd < dist[b]) {
-        if (dist[b] == kInf) touched.push_back(std::uint32_t(b));
-        dist[b] = nd;
+      const float db = dist[b];
+      if (nd < db) {
+        if (db == kInf) touch(b);
+        dist.set(b, nd);
       }
       return;
     }
@@ -121,9 +138,10 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
     float dry = 1.0f - s.props[kFluidity][b];
     if (dry <= 0.0f) return;  // fully liquid: transmits nothing
     float nd = du + float(nb[q].length / (double(dry) * std::min(double(rho), 1.0)));
-    if (nd < dist[b]) {
-      if (dist[b] == kInf) touched.push_back(std::uint32_t(b));
-      dist[b] = nd;
+    const float db = dist[b];
+    if (nd < db) {
+      if (db == kInf) touch(b);
+      dist.set(b, nd);
       push(nd, std::uint32_t(b));
     }
   };
@@ -163,7 +181,9 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
       }
     }
     queued -= bucket.size();
-    bucket.clear();
+    // free the bucket's memory: the queue then holds only the buckets ahead (a few shells
+    // of the front), not every cell it ever queued
+    std::vector<std::uint32_t>().swap(bucket);
     ++cur;
   }
   for (std::size_t j = 0; j < between.size(); ++j)
@@ -177,21 +197,20 @@ void pseudo_distances(const Params& p, const SubStep& sub, State& s, Workspace& 
   w.prepare_layer1(s);
   mark_owners(sub, s, w);
   const std::size_t n = sub.grabbers.size();
-  if (w.dist.size() < n) {
-    w.dist.resize(n, std::vector<float>(s.grid.cells(), kInf));
+  while (w.dist.size() < n) {
+    w.dist.emplace_back();
+    w.dist.back().reset(s.grid.cells());
+  }
+  if (w.touched.size() < n) {
     w.touched.resize(n);
+    w.touched_flag.resize(n);
   }
   if (w.buckets.size() < n) w.buckets.resize(n);
   w.dist_between.resize(n);
   tbb::parallel_for(std::size_t(0), n, [&](std::size_t t) { propagate(p, sub, s, w, int(t)); });
   // the clay the tools reach moves: wake its blocks
-  const GridSpec& g = s.grid;
-  const glm::ivec3 nb = g.blocks();
   for (std::size_t t = 0; t < n; ++t)
-    for (std::uint32_t c : w.touched[t]) {
-      int i = int(c % g.size.x), j = int((c / g.size.x) % g.size.y), k = int(c / (std::size_t(g.size.x) * g.size.y));
-      w.wake[std::size_t(i / kBlock) + std::size_t(nb.x) * (std::size_t(j / kBlock) + std::size_t(nb.y) * (k / kBlock))] = 1;
-    }
+    for (std::uint32_t b : w.touched[t]) w.wake[b] = 1;
 }
 
 }  // namespace vclay

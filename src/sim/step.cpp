@@ -42,27 +42,28 @@ Workspace& WorkspaceHandle::ensure() {
 void Workspace::prepare(const State& s) {
   const std::size_t n = s.grid.cells();
   if (phi.size() == n && next_props.size() == s.props.size()) return;
-  phi.assign(n, kInf);
+  // every buffer starts as zeros (+inf for the LazyInfFloats), resident only once written
+  phi.reset(n);
   tool_boxes.clear();
-  std::vector<std::int32_t>().swap(owner_slot);  // layer 1: allocated when first needed
+  owner_slot.reset(0);  // layer 1: allocated when first needed
   owner_boxes.clear();
-  std::vector<glm::vec3>().swap(disp);
-  std::vector<std::uint8_t>().swap(reached);
-  std::vector<std::uint8_t>().swap(fed);
-  amount.assign(n, 0.0f);
-  norm.assign(n, 0.0f);
-  limit.assign(n, 0.0f);
-  amount2.assign(n, 0.0f);
-  room_dist.assign(n, kInf);
-  mode.assign(n, 0);
-  draw_mode.assign(n, 0);
+  disp = DispField{};
+  disp_z.reset(0);
+  fed.reset(0);
+  amount.reset(n);
+  norm.reset(n);
+  limit.reset(n);
+  amount2.reset(n);
+  room_dist.reset(n);
+  mode.reset(n);
+  draw_mode.reset(n);
   for (PlanSet* ps : {&pour_plan, &draw_plan}) {
     ps->dirty.assign(s.grid.block_count(), 0);
     ps->awake_before.assign(s.grid.block_count(), 0);
     ps->work.assign(s.grid.block_count(), 0);
     ps->fresh = true;
   }
-  blur.assign(n, 0.0f);
+  blur.reset(n);
   slot.assign(s.grid.block_count(), 0);
   next_density.clear();
   next_props.assign(s.props.size(), {});
@@ -78,16 +79,17 @@ void Workspace::prepare(const State& s) {
   spill.assign(s.grid.block_count(), 0);
   dist.clear();
   touched.clear();
+  touched_flag.clear();
   dist_between.clear();
 }
 
 void Workspace::prepare_layer1(const State& s) {
   const std::size_t n = s.grid.cells();
   if (owner_slot.size() == n) return;
-  owner_slot.assign(n, 0);
-  disp.assign(n, glm::vec3(0.0f));
-  reached.assign(n, 0);
-  fed.assign(n, 0);
+  owner_slot.reset(n);
+  disp_z.reset(n);
+  disp = DispField{amount.data(), amount2.data(), disp_z.data()};
+  fed.reset(n);
 }
 
 Workspace& workspace(State& s) {
@@ -121,12 +123,33 @@ void update_active(State& s, Workspace& w, const std::vector<CellBox>& extra) {
 
 void rebuild_active(const GridSpec& g, Workspace& w) {
   w.active.rebuild_list();
-  // the next state's storage: a slot per active block
-  for (std::size_t n = 0; n < w.active.list.size(); ++n) w.slot[w.active.list[n]] = std::int32_t(n);
-  const std::size_t need = w.active.list.size() * Workspace::kBlockCells;
+  // the next state's storage (gather_commit): the active blocks in slabs of one block layer
+  // along z (the list is ascending, so z-major); alternate slabs take the two halves of the
+  // storage, each half as large as the largest slab
+  w.slab_begin.clear();
+  std::size_t widest = 0;
+  {
+    const std::size_t layer = std::size_t(w.nblocks.x) * std::size_t(w.nblocks.y);
+    const auto& list = w.active.list;
+    for (std::size_t n = 0; n < list.size(); ++n)
+      if (n == 0 || list[n] / layer != list[n - 1] / layer) w.slab_begin.push_back(std::uint32_t(n));
+    w.slab_begin.push_back(std::uint32_t(list.size()));
+    for (std::size_t z = 0; z + 1 < w.slab_begin.size(); ++z) widest = std::max<std::size_t>(widest, w.slab_begin[z + 1] - w.slab_begin[z]);
+    for (std::size_t z = 0; z + 1 < w.slab_begin.size(); ++z)
+      for (std::size_t n = w.slab_begin[z]; n < w.slab_begin[z + 1]; ++n)
+        w.slot[list[n]] = std::int32_t((z % 2) * widest + (n - w.slab_begin[z]));
+  }
+  const std::size_t need = 2 * widest * Workspace::kBlockCells;
   if (w.next_density.size() < need) {
-    w.next_density.resize(need);
-    for (auto& v : w.next_props) v.resize(need);
+    // grown by at least an eighth each time, not doubled
+    const std::size_t cap = std::max(need, w.next_density.size() + w.next_density.size() / 8);
+    auto grow = [&](std::vector<float>& v) {
+      std::vector<float>().swap(v);  // the old content is scratch: free it first
+      v.reserve(cap);
+      v.resize(cap);
+    };
+    grow(w.next_density);
+    for (auto& v : w.next_props) grow(v);
   }
   const glm::ivec3 nb = w.nblocks;
   const auto& f = w.active.flag;
@@ -156,30 +179,32 @@ void wake_spilled(const GridSpec& g, Workspace& w) {
   std::fill(w.spill.begin(), w.spill.end(), 0);
 }
 
-bool commit_next(State& s, Workspace& w) {
+void commit_block(State& s, Workspace& w, std::size_t b) {
   const GridSpec& g = s.grid;
   const int P = s.components();
-  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
-    bool changed = false, occupied = false;
-    for (int k = r.lo.z; k < r.hi.z; ++k)
-      for (int j = r.lo.y; j < r.hi.y; ++j) {
-        const std::size_t c0 = g.index(r.lo.x, j, k), x0 = w.next_index(b, r.lo.x, j, k);
-        for (std::size_t c = c0; c < c0 + std::size_t(r.hi.x - r.lo.x); ++c) {
-          const std::size_t x = x0 + (c - c0);
-          float rho = w.next_density[x];
-          if (rho != s.density[c]) { s.density[c] = rho; changed = true; }
-          for (int q = 0; q < P; ++q) {
-            float v = w.next_props[q][x];
-            if (v != s.props[q][c]) { s.props[q][c] = v; changed = true; }
-          }
-          occupied |= rho > 0.0f;
+  const BlockRange r = block_range(g, b);
+  bool changed = false, occupied = false;
+  for (int k = r.lo.z; k < r.hi.z; ++k)
+    for (int j = r.lo.y; j < r.hi.y; ++j) {
+      const std::size_t c0 = g.index(r.lo.x, j, k), x0 = w.next_index(b, r.lo.x, j, k);
+      for (std::size_t c = c0; c < c0 + std::size_t(r.hi.x - r.lo.x); ++c) {
+        const std::size_t x = x0 + (c - c0);
+        float rho = w.next_density[x];
+        if (rho != s.density[c]) { s.density[c] = rho; changed = true; }
+        for (int q = 0; q < P; ++q) {
+          float v = w.next_props[q][x];
+          if (v != s.props[q][c]) { s.props[q][c] = v; changed = true; }
         }
+        occupied |= rho > 0.0f;
       }
-    s.occupied.flag[b] = occupied;
-    w.block_changed[b] = changed;
-    if (changed) w.pour_plan.dirty[b] = w.draw_plan.dirty[b] = 1;
-    w.changed_now[b] |= changed;
-  });
+    }
+  s.occupied.flag[b] = occupied;
+  w.block_changed[b] = changed;
+  if (changed) w.pour_plan.dirty[b] = w.draw_plan.dirty[b] = 1;
+  w.changed_now[b] |= changed;
+}
+
+bool finish_commit(State& s, Workspace& w) {
   s.occupied.rebuild_list();
   bool any = false;
   for (std::uint32_t b : w.active.list) any |= w.block_changed[b] != 0;

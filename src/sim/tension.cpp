@@ -86,7 +86,8 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
   });
 
   // pass 2: gather
-  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
+  wake_spilled(g, w);  // for the next pass; this one keeps its active set
+  return gather_commit(s, w, [&](std::size_t b, BlockRange r) {
     std::vector<double> nu(static_cast<std::size_t>(P));
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
@@ -119,8 +120,6 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
           write_cell(s, w, c, w.next_index(b, i, j, k), out, in, nu);
         }
   });
-  wake_spilled(g, w);
-  return commit_next(s, w);
 }
 
 }  // namespace vclay

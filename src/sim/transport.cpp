@@ -24,9 +24,10 @@ inline double face_out(const State& s, const Workspace& w, double empty, std::si
   double sign = (q & 1) ? -1.0 : 1.0;
   bool fc = s.density[c] >= empty, fn = s.density[n] >= empty;
   double u;
-  if (fc && fn) u = 0.5 * (double(w.disp[c][axis]) + double(w.disp[n][axis]));
-  else if (fc) u = w.disp[c][axis];
-  else if (fn) u = w.disp[n][axis];
+  const float* d = axis == 0 ? w.disp.x : axis == 1 ? w.disp.y : w.disp.z;
+  if (fc && fn) u = 0.5 * (double(d[c]) + double(d[n]));
+  else if (fc) u = d[c];
+  else if (fn) u = d[n];
   else return 0.0;
   double out = sign * u;
   // the front advances in whole cells: clay enters an empty cell only from a cell inside
@@ -51,6 +52,7 @@ bool transport(const Params& p, State& s, Workspace& w) {
   const double empty = p.rho_empty;
   const long stride[3] = {1, long(g.size.x), long(g.size.x) * g.size.y};
   update_active(s, w, {});
+  const LazyArray<std::uint8_t>& reached = w.reached();
 
   // pass 1: each cell's limiter, so that it never gives more than it holds
   for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
@@ -66,7 +68,7 @@ bool transport(const Params& p, State& s, Workspace& w) {
               int a = q / 2, d = kFace[q][a];
               int m = ijk[a] + d;
               if (m < 0 || m >= g.size[a]) continue;
-              if (!face_active(g, w, ijk, a, m)) { spill |= w.reached[c] != 0; continue; }
+              if (!face_active(g, w, ijk, a, m)) { spill |= reached[c] != 0; continue; }
               out += std::max(0.0, face_out(s, w, empty, c, std::size_t(long(c) + d * stride[a]), q));
             }
           }
@@ -76,7 +78,8 @@ bool transport(const Params& p, State& s, Workspace& w) {
   });
 
   // pass 2: gather — new content = old − outflows + inflows
-  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
+  wake_spilled(g, w);  // for the next pass; this one keeps its active set
+  return gather_commit(s, w, [&](std::size_t b, BlockRange r) {
     std::vector<double> nu(static_cast<std::size_t>(P));
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
@@ -105,8 +108,6 @@ bool transport(const Params& p, State& s, Workspace& w) {
           write_cell(s, w, c, w.next_index(b, i, j, k), out, in, nu);
         }
   });
-  wake_spilled(g, w);
-  return commit_next(s, w);
 }
 
 }  // namespace vclay

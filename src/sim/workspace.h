@@ -1,12 +1,20 @@
 // Internal: the step's scratch memory and the per-sub-step view of the tools.
 //
-// Every buffer is cells() long (dense, x-fastest) and is valid wherever the stage that
-// reads it looks: stages visit only the active blocks (occupied blocks grown by one), and
-// tool-dependent buffers are cleared over the boxes they were last written in.
+// Every per-cell buffer is cells() long (dense, x-fastest) and is valid wherever the stage
+// that reads it looks: stages visit only the active blocks (occupied blocks grown by one),
+// and tool-dependent buffers are cleared over the boxes they were last written in. The
+// buffers are LazyArrays: their memory pages become resident only where a pass writes, so
+// scratch costs memory in proportion to the blocks that have ever been awake, not the grid.
 #pragma once
+#include <sys/mman.h>
+
 #include <algorithm>
+#include <bit>
 #include <cstdint>
+#include <cstring>
 #include <limits>
+#include <new>
+#include <type_traits>
 #include <vector>
 #include <glm/vec3.hpp>
 
@@ -18,6 +26,85 @@
 namespace vclay {
 
 inline constexpr float kInf = std::numeric_limits<float>::infinity();
+
+// n zero-filled elements in anonymous memory (mmap): a page becomes resident only when it is
+// first written, so the parts of a grid-sized buffer that no pass touches cost nothing.
+template <class T>
+class LazyArray {
+  static_assert(std::is_trivially_copyable_v<T>);
+
+ public:
+  LazyArray() = default;
+  ~LazyArray() { release(); }
+  LazyArray(const LazyArray&) = delete;
+  LazyArray& operator=(const LazyArray&) = delete;
+  LazyArray(LazyArray&& o) noexcept : p_(o.p_), n_(o.n_) { o.p_ = nullptr; o.n_ = 0; }
+  LazyArray& operator=(LazyArray&& o) noexcept {
+    if (this != &o) { release(); p_ = o.p_; n_ = o.n_; o.p_ = nullptr; o.n_ = 0; }
+    return *this;
+  }
+  // n zeros (the previous content is dropped); n = 0 frees the memory
+  void reset(std::size_t n) {
+    release();
+    if (n == 0) return;
+    void* m = mmap(nullptr, n * sizeof(T), PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (m == MAP_FAILED) throw std::bad_alloc();
+    p_ = static_cast<T*>(m);
+    n_ = n;
+  }
+  std::size_t size() const { return n_; }
+  bool empty() const { return n_ == 0; }
+  T* data() { return p_; }
+  const T* data() const { return p_; }
+  T& operator[](std::size_t i) { return p_[i]; }
+  const T& operator[](std::size_t i) const { return p_[i]; }
+
+ private:
+  void release() {
+    if (p_) munmap(p_, n_ * sizeof(T));
+    p_ = nullptr;
+    n_ = 0;
+  }
+  T* p_ = nullptr;
+  std::size_t n_ = 0;
+};
+
+// A LazyArray of floats that reads +inf where nothing was written: stored as the bits of the
+// value XOR those of +inf, so the zero pages read as +inf. Values round-trip exactly.
+class LazyInfFloats {
+ public:
+  static constexpr std::uint32_t kInfBits = 0x7f800000u;
+  void reset(std::size_t n) { raw_.reset(n); }
+  std::size_t size() const { return raw_.size(); }
+  float operator[](std::size_t i) const { return std::bit_cast<float>(raw_[i] ^ kInfBits); }
+  void set(std::size_t i, float v) { raw_[i] = std::bit_cast<std::uint32_t>(v) ^ kInfBits; }
+  // a plain copy (tests compare fields)
+  operator std::vector<float>() const {
+    std::vector<float> out(size());
+    for (std::size_t i = 0; i < out.size(); ++i) out[i] = (*this)[i];
+    return out;
+  }
+
+ private:
+  LazyArray<std::uint32_t> raw_;
+};
+
+// Layer 1's displacement δ (cells) as three float planes; disp[c] reads and writes a vec3.
+struct DispField {
+  float* x = nullptr;
+  float* y = nullptr;
+  float* z = nullptr;
+  struct Ref {
+    float& x;
+    float& y;
+    float& z;
+    Ref& operator=(const glm::vec3& v) { x = v.x; y = v.y; z = v.z; return *this; }
+    Ref& operator=(const Ref& o) { x = o.x; y = o.y; z = o.z; return *this; }
+    operator glm::vec3() const { return {x, y, z}; }
+  };
+  Ref operator[](std::size_t c) const { return {x[c], y[c], z[c]}; }
+  float axis(std::size_t c, int a) const { return a == 0 ? x[c] : a == 1 ? y[c] : z[c]; }
+};
 
 // A tool during one sub-step: its poses at the sub-step's start and end.
 struct ToolFrame {
@@ -53,36 +140,45 @@ struct Workspace {
   std::vector<CellBox> tool_region;       // this sub-step's tools (start and end poses), grown
 
   // deform-tool fields at the sub-step's end pose (layer 2)
-  std::vector<float> phi;        // smallest signed distance to a deform tool (cells), +inf far away
+  LazyInfFloats phi;             // smallest signed distance to a deform tool (cells), +inf far away
   std::vector<CellBox> tool_boxes;  // boxes where cover/phi were written (cleared next time)
 
   // layer 1
-  std::vector<std::int32_t> owner_slot;      // 0: no tool cell; else 1 + index into owner_list
+  LazyArray<std::int32_t> owner_slot;        // 0: no tool cell; else 1 + index into owner_list
   std::vector<std::vector<int>> owner_list;  // grabbing tools (sub-step order) owning the cell
   std::vector<CellBox> owner_boxes;
-  std::vector<std::vector<float>> dist;      // pseudo-distance per grabbing tool (cells), +inf unreached
-  std::vector<std::vector<std::uint32_t>> touched;  // cells each distance field set (to reset)
+  std::vector<LazyInfFloats> dist;           // pseudo-distance per grabbing tool (cells), +inf unreached
+  std::vector<std::vector<std::uint32_t>> touched;      // blocks where each distance field set cells
+  std::vector<std::vector<std::uint8_t>> touched_flag;  // the same as flags per block
   std::vector<std::vector<std::vector<std::uint32_t>>> buckets;  // each propagation's bucket queue
   std::vector<std::vector<float>> dist_between;     // d_ij (cells), floored at 1, +inf unreachable
-  std::vector<glm::vec3> disp;               // δ per cell (cells), valid on reached clay cells
-  std::vector<std::uint8_t> reached;         // 1 where δ was set this sub-step
-  std::vector<std::uint8_t> fed;             // 1 where transport brought in more than it took out
+  // δ per cell (cells), valid on the active blocks from displacement_field to transport. Its
+  // x and y planes are `amount` and `amount2`, which no pass reads before writing them again
+  // (layer 3 and layer 2 plan before they gather); z has a plane of its own.
+  DispField disp;
+  LazyArray<float> disp_z;
+  // 1 where δ was set this sub-step: `mode`, which transport does not use and layer 3
+  // rewrites before reading
+  LazyArray<std::uint8_t>& reached() { return mode; }
+  LazyArray<std::uint8_t> fed;               // 1 where transport brought in more than it took out
 
   // shared per-cell scratch of the gather passes
-  std::vector<float> amount;     // what a cell gives this pass (density)
-  std::vector<float> norm;       // its weight normaliser Σw (or limiter)
-  std::vector<float> amount2;    // a second share with its own weights (layer 2's pour; its
+  LazyArray<float> amount;       // what a cell gives this pass (density)
+  LazyArray<float> norm;         // its weight normaliser Σw (or limiter)
+  LazyArray<float> amount2;      // a second share with its own weights (layer 2's pour; its
                                  // normaliser lives in `limit`, which the pour does not use)
-  std::vector<float> room_dist;  // distance (cells) to the nearest cell with room (layer 2)
-  std::vector<float> limit;      // a source's share of what it is asked for (dilation); the
+  LazyInfFloats room_dist;       // distance (cells) to the nearest cell with room (layer 2)
+  LazyArray<float> limit;        // a source's share of what it is asked for (dilation); the
                                  // pour's second normaliser; the blur's intermediate passes
-  std::vector<std::uint8_t> mode;
-  std::vector<std::uint8_t> draw_mode;  // 1 where a cell draws void (dilation), else 0
-  std::vector<float> blur;       // ρ̃: density blurred by a Gaussian (dilation)
+  LazyArray<std::uint8_t> mode;
+  LazyArray<std::uint8_t> draw_mode;  // 1 where a cell draws void (dilation), else 0
+  LazyArray<float> blur;         // ρ̃: density blurred by a Gaussian (dilation)
 
   // next state of the active blocks, stored block by block: block b of w.active.list has
-  // slot[b] (its place in the list), and cell c of it is next_density[slot·kBlock³ + local(c)]
+  // slot[b], and cell c of it is next_density[slot·kBlock³ + local(c)]. Only two slabs of
+  // blocks (one block layer along z each) hold a slot at a time (gather_commit).
   std::vector<std::int32_t> slot;
+  std::vector<std::uint32_t> slab_begin;     // where each slab starts in active.list, then its size
   std::vector<float> next_density;
   std::vector<std::vector<float>> next_props;
   std::size_t next_index(std::size_t b, int i, int j, int k) const {
@@ -118,7 +214,7 @@ Workspace& workspace(State& s);
 // The largest coverage of cell c by any deform tool, clamp(½ − Φ, 0, 1) (coverage falls as
 // the distance grows, so the closest tool covers most); layer 2's capacity is 1 − cover.
 inline float cover_of(const Workspace& w, std::size_t c) {
-  float d = w.phi[c];
+  const float d = w.phi[c];
   return d < 0.5f ? float(std::clamp(0.5 - double(d), 0.0, 1.0)) : 0.0f;
 }
 
@@ -140,9 +236,11 @@ inline bool active_at(const GridSpec& g, const Workspace& w, int i, int j, int k
   return w.active.flag[std::size_t(i / kBlock) + std::size_t(nb.x) * (std::size_t(j / kBlock) + std::size_t(nb.y) * (k / kBlock))];
 }
 
-// Copy next_density / next_props into the state over the active blocks, refresh the
-// occupancy of those blocks, and return whether any cell changed.
-bool commit_next(State& s, Workspace& w);
+// Copy block b's next_density / next_props into the state and refresh its occupancy and
+// change flags; finish_commit then rebuilds the occupied list and returns whether any active
+// block changed.
+void commit_block(State& s, Workspace& w, std::size_t b);
+bool finish_commit(State& s, Workspace& w);
 
 }  // namespace vclay
 
@@ -166,6 +264,34 @@ void for_blocks(const GridSpec& g, const std::vector<std::uint32_t>& list, Fn&& 
     fn(b, block_range(g, b));
   });
 }
+// A gather pass and its commit: fn(b, range) computes the next state of every active block
+// (write_cell at next_index; it reads the state only within one cell of the block), then the
+// state takes it; returns whether any cell changed. It runs slab by slab along z, each slab's
+// blocks in parallel, and commits slab z once slab z + 1 (the last to read its cells) has been
+// gathered: the same result as gathering everything first, with two slabs of next state.
+template <class Fn>
+bool gather_commit(State& s, Workspace& w, Fn&& fn) {
+  const GridSpec& g = s.grid;
+  const auto& list = w.active.list;
+  const auto& slab = w.slab_begin;
+  auto gather = [&](std::size_t z) {
+    tbb::parallel_for(std::size_t(slab[z]), std::size_t(slab[z + 1]), [&](std::size_t n) {
+      const std::size_t b = list[n];
+      fn(b, block_range(g, b));
+    });
+  };
+  auto commit = [&](std::size_t z) {
+    tbb::parallel_for(std::size_t(slab[z]), std::size_t(slab[z + 1]), [&](std::size_t n) { commit_block(s, w, list[n]); });
+  };
+  const std::size_t slabs = slab.size() - 1;
+  for (std::size_t z = 0; z < slabs; ++z) {
+    gather(z);
+    if (z > 0) commit(z - 1);
+  }
+  if (slabs > 0) commit(slabs - 1);
+  return finish_commit(s, w);
+}
+
 // fn(q, n) for each of the 26 neighbours n of cell (i,j,k) inside the grid, q its index in
 // neighbours26(). Cells away from the grid's faces take a fast path without bounds checks.
 template <class Fn>
