@@ -92,21 +92,21 @@ void blur_density(const Params& p, State& s, Workspace& w) {
   double tot = 0.0;
   for (int r = -R; r <= R; ++r) tot += ker[r + R] = std::exp(-0.5 * r * r / (p.dilation_sigma * p.dilation_sigma));
   for (double& v : ker) v /= tot;
-  auto pass = [&](int axis, auto&& read, LazyArray<float>& out) {
+  const long stride[3] = {1, long(g.size.x), long(g.size.x) * g.size.y};
+  auto pass = [&](int axis, const float* src, LazyArray<float>& out) {
+    const long st = stride[axis];
     for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
       for (int k = r.lo.z; k < r.hi.z; ++k)
         for (int j = r.lo.y; j < r.hi.y; ++j)
           for (int i = r.lo.x; i < r.hi.x; ++i) {
+            const int x[3] = {i, j, k};
+            const int olo = std::max(-R, -x[axis]), ohi = std::min(R, g.size[axis] - 1 - x[axis]);
+            const long c = long(g.index(i, j, k));
             double acc = 0.0;
-            for (int o = -R; o <= R; ++o) {
-              int x[3] = {i, j, k};
-              x[axis] += o;
-              if (x[axis] < 0 || x[axis] >= g.size[axis]) continue;
-              acc += ker[o + R] * read(g.index(x[0], x[1], x[2]));
-            }
-            out[g.index(i, j, k)] = float(acc);
+            for (int o = olo; o <= ohi; ++o) acc += ker[o + R] * double(src[c + o * st]);
+            out[std::size_t(c)] = float(acc);
           }
-    });
+      });
   };
   const BlockSet base = w.active;
   BlockSet grown1 = base;
@@ -116,11 +116,11 @@ void blur_density(const Params& p, State& s, Workspace& w) {
   dilate_blocks(g, w.active.flag);
   w.active.rebuild_list();
   // w.limit is free until the dilation's pass 2 writes it: it holds the passes in between
-  pass(0, [&](std::size_t c) { return double(s.density[c]); }, w.limit);
+  pass(0, s.density.data(), w.limit);
   w.active = grown1;
-  pass(1, [&](std::size_t c) { return double(w.limit[c]); }, w.blur);
+  pass(1, w.limit.data(), w.blur);
   w.active = base;
-  pass(2, [&](std::size_t c) { return double(w.blur[c]); }, w.limit);
+  pass(2, w.blur.data(), w.limit);
   std::swap(w.blur, w.limit);
 }
 
@@ -267,12 +267,18 @@ bool pour_excess(State& s, Workspace& w) {
   narrow_active(g, w);
   return gather_commit(s, w, [&](std::size_t b, BlockRange r) {
     std::vector<double> nu(static_cast<std::size_t>(s.components()));
+    BlockMask near;  // cells with a donor in or around them
+    near_flagged(g, r, [&](std::size_t n) { return w.mode[n] != kNone; }, near);
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
           std::size_t c = g.index(i, j, k);
           double in = 0.0;
           std::fill(nu.begin(), nu.end(), 0.0);
+          if (!near[mask_index(r, i, j, k)]) {  // no donor around: the cell keeps its content
+            write_cell(s, w, c, w.next_index(b, i, j, k), 0.0, 0.0, nu);
+            continue;
+          }
           each_active_neighbour(g, w, i, j, k, [&](int q, std::size_t n) {
             std::uint8_t m = w.mode[n];
             if (m == kNone) return;
@@ -342,24 +348,35 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
     return req;
   };
   // pass 2: each source's limit, so that it never gives more than it holds
+  // (cells with no drawer around are asked nothing: limit 1)
+  auto drawer = [&](std::size_t c) { return w.draw_mode[c] != 0; };
   for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
+    BlockMask near;
+    near_flagged(g, r, drawer, near);
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
           std::size_t n = g.index(i, j, k);
-          double req = s.density[n] >= p.rho_empty ? asked_of(i, j, k, n) : 0.0;
+          const bool asked = near[mask_index(r, i, j, k)] && s.density[n] >= p.rho_empty;
+          double req = asked ? asked_of(i, j, k, n) : 0.0;
           w.limit[n] = req > double(s.density[n]) ? float(double(s.density[n]) / req) : 1.0f;
         }
   });
   // pass 3: gather — drawers take, sources give
   return gather_commit(s, w, [&](std::size_t b, BlockRange r) {
     std::vector<double> nu(std::size_t(s.components()));
+    BlockMask near;
+    near_flagged(g, r, drawer, near);
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
           std::size_t c = g.index(i, j, k);
           double in = 0.0;
           std::fill(nu.begin(), nu.end(), 0.0);
+          if (!near[mask_index(r, i, j, k)]) {  // no drawer in or around it: unchanged
+            write_cell(s, w, c, w.next_index(b, i, j, k), 0.0, 0.0, nu);
+            continue;
+          }
           if (w.draw_mode[c] != 0) {
             each_active_neighbour(g, w, i, j, k, [&](int q, std::size_t n) {
               double wt = draw_weight(p, s, w, c, n, nb[q]);

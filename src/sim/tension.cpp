@@ -89,6 +89,8 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
   wake_spilled(g, w);  // for the next pass; this one keeps its active set
   return gather_commit(s, w, [&](std::size_t b, BlockRange r) {
     std::vector<double> nu(static_cast<std::size_t>(P));
+    BlockMask near;  // cells with a giver in or around them
+    near_flagged(g, r, [&](std::size_t n) { return w.mode[n] != kKeep; }, near);
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
@@ -96,6 +98,10 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
           const float rc = s.density[c];
           double in = 0.0;
           std::fill(nu.begin(), nu.end(), 0.0);
+          if (!near[mask_index(r, i, j, k)]) {  // nothing gives here, this cell gives nothing
+            write_cell(s, w, c, w.next_index(b, i, j, k), 0.0, 0.0, nu);
+            continue;
+          }
           if (cover_of(w, c) == 0.0f)
             each_active_neighbour(
                 g, w, i, j, k,

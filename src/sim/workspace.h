@@ -331,6 +331,39 @@ inline void each_active_neighbour(const GridSpec& g, const Workspace& w, int i, 
   }
 }
 
+// The cells of block range r that are flagged or have a flagged cell among their 26
+// neighbours: mask[local] = 1, local = (i − lo.x) + kBlock·((j − lo.y) + kBlock·(k − lo.z)).
+// A gather skips the other cells: no giver around them, nothing flows in or out. Returns
+// whether any cell is marked. flagged(c) may also be true of cells that give nothing (it only
+// narrows the work).
+using BlockMask = std::uint8_t[kBlock * kBlock * kBlock];
+template <class Flagged>
+inline bool near_flagged(const GridSpec& g, const BlockRange& r, Flagged&& flagged, BlockMask& mask) {
+  std::memset(mask, 0, sizeof(BlockMask));
+  bool any = false;
+  const int klo = std::max(r.lo.z - 1, 0), khi = std::min(r.hi.z + 1, g.size.z);
+  const int jlo = std::max(r.lo.y - 1, 0), jhi = std::min(r.hi.y + 1, g.size.y);
+  const int ilo = std::max(r.lo.x - 1, 0), ihi = std::min(r.hi.x + 1, g.size.x);
+  for (int k = klo; k < khi; ++k)
+    for (int j = jlo; j < jhi; ++j) {
+      const std::size_t row = g.index(0, j, k);
+      for (int i = ilo; i < ihi; ++i) {
+        if (!flagged(row + std::size_t(i))) continue;
+        any = true;
+        const int k0 = std::max(k - 1, r.lo.z), k1 = std::min(k + 1, r.hi.z - 1);
+        const int j0 = std::max(j - 1, r.lo.y), j1 = std::min(j + 1, r.hi.y - 1);
+        const int i0 = std::max(i - 1, r.lo.x), i1 = std::min(i + 1, r.hi.x - 1);
+        for (int z = k0; z <= k1; ++z)
+          for (int y = j0; y <= j1; ++y)
+            for (int x = i0; x <= i1; ++x) mask[(x - r.lo.x) + kBlock * ((y - r.lo.y) + kBlock * (z - r.lo.z))] = 1;
+      }
+    }
+  return any;
+}
+inline int mask_index(const BlockRange& r, int i, int j, int k) {
+  return (i - r.lo.x) + kBlock * ((j - r.lo.y) + kBlock * (k - r.lo.z));
+}
+
 // Write the gathered content of cell c: kept + Σ inflows with their properties.
 // x: the cell's place in the next state (Workspace::next_index).
 inline void write_cell(State& s, Workspace& w, std::size_t c, std::size_t x, double out, double in,
