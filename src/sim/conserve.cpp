@@ -96,17 +96,34 @@ void blur_density(const Params& p, State& s, Workspace& w) {
   auto pass = [&](int axis, const float* src, LazyArray<float>& out) {
     const long st = stride[axis];
     for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
+      const int nx = r.hi.x - r.lo.x;
       for (int k = r.lo.z; k < r.hi.z; ++k)
-        for (int j = r.lo.y; j < r.hi.y; ++j)
-          for (int i = r.lo.x; i < r.hi.x; ++i) {
-            const int x[3] = {i, j, k};
+        for (int j = r.lo.y; j < r.hi.y; ++j) {
+          const long c0 = long(g.index(r.lo.x, j, k));
+          const int x[3] = {r.lo.x, j, k};
+          // the taps inside the grid, the same for the whole row (x: away from the grid's faces)
+          const bool row_same = axis != 0 || (r.lo.x - R >= 0 && r.hi.x - 1 + R <= g.size.x - 1);
+          if (row_same) {
             const int olo = std::max(-R, -x[axis]), ohi = std::min(R, g.size[axis] - 1 - x[axis]);
-            const long c = long(g.index(i, j, k));
-            double acc = 0.0;
-            for (int o = olo; o <= ohi; ++o) acc += ker[o + R] * double(src[c + o * st]);
-            out[std::size_t(c)] = float(acc);
+            double acc[kBlock] = {};
+            // per cell, the same sum in the same order (o ascending) as the cell-wise loop
+            for (int o = olo; o <= ohi; ++o) {
+              const double kw = ker[o + R];
+              const float* in = src + c0 + o * st;
+              for (int i = 0; i < nx; ++i) acc[i] += kw * double(in[i]);
+            }
+            for (int i = 0; i < nx; ++i) out[std::size_t(c0 + i)] = float(acc[i]);
+            continue;
           }
-      });
+          for (int i = 0; i < nx; ++i) {
+            const int xi = r.lo.x + i;
+            const int olo = std::max(-R, -xi), ohi = std::min(R, g.size.x - 1 - xi);
+            double acc = 0.0;
+            for (int o = olo; o <= ohi; ++o) acc += ker[o + R] * double(src[c0 + i + o]);
+            out[std::size_t(c0 + i)] = float(acc);
+          }
+        }
+    });
   };
   const BlockSet base = w.active;
   BlockSet grown1 = base;
@@ -268,7 +285,7 @@ bool pour_excess(State& s, Workspace& w) {
   return gather_commit(s, w, [&](std::size_t b, BlockRange r) {
     std::vector<double> nu(static_cast<std::size_t>(s.components()));
     BlockMask near;  // cells with a donor in or around them
-    near_flagged(g, r, [&](std::size_t n) { return w.mode[n] != kNone; }, near);
+    if (!near_flagged(g, r, [&](std::size_t n) { return w.mode[n] != kNone; }, near)) return false;  // no donor near
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
@@ -300,6 +317,7 @@ bool pour_excess(State& s, Workspace& w) {
           if (w.mode[c] >> 4) out += double(w.amount2[c]);
           write_cell(s, w, c, w.next_index(b, i, j, k), out, in, nu);
         }
+    return true;
   });
 }
 
@@ -366,7 +384,7 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
   return gather_commit(s, w, [&](std::size_t b, BlockRange r) {
     std::vector<double> nu(std::size_t(s.components()));
     BlockMask near;
-    near_flagged(g, r, drawer, near);
+    if (!near_flagged(g, r, drawer, near)) return false;  // no drawer near: unchanged
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
@@ -390,6 +408,7 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
           if (s.density[c] >= p.rho_empty && cover_of(w, c) == 0.0f) out = asked_of(i, j, k, c) * double(w.limit[c]);
           write_cell(s, w, c, w.next_index(b, i, j, k), out, in, nu);
         }
+    return true;
   });
 }
 

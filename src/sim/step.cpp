@@ -70,6 +70,7 @@ void Workspace::prepare(const State& s) {
   block_sum.assign(s.grid.block_count(), 0.0);
   block_max.assign(s.grid.block_count(), 0.0);
   block_changed.assign(s.grid.block_count(), 0);
+  gathered.assign(s.grid.block_count(), 0);
   active.flag.assign(s.grid.block_count(), 0);
   surrounded.assign(s.grid.block_count(), 0);
   nblocks = s.grid.blocks();
@@ -184,6 +185,14 @@ void commit_block(State& s, Workspace& w, std::size_t b) {
   const int P = s.components();
   const BlockRange r = block_range(g, b);
   bool changed = false, occupied = false;
+  if (!w.gathered[b]) {  // the gather left the block as it is
+    for (int k = r.lo.z; k < r.hi.z && !occupied; ++k)
+      for (int j = r.lo.y; j < r.hi.y && !occupied; ++j)
+        for (int i = r.lo.x; i < r.hi.x; ++i) occupied |= s.density[g.index(i, j, k)] > 0.0f;
+    s.occupied.flag[b] = occupied;
+    w.block_changed[b] = 0;
+    return;
+  }
   for (int k = r.lo.z; k < r.hi.z; ++k)
     for (int j = r.lo.y; j < r.hi.y; ++j) {
       const std::size_t c0 = g.index(r.lo.x, j, k), x0 = w.next_index(b, r.lo.x, j, k);

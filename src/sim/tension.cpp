@@ -90,7 +90,7 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
   return gather_commit(s, w, [&](std::size_t b, BlockRange r) {
     std::vector<double> nu(static_cast<std::size_t>(P));
     BlockMask near;  // cells with a giver in or around them
-    near_flagged(g, r, [&](std::size_t n) { return w.mode[n] != kKeep; }, near);
+    if (!near_flagged(g, r, [&](std::size_t n) { return w.mode[n] != kKeep; }, near)) return false;  // nothing moves
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
@@ -125,6 +125,7 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
           double out = w.mode[c] == kKeep ? 0.0 : double(w.amount[c]);
           write_cell(s, w, c, w.next_index(b, i, j, k), out, in, nu);
         }
+    return true;
   });
 }
 

@@ -107,6 +107,7 @@ bool transport(const Params& p, State& s, Workspace& w) {
           w.fed[c] = in > out;
           write_cell(s, w, c, w.next_index(b, i, j, k), out, in, nu);
         }
+    return true;
   });
 }
 

@@ -179,6 +179,7 @@ struct Workspace {
   // blocks (one block layer along z each) hold a slot at a time (gather_commit).
   std::vector<std::int32_t> slot;
   std::vector<std::uint32_t> slab_begin;     // where each slab starts in active.list, then its size
+  std::vector<std::uint8_t> gathered;        // per block: the last gather wrote its next state
   std::vector<float> next_density;
   std::vector<std::vector<float>> next_props;
   std::size_t next_index(std::size_t b, int i, int j, int k) const {
@@ -265,8 +266,9 @@ void for_blocks(const GridSpec& g, const std::vector<std::uint32_t>& list, Fn&& 
   });
 }
 // A gather pass and its commit: fn(b, range) computes the next state of every active block
-// (write_cell at next_index; it reads the state only within one cell of the block), then the
-// state takes it; returns whether any cell changed. It runs slab by slab along z, each slab's
+// (write_cell at next_index; it reads the state only within one cell of the block) and
+// returns true, or returns false without writing when no cell of the block can change; then
+// the state takes it. Returns whether any cell changed. It runs slab by slab along z, each slab's
 // blocks in parallel, and commits slab z once slab z + 1 (the last to read its cells) has been
 // gathered: the same result as gathering everything first, with two slabs of next state.
 template <class Fn>
@@ -277,7 +279,7 @@ bool gather_commit(State& s, Workspace& w, Fn&& fn) {
   auto gather = [&](std::size_t z) {
     tbb::parallel_for(std::size_t(slab[z]), std::size_t(slab[z + 1]), [&](std::size_t n) {
       const std::size_t b = list[n];
-      fn(b, block_range(g, b));
+      w.gathered[b] = fn(b, block_range(g, b));
     });
   };
   auto commit = [&](std::size_t z) {
