@@ -118,6 +118,8 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
   const long sy = g.size.x, sz = long(g.size.x) * g.size.y;
   long off[26];
   for (int q = 0; q < 26; ++q) off[q] = nb[q].di + nb[q].dj * sy + nb[q].dk * sz;
+  float lenf[26];
+  for (int q = 0; q < 26; ++q) lenf[q] = float(nb[q].length);
   auto relax = [&](float du, std::size_t b, int q) {
     std::int32_t slot = w.owner_slot[b];
     if (slot != 0) {
@@ -133,12 +135,15 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
       }
       return;
     }
+    // a step costs at least its length ((1 − f)·min(ρ, 1) ≤ 1, and rounding is monotone), so
+    // a cell that du + ℓ cannot improve is left before its clay is read
+    const float db = dist[b];
+    if (!(du + lenf[q] < db)) return;
     float rho = s.density[b];
     if (rho < p.rho_empty) return;
     float dry = 1.0f - s.props[kFluidity][b];
     if (dry <= 0.0f) return;  // fully liquid: transmits nothing
     float nd = du + float(nb[q].length / (double(dry) * std::min(double(rho), 1.0)));
-    const float db = dist[b];
     if (nd < db) {
       if (db == kInf) touch(b);
       dist.set(b, nd);
