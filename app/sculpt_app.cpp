@@ -55,10 +55,22 @@ struct Published {
   std::uint64_t seq = 0;  // the last command (by sequence number) the mesh reflects
   double turn = 0.0;      // a rim drag in progress: the turn it would make (degrees about +z)
   glm::dvec2 turn_axis{0.0};
+  std::uint64_t count = 0;  // bumped by every publication (surface, ghosts, status): the window draws again
   std::size_t pins = 0, pins_selected = 0;  // for the panel, which never takes the simulation's lock
   double cell = 1.0;
   glm::ivec3 size{0};
 };
+
+bool same_ghosts(const std::vector<Ghost>& a, const std::vector<Ghost>& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const Shape &x = a[i].shape, &y = b[i].shape;
+    if (x.kind != y.kind || x.radius != y.radius || x.half_length != y.half_length || x.half != y.half ||
+        a[i].pose.pos != b[i].pose.pos || a[i].pose.rot != b[i].pose.rot || a[i].colour != b[i].colour)
+      return false;
+  }
+  return true;
+}
 
 // The simulation: a Sculpt, its mesher, and (live) a thread stepping at a fixed rate while
 // there is something to do, idle otherwise. Synchronous for replays: ticks follow event times.
@@ -177,6 +189,15 @@ class Simulation {
     std::lock_guard lock(pub_mutex_);
     return pub_;
   }
+  // The latency harness: how long each step and each surface update took (milliseconds).
+  void record_timing(bool on) {
+    std::lock_guard lock(mutex_);
+    timing_ = on;
+  }
+  std::pair<std::vector<double>, std::vector<double>> timings() {
+    std::lock_guard lock(mutex_);
+    return {step_ms_, mesh_ms_};
+  }
   double steps_per_second() const { return sps_.load(); }
 
   // Runs an edit `f` on the sculpt between ticks; the surface is rebuilt after it.
@@ -232,7 +253,9 @@ class Simulation {
 
   void tick() {
     if (sculpt_.busy()) {
+      const auto t0 = Clock::now();
       sculpt_.step();
+      if (timing_) step_ms_.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
       mesh_stale_ = true;
       ++changes_;
       const auto now = Clock::now();
@@ -250,7 +273,9 @@ class Simulation {
     Published p;
     const State& s = sculpt_.state();
     if (mesh_stale_ || force) {
+      const auto t0 = Clock::now();
       p.mesh = std::make_shared<SurfaceMesh>(mesher_.update(s));
+      if (timing_) mesh_ms_.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
       mesh_stale_ = false;
       p.mass = total_mass(s);
       p.seq = applied_seq_;
@@ -301,9 +326,24 @@ class Simulation {
     p.dirty = sculpt_.dirty() || extra_dirty_;
     p.undo = sculpt_.undo_depth();
     p.redo = sculpt_.redo_depth();
-    std::lock_guard lock(pub_mutex_);
-    pub_ = std::move(p);
+    bool news;
+    {
+      std::lock_guard lock(pub_mutex_);
+      // Something the window shows changed (during a stroke, commands between steps change nothing).
+      news = p.version != pub_.version || !same_ghosts(p.ghosts, pub_.ghosts) || p.step != pub_.step || p.busy != pub_.busy ||
+             p.dirty != pub_.dirty || p.undo != pub_.undo || p.redo != pub_.redo || p.turn != pub_.turn ||
+             p.pins != pub_.pins || p.pins_selected != pub_.pins_selected || p.size != pub_.size || p.cell != pub_.cell;
+      p.count = pub_.count + (news ? 1 : 0);
+      pub_ = std::move(p);
+    }
+    if (news && on_publish) on_publish();
   }
+
+ public:
+  // Called after each publication (on the simulation's thread): wakes the window.
+  std::function<void()> on_publish;
+
+ private:
 
   void loop() {
     const double period = 1.0 / rate_;
@@ -339,6 +379,8 @@ class Simulation {
 
   Sculpt sculpt_;
   Mesher mesher_;
+  bool timing_ = false;
+  std::vector<double> step_ms_, mesh_ms_;  // (mutex_)
   double rate_;
   long ticks_ = 0;
   bool mesh_stale_ = true;
@@ -363,6 +405,7 @@ struct WindowInput {
   std::vector<InputEvent> pending;
   double t0 = 0.0;
   bool held = false;  // a button is down in the 3D view
+  bool any = false;   // some input arrived (for the 3D view or for the panel): draw again
 };
 WindowInput* g_input = nullptr;
 
@@ -370,6 +413,7 @@ double now_s() { return glfwGetTime() - (g_input ? g_input->t0 : 0.0); }
 
 void on_cursor(GLFWwindow*, double x, double y) {
   if (!g_input) return;
+  g_input->any = true;
   if (ImGui::GetIO().WantCaptureMouse && !g_input->held) return;
   InputEvent e;
   e.type = InputEvent::Move;
@@ -380,6 +424,7 @@ void on_cursor(GLFWwindow*, double x, double y) {
 }
 void on_button(GLFWwindow* w, int button, int action, int mods) {
   if (!g_input) return;
+  g_input->any = true;
   if (action == GLFW_PRESS && ImGui::GetIO().WantCaptureMouse) return;
   if (action == GLFW_RELEASE && !g_input->held) return;
   g_input->held = action == GLFW_PRESS;
@@ -393,7 +438,9 @@ void on_button(GLFWwindow* w, int button, int action, int mods) {
   g_input->pending.push_back(e);
 }
 void on_scroll(GLFWwindow*, double dx, double dy) {
-  if (!g_input || ImGui::GetIO().WantCaptureMouse) return;
+  if (!g_input) return;
+  g_input->any = true;
+  if (ImGui::GetIO().WantCaptureMouse) return;
   InputEvent e;
   e.type = InputEvent::Wheel;
   e.t = now_s();
@@ -401,8 +448,17 @@ void on_scroll(GLFWwindow*, double dx, double dy) {
   e.y = dy;
   g_input->pending.push_back(e);
 }
+// The window was exposed, resized or focused: draw again.
+void on_window_changed(GLFWwindow*) {
+  if (g_input) g_input->any = true;
+}
+void on_window_size(GLFWwindow* w, int, int) { on_window_changed(w); }
+void on_window_focus(GLFWwindow* w, int) { on_window_changed(w); }
+
 void on_key(GLFWwindow*, int key, int, int action, int mods) {
-  if (!g_input || ImGui::GetIO().WantCaptureKeyboard) return;
+  if (!g_input) return;
+  g_input->any = true;
+  if (ImGui::GetIO().WantCaptureKeyboard) return;
   InputEvent e;
   e.type = InputEvent::Key;
   e.t = now_s();
@@ -546,6 +602,26 @@ int run_sculpt(const SculptOptions& o) {
     return 1;
   }
   glfwMakeContextCurrent(window);
+  {
+    // A software renderer (Mesa's llvmpipe, as under xvfb-run) shares the CPU with the
+    // simulation: 4× multisampling doubles its frame time (measured 92 → 36 ms at 1280×800),
+    // so the window is made again without it.
+    const char* gl_renderer = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
+    const std::string r = gl_renderer ? gl_renderer : "";
+    if ((r.find("llvmpipe") != std::string::npos || r.find("softpipe") != std::string::npos ||
+         r.find("swrast") != std::string::npos)) {
+      glfwMakeContextCurrent(nullptr);
+      glfwDestroyWindow(window);
+      glfwWindowHint(GLFW_SAMPLES, 0);
+      window = glfwCreateWindow(o.width, o.height, title.c_str(), nullptr, nullptr);
+      if (!window) {
+        std::fprintf(stderr, "vclay: error: cannot create an OpenGL 3.3 core window\n");
+        glfwTerminate();
+        return 1;
+      }
+      glfwMakeContextCurrent(window);
+    }
+  }
   glfwSwapInterval(replay ? 0 : 1);
 
   WindowInput input;
@@ -555,6 +631,9 @@ int run_sculpt(const SculptOptions& o) {
   glfwSetMouseButtonCallback(window, on_button);
   glfwSetScrollCallback(window, on_scroll);
   glfwSetKeyCallback(window, on_key);
+  glfwSetWindowRefreshCallback(window, on_window_changed);
+  glfwSetFramebufferSizeCallback(window, on_window_size);
+  glfwSetWindowFocusCallback(window, on_window_focus);
 
   IMGUI_CHECKVERSION();
   ImGui::CreateContext();
@@ -588,6 +667,7 @@ int run_sculpt(const SculptOptions& o) {
   Simulation sim(Sculpt(std::move(state), params, std::move(tools)), rate);
   // A replay with --latency-report runs live: events at their times on the wall clock.
   const bool realtime = replay && !o.latency_report.empty();
+  sim.on_publish = [] { glfwPostEmptyEvent(); };  // thread-safe: wakes the window's wait
   if (!replay || realtime) sim.start_thread();
   BackgroundJob job;  // saving, exporting, opening: off this thread (destroyed before sim)
   std::function<void(const std::string&)> job_done;
@@ -614,7 +694,10 @@ int run_sculpt(const SculptOptions& o) {
   double replay_clock = 0.0;
   bool replay_done = false, replay_finished = false, quit = false, ask_quit = false, ask_save = false;
   bool ask_recover = recoverable && !o.recover, ask_discard = false, ask_new = false, printed_ready = false,
-       was_busy = false, idle = false;
+       was_busy = false;
+  int frames_left = 3;                // frames still to draw before waiting
+  std::uint64_t drawn_count = 0;      // the publication the last frame showed
+  int drawn_w = 0, drawn_h = 0;
   std::size_t shown_undo = 0, shown_redo = 0;
   ToolKind shown_tool = ToolKind::Grab;
   std::function<void()> after_discard;  // what "discard the unsaved changes?" leads to
@@ -633,6 +716,7 @@ int run_sculpt(const SculptOptions& o) {
   std::vector<double> latencies_ms;
   Clock::time_point replay_start{}, replay_end{};
   long frames_in_replay = 0;
+  std::vector<double> frame_ms;  // drawing and presenting each frame (upload, draw, swap, glFinish)
   int steps_at_start = 0, steps_at_end = 0;
   std::string message;
   double fps = 0.0;
@@ -906,10 +990,20 @@ int run_sculpt(const SculptOptions& o) {
 
   int exit_status = 0;
   while (!quit) {
-    // At rest with nothing to show, wait for input (a tenth of a second at most) rather than
-    // drawing the same frame again and again.
-    if (idle) glfwWaitEventsTimeout(0.1);
-    else glfwPollEvents();
+    // Frames are drawn only when there is something new to show: input (for the view or the
+    // panel), a publication from the simulation (a surface, the tool's ghost), a job's progress,
+    // a replay's tick; then a few more, for ImGui to settle. Otherwise the window waits (the
+    // simulation's publications and any input wake it), leaving the cores to the simulation.
+    if (frames_left <= 0) {
+      double wait = 0.1;
+      if (realtime && !replay_done && next_event < replay->events.size() && replay_start != Clock::time_point{})
+        wait = std::clamp(replay->events[next_event].t -
+                              std::chrono::duration<double>(Clock::now() - replay_start).count(), 0.0, 0.1);
+      if (wait > 0.0) glfwWaitEventsTimeout(wait);
+      else glfwPollEvents();
+    } else {
+      glfwPollEvents();
+    }
     if (glfwWindowShouldClose(window)) break;
     int win_w, win_h, fb_w, fb_h;
     glfwGetWindowSize(window, &win_w, &win_h);
@@ -925,6 +1019,7 @@ int run_sculpt(const SculptOptions& o) {
       if (!replay_done && realtime) {
         if (replay_start == Clock::time_point{}) {
           replay_start = Clock::now();
+          sim.record_timing(true);
           steps_at_start = sim.published().step;
         }
         replay_clock = std::chrono::duration<double>(Clock::now() - replay_start).count();
@@ -938,6 +1033,8 @@ int run_sculpt(const SculptOptions& o) {
     } else {
       events.swap(input.pending);
     }
+    const Camera camera_before = ctl.camera;
+    const Look look_before = view.look;
     for (const InputEvent& e : events) {
       if (replay && !realtime) sim.advance_to(e.t);
       if (record.is_open()) record << event_to_json(e) << "\n" << std::flush;
@@ -977,7 +1074,6 @@ int run_sculpt(const SculptOptions& o) {
 
     // Draw.
     const Published pub = sim.published();
-    idle = !replay && !pub.busy && !job.running() && !input.held;
     if (pub.size != g.size || pub.cell != g.cell) {
       // Another grid (a resample, or its undo): the status bar, the floor and the export follow.
       g.size = pub.size;
@@ -998,6 +1094,28 @@ int run_sculpt(const SculptOptions& o) {
       shown_undo = pub.undo;
       shown_redo = pub.redo;
     }
+    // Something new to show?
+    // Input for the panel (ImGui needs a few frames to show it) or a new window size: three
+    // frames. A publication, a camera motion, a job's progress, a replay's tick: one. Input for
+    // the 3D view that only sends commands (a stroke's motion) shows when the simulation
+    // publishes its result, so it draws nothing by itself.
+    const ImGuiIO& io = ImGui::GetIO();
+    const bool camera_moved = ctl.camera.target != camera_before.target || ctl.camera.yaw != camera_before.yaw ||
+                              ctl.camera.pitch != camera_before.pitch || ctl.camera.distance != camera_before.distance ||
+                              view.look != look_before;
+    if ((input.any && (io.WantCaptureMouse || io.WantCaptureKeyboard || !input.held)) || fb_w != drawn_w ||
+        fb_h != drawn_h || !printed_ready || ask_save)
+      frames_left = std::max(frames_left, 3);
+    else if (pub.count != drawn_count || camera_moved || job.running() || (replay && !realtime) ||
+             (replay_done && !replay_finished))
+      frames_left = std::max(frames_left, 1);
+    input.any = false;
+    if (frames_left <= 0) continue;
+    --frames_left;
+    drawn_count = pub.count;
+    drawn_w = fb_w;
+    drawn_h = fb_h;
+    const Clock::time_point frame_start = Clock::now();
     if (pub.version != shown_version && pub.mesh) {
       renderer->set_mesh(*pub.mesh);
       shown_version = pub.version;
@@ -1352,13 +1470,20 @@ int run_sculpt(const SculptOptions& o) {
                      p99 = quantile(latencies_ms, 0.99), worst = latencies_ms.empty() ? 0.0 : latencies_ms.back();
         const double fps_replay = seconds > 0 ? double(frames_in_replay) / seconds : 0.0;
         const double sps = seconds > 0 ? double(steps_at_end - steps_at_start) / seconds : 0.0;
-        char json[1024];
+        // Where the time goes: the simulation's steps and surface updates, the window's frames.
+        auto [step_ms, mesh_ms] = sim.timings();
+        const std::size_t steps_timed = step_ms.size(), meshes = mesh_ms.size();
+        const double step_med = quantile(step_ms, 0.5), step_max = step_ms.empty() ? 0.0 : step_ms.back();
+        const double mesh_med = quantile(mesh_ms, 0.5), frame_med = quantile(frame_ms, 0.5);
+        char json[1536];
         std::snprintf(json, sizeof json,
                       "{\"grid\": [%d, %d, %d], \"inputs\": %zu, \"unanswered\": %zu, \"seconds\": %.3f, \"frames\": %ld, "
                       "\"fps\": %.2f, \"steps_per_s\": %.2f, \"latency_ms\": {\"mean\": %.2f, \"median\": %.2f, "
-                      "\"p90\": %.2f, \"p99\": %.2f, \"max\": %.2f}, \"rate\": %.1f, \"window\": [%d, %d]}\n",
+                      "\"p90\": %.2f, \"p99\": %.2f, \"max\": %.2f}, \"steps\": %zu, \"step_ms\": {\"median\": %.2f, "
+                      "\"max\": %.2f}, \"surface_updates\": %zu, \"surface_ms_median\": %.2f, \"frame_ms_median\": %.2f, "
+                      "\"rate\": %.1f, \"window\": [%d, %d]}\n",
                       g.size.x, g.size.y, g.size.z, inputs, waiting.size(), seconds, frames_in_replay, fps_replay, sps, mean,
-                      median, p90, p99, worst, rate, fb_w, fb_h);
+                      median, p90, p99, worst, steps_timed, step_med, step_max, meshes, mesh_med, frame_med, rate, fb_w, fb_h);
         if (std::string e = write_file_atomic(o.latency_report, json); !e.empty()) {
           std::fprintf(stderr, "vclay: error: %s\n", e.c_str());
           exit_status = 1;
@@ -1366,8 +1491,9 @@ int run_sculpt(const SculptOptions& o) {
         char line[512];
         std::snprintf(line, sizeof line,
                       "latency over %zu inputs: median %.1f ms, p90 %.1f ms, max %.1f ms; %.1f frames/s, %.1f steps/s "
-                      "(grid %dx%dx%d, %dx%d window)",
-                      inputs, median, p90, worst, fps_replay, sps, g.size.x, g.size.y, g.size.z, fb_w, fb_h);
+                      "(grid %dx%dx%d, %dx%d window); step %.1f ms, surface %.1f ms, frame %.1f ms (medians)",
+                      inputs, median, p90, worst, fps_replay, sps, g.size.x, g.size.y, g.size.z, fb_w, fb_h, step_med, mesh_med,
+                      frame_med);
         say(line);
       }
       if (o.exit_after_replay) quit = true;
@@ -1379,6 +1505,7 @@ int run_sculpt(const SculptOptions& o) {
       glFinish();
       const Clock::time_point shown = Clock::now();
       ++frames_in_replay;
+      frame_ms.push_back(std::chrono::duration<double, std::milli>(shown - frame_start).count());
       std::erase_if(waiting, [&](const Waiting& w) {
         if (w.seq > shown_seq) return false;
         latencies_ms.push_back(std::chrono::duration<double, std::milli>(shown - w.input).count());
