@@ -93,10 +93,33 @@ void blur_density(const Params& p, State& s, Workspace& w) {
   for (int r = -R; r <= R; ++r) tot += ker[r + R] = std::exp(-0.5 * r * r / (p.dilation_sigma * p.dilation_sigma));
   for (double& v : ker) v /= tot;
   const long stride[3] = {1, long(g.size.x), long(g.size.x) * g.size.y};
+  // quiet[a][b]: pass a's result is zero over block b — no clay within R ≤ kBlock cells along
+  // the axes blurred so far (the block and its neighbours along them hold none), so every
+  // tap reads 0 and the sum is exactly 0
+  const glm::ivec3 nbk = w.nblocks;
+  const std::size_t nblk = g.block_count();
+  std::vector<std::uint8_t> quiet[4];
+  quiet[0].resize(nblk);
+  for (std::size_t b = 0; b < nblk; ++b) quiet[0][b] = !s.occupied.flag[b];
+  const std::size_t bstride[3] = {1, std::size_t(nbk.x), std::size_t(nbk.x) * std::size_t(nbk.y)};
+  for (int a = 0; a < 3; ++a) {
+    quiet[a + 1] = quiet[a];
+    for (std::size_t b = 0; b < nblk; ++b) {
+      if (!quiet[a][b]) continue;
+      const int coord = a == 0 ? int(b % bstride[1]) : a == 1 ? int((b / bstride[1]) % std::size_t(nbk.y)) : int(b / bstride[2]);
+      const int nmax = a == 0 ? nbk.x : a == 1 ? nbk.y : nbk.z;
+      if ((coord > 0 && !quiet[a][b - bstride[a]]) || (coord + 1 < nmax && !quiet[a][b + bstride[a]])) quiet[a + 1][b] = 0;
+    }
+  }
   auto pass = [&](int axis, const float* src, LazyArray<float>& out) {
     const long st = stride[axis];
-    for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
+    for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
       const int nx = r.hi.x - r.lo.x;
+      if (quiet[axis + 1][b]) {
+        for (int k = r.lo.z; k < r.hi.z; ++k)
+          for (int j = r.lo.y; j < r.hi.y; ++j) std::fill_n(&out[g.index(r.lo.x, j, k)], nx, 0.0f);
+        return;
+      }
       for (int k = r.lo.z; k < r.hi.z; ++k)
         for (int j = r.lo.y; j < r.hi.y; ++j) {
           const long c0 = long(g.index(r.lo.x, j, k));
@@ -159,14 +182,35 @@ void narrow_active(const GridSpec& g, Workspace& w) {
 // so the queue holds one shell of the clay at a time, not every cell of the active blocks.
 void room_distance(const Params& p, State& s, Workspace& w) {
   const GridSpec& g = s.grid;
-  for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
+  // open: the block has a cell that the search may enter (no room, capacity left)
+  std::vector<std::uint8_t>& open = w.open_block;
+  open.resize(g.block_count(), 0);
+  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
+    bool any = false;
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
           std::size_t c = g.index(i, j, k);
-          w.room_dist.set(c, room(s, w, c) > p.excess_tolerance ? 0.0f : kInf);
+          const bool seed = room(s, w, c) > p.excess_tolerance;
+          w.room_dist.set(c, seed ? 0.0f : kInf);
+          any |= !seed && cover_of(w, c) < 1.0f;
         }
+    open[b] = any;
   });
+  const glm::ivec3 nbk = w.nblocks;
+  auto open_near = [&](std::size_t b) {  // the block or a face neighbour (active) is open
+    if (open[b]) return true;
+    const int x = int(b % std::size_t(nbk.x)), y = int((b / std::size_t(nbk.x)) % std::size_t(nbk.y)),
+              z = int(b / (std::size_t(nbk.x) * nbk.y));
+    const int d[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+    for (const auto& e : d) {
+      const int X = x + e[0], Y = y + e[1], Z = z + e[2];
+      if (X < 0 || Y < 0 || Z < 0 || X >= nbk.x || Y >= nbk.y || Z >= nbk.z) continue;
+      const std::size_t n = std::size_t(X) + std::size_t(nbk.x) * (std::size_t(Y) + std::size_t(nbk.y) * Z);
+      if (w.active.flag[n] && open[n]) return true;
+    }
+    return false;
+  };
   const long stride[3] = {1, long(g.size.x), long(g.size.x) * g.size.y};
   std::vector<std::uint32_t> front, next;
   // cell c (at x) has its distance: give the next one to its free active neighbours
@@ -185,6 +229,7 @@ void room_distance(const Params& p, State& s, Workspace& w) {
     }
   };
   for (std::uint32_t b : w.active.list) {
+    if (!open_near(b)) continue;  // its cells with room have no neighbour to give a distance to
     BlockRange r = block_range(g, b);
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)

@@ -180,6 +180,7 @@ struct Workspace {
   std::vector<std::int32_t> slot;
   std::vector<std::uint32_t> slab_begin;     // where each slab starts in active.list, then its size
   std::vector<std::uint8_t> gathered;        // per block: the last gather wrote its next state
+  std::vector<std::uint8_t> open_block;      // room distance: the block has cells it may enter
   std::vector<float> next_density;
   std::vector<std::vector<float>> next_props;
   std::size_t next_index(std::size_t b, int i, int j, int k) const {
