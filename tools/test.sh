@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs the dependencies, builds the release and the ASan+UBSan presets, and runs the
 # whole test suite under both; then builds the libFuzzer targets (clang) and fuzzes each
-# for a short while (fuzz/CMakeLists.txt).
+# for a fixed number of inputs from a fixed seed (reproducible; fuzz/CMakeLists.txt).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 tools/install-deps.sh
