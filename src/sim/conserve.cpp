@@ -55,12 +55,12 @@ enum : std::uint8_t { kNone = 0, kAway = 1, kRoomInside = 2, kRoom = 3, kToward 
 
 // Room a cell offers to poured excess. Cells a tool touches offer none: excess poured there
 // would only be poured away from the tool again.
-inline double room(const State& s, const Workspace& w, std::size_t n) {
+[[gnu::always_inline]] inline double room(const State& s, const Workspace& w, std::size_t n) {
   return cover_of(w, n) > 0.0f ? 0.0 : std::max(0.0, 1.0 - double(s.density[n]));
 }
 
 // The weight with which a donor in `mode` at cell c pours into neighbour n (table entry q).
-inline double pour_weight(const State& s, const Workspace& w, std::uint8_t mode, std::size_t c, std::size_t n,
+[[gnu::always_inline]] inline double pour_weight(const State& s, const Workspace& w, std::uint8_t mode, std::size_t c, std::size_t n,
                           const Neighbour& q) {
   switch (mode) {
     case kAway: return q.stencil * std::max(0.0, double(w.phi[n]) - double(w.phi[c])) / q.length;
@@ -73,7 +73,7 @@ inline double pour_weight(const State& s, const Workspace& w, std::uint8_t mode,
 }
 
 // The weight with which a drawer at c draws from neighbour n (dilation), 0 if n is no source.
-inline double draw_weight(const Params& p, const State& s, const Workspace& w, std::size_t c, std::size_t n,
+[[gnu::always_inline]] inline double draw_weight(const Params& p, const State& s, const Workspace& w, std::size_t c, std::size_t n,
                           const Neighbour& q) {
   if (cover_of(w, n) > 0.0f || s.density[n] < p.rho_empty) return 0.0;
   double drop = double(w.blur[c]) - double(w.blur[n]);
