@@ -43,7 +43,7 @@ double median(std::vector<double> v) {
 double peak_mb() {
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
-  return double(u.ru_maxrss) / 1024.0;  // ru_maxrss is in KiB on Linux
+  return double(u.ru_maxrss) / 1024.0;  // MiB (ru_maxrss is in KiB on Linux); the JSON key keeps the name
 }
 
 // One scene in this process: warm-up, then `frames` measured frames.
@@ -153,7 +153,7 @@ int run_child(const SceneBenchOptions& o, const std::string& name, bool referenc
 void print_row(const std::string& name, const json& r) {
   const json& ms = r["ms"];
   std::printf("%-12s %8.1f fps  [%6.1f … %6.1f]  frame %8.1f ms | materials %6.2f  pseudo %8.2f  transport %7.2f  "
-              "conserve %8.2f  tension %7.2f  surface %7.2f ms | %7.0f MB\n",
+              "conserve %8.2f  tension %7.2f  surface %7.2f ms | %7.0f MiB\n",
               name.c_str(), r["fps"].get<double>(), r["fps_min"].get<double>(), r["fps_max"].get<double>(),
               r["frame_ms"].get<double>(), ms["materials"].get<double>(), ms["pseudo_distance"].get<double>(),
               ms["transport"].get<double>(), ms["conserve"].get<double>(), ms["tension"].get<double>(),
@@ -191,7 +191,7 @@ int bench_scenes(const SceneBenchOptions& o) {
       if (rc != kExitOk) return rc;
       print_row(name + " (ref)", ref);
       const double speedup = ref["frame_ms"].get<double>() / r["frame_ms"].get<double>();
-      std::printf("%-12s speed-up over the reference: %.1f× per frame, peak memory %.0f MB vs %.0f MB\n", name.c_str(),
+      std::printf("%-12s speed-up over the reference: %.1f× per frame, peak memory %.0f MiB vs %.0f MiB\n", name.c_str(),
                   speedup, r["peak_mb"].get<double>(), ref["peak_mb"].get<double>());
       std::fflush(stdout);
       r["reference"] = ref;
