@@ -126,8 +126,8 @@ double Sculpt::snap_turn(double degrees) {
 }
 
 // The base's rim under the ray: the ray meets the base (marched in quarter cells against its
-// shape) before any clay, at a point in the outer half of the base (from the axis), so a
-// press on the clay or near the foot of the piece is never taken for a turn.
+// shape) before any clay or pin, at a point in the outer half of the base (from the axis), so
+// a press on the clay or near the foot of the piece is never taken for a turn.
 std::optional<Sculpt::TurnDrag> Sculpt::pick_rim(const Ray& ray) const {
   const Tool* base = nullptr;
   for (const Tool& t : tools_)
@@ -142,6 +142,7 @@ std::optional<Sculpt::TurnDrag> Sculpt::pick_rim(const Ray& ray) const {
   if (t >= far) return std::nullopt;
   const std::optional<Hit> clay = pick_surface(state_, ray);
   if (clay && clay->t <= t) return std::nullopt;
+  if (const auto pin = pick_pin(ray); pin && pin->second <= t) return std::nullopt;  // a pin in front
   const glm::dvec3 at = ray.origin + t * ray.dir;
   const glm::dvec2 axis = turntable_axis();
   const double reach = base->shape.kind == ShapeKind::Box ? std::min(base->shape.half.x, base->shape.half.y) : base->shape.radius;
