@@ -156,11 +156,27 @@ class App {
                             args + " >/dev/null 2>&1";
     ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   }
-  // (--sync waits for the pointer to move: never ask it to stay where it is.)
+  // Moves the pointer and waits (at most a second) until the server reports it there. (Not
+  // xdotool's --sync: it waits for a motion, ~15 s when the pointer is already there, as it is
+  // at the screen's centre on a fresh Xvfb, where the default ball's centre is drawn.)
   void move(int x, int y) {
     if (glm::ivec2(x, y) == pointer_) return;
-    xdo("mousemove --sync " + std::to_string(x) + " " + std::to_string(y));
+    xdo("mousemove " + std::to_string(x) + " " + std::to_string(y));
+    const auto until = std::chrono::steady_clock::now() + 1s;
+    while (pointer() != glm::ivec2(x, y) && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(5ms);
     pointer_ = {x, y};
+  }
+  // Where the server has the pointer (xdotool getmouselocation), or (-1, -1).
+  glm::ivec2 pointer() const {
+    const std::size_t space = display_.find(' ');
+    const std::string cmd = "DISPLAY=" + display_.substr(0, space) + " XAUTHORITY='" + display_.substr(space + 1) +
+                            "' xdotool getmouselocation 2>/dev/null";
+    glm::ivec2 p(-1);
+    if (FILE* f = popen(cmd.c_str(), "r")) {
+      if (std::fscanf(f, "x:%d y:%d", &p.x, &p.y) != 2) p = glm::ivec2(-1);
+      pclose(f);
+    }
+    return p;
   }
   void key(const std::string& k) { xdo("key " + k); }
   // A left click at a.
