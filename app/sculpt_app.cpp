@@ -909,9 +909,13 @@ int run_sculpt(const SculptOptions& o) {
       if (progress.cancelled()) return "cancelled";
       progress.set(0.4f);
       const FittedGrid& f = std::get<FittedGrid>(fitted);
-      Result<State> clay = mesh_to_clay(std::get<ImportedMesh>(mesh), f.grid, f.placement);
-      if (const InputError* e = std::get_if<InputError>(&clay)) return e->text();
+      // voxelising is most of an import: it reports how far it is and stops on Cancel
+      Result<State> clay = mesh_to_clay(std::get<ImportedMesh>(mesh), f.grid, f.placement, {}, nullptr, [&progress](double done) {
+        progress.set(0.4f + 0.6f * float(done));
+        return progress.cancelled();
+      });
       if (progress.cancelled()) return "cancelled";
+      if (const InputError* e = std::get_if<InputError>(&clay)) return e->text();
       *made = std::move(std::get<State>(clay));
       progress.set(1.0f);
       return "";

@@ -2,6 +2,7 @@
 // volume, open meshes still fill, vertex colours reach the colour channel, every format gives
 // the same clay, bad files and absurd grids are errors naming the file, `vclay info` reports
 // what the document holds.
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -23,7 +24,8 @@
 namespace vclay {
 namespace {
 
-const std::string kMeshes = "/work/shared/data/meshes";
+// the project's test meshes, ../shared beside the checkout (as in CI)
+const std::string kMeshes = std::string(VCLAY_SOURCE_DIR) + "/../shared/data/meshes";
 
 bool have(const std::string& path) { return std::filesystem::exists(path); }
 
@@ -112,6 +114,44 @@ TEST(ImportMesh, OpenCubeFills) {
   for (int k = 5; k < 35; ++k)
     for (int j = 5; j < 35; ++j)
       for (int i = 5; i < 35; ++i) ASSERT_EQ(s.density[s.grid.index(i, j, k)], 1.0f) << i << "," << j << "," << k;
+}
+
+// mesh_to_clay reports its progress, during OpenVDB's distance computation too, and stops
+// there when cancelled; reporting changes nothing in the clay.
+TEST(ImportMesh, ProgressAndCancel) {
+  const std::string path = kMeshes + "/spot.obj";
+  if (!have(path)) GTEST_SKIP() << path << " missing";
+  ImportedMesh m = ok(read_mesh(path));
+  FittedGrid f = ok(fit_grid(m, ImportFit{72, {}, {}}));
+  std::vector<double> seen;
+  State with = ok(mesh_to_clay(m, f.grid, f.placement, {}, nullptr, [&](double x) {
+    seen.push_back(x);
+    return false;
+  }));
+  ASSERT_GE(seen.size(), 10u);
+  EXPECT_EQ(seen.front(), 0.0);
+  EXPECT_EQ(seen.back(), 1.0);
+  EXPECT_TRUE(std::is_sorted(seen.begin(), seen.end()));
+  const auto inside_openvdb = std::count_if(seen.begin(), seen.end(), [](double x) { return x > 0.0 && x < 0.6; });
+  EXPECT_GE(inside_openvdb, 3) << "progress while OpenVDB computes the distance";
+  State without = ok(mesh_to_clay(m, f.grid, f.placement));
+  EXPECT_EQ(with.density, without.density);
+
+  // cancelled a fifth of the way: the error comes from inside the distance computation
+  int calls = 0, after_cancel = 0;
+  bool cancelled = false;
+  Result<State> r = mesh_to_clay(m, f.grid, f.placement, {}, nullptr, [&](double x) {
+    ++calls;
+    if (cancelled) ++after_cancel;
+    cancelled = cancelled || x >= 0.2;
+    EXPECT_LE(x, 0.6);
+    return cancelled;
+  });
+  ASSERT_TRUE(std::holds_alternative<InputError>(r));
+  EXPECT_EQ(std::get<InputError>(r).message, "cancelled");
+  EXPECT_TRUE(cancelled);
+  EXPECT_EQ(after_cancel, 0);
+  EXPECT_GE(calls, 2);
 }
 
 // A lone triangle encloses nothing: an error, not an empty grid.

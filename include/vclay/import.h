@@ -8,6 +8,7 @@
 // naming the file and what is wrong.
 #pragma once
 #include <cstddef>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -78,12 +79,19 @@ struct ClayReport {
   std::size_t coloured_cells = 0;   // clay cells whose colour came from the mesh
 };
 
+// Progress of mesh_to_clay: called with the fraction done (0 to 1, never decreasing), from
+// whichever thread gets there (never two at once); returning true cancels the conversion.
+using ImportProgress = std::function<bool(double fraction)>;
+
 // The clay of `mesh` placed by `placement` on `grid`: density = coverage by the solid,
 // colour interpolated from the nearest triangle's vertices when the mesh has colours (the
 // default clay tone otherwise), other properties at their defaults; mass accounting started.
 // An error when the mesh, placed, is too large to voxelise (over 1024 cells across) or gives
-// no clay at all (it encloses no volume inside the grid).
+// no clay at all (it encloses no volume inside the grid). `progress`, when given, is told how
+// far the conversion is, during OpenVDB's distance computation too, and may cancel it: the
+// result is then the error "cancelled", within a fraction of a second.
 Result<State> mesh_to_clay(const ImportedMesh& mesh, const GridSpec& grid, const Placement& placement,
-                           const std::vector<Channel>& extra_channels = {}, ClayReport* report = nullptr);
+                           const std::vector<Channel>& extra_channels = {}, ClayReport* report = nullptr,
+                           const ImportProgress& progress = {});
 
 }  // namespace vclay

@@ -11,6 +11,7 @@
 #include "vclay/import.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
@@ -454,11 +455,48 @@ void initialize_openvdb() {
   std::call_once(once, [] { openvdb::initialize(); });
 }
 
+// ImportProgress behind OpenVDB's interrupter (whose percentages map to [0, share]) and the
+// later passes: one call at a time, fractions never decreasing, a cancel remembered.
+class Reporter : public openvdb::util::NullInterrupter {
+ public:
+  Reporter(const ImportProgress& progress, double share) : progress_(progress), share_(share) {}
+  bool wasInterrupted(int percent = -1) override { return at(percent >= 0 ? share_ * std::min(percent, 100) / 100.0 : -1.0); }
+  // fraction done (< 0: unchanged); true once cancelled
+  bool at(double fraction) {
+    if (cancelled_.load(std::memory_order_relaxed)) return true;
+    if (!progress_) return false;
+    // OpenVDB's worker threads ask without a percentage, often: whoever finds the lock taken
+    // goes on
+    std::unique_lock<std::mutex> lock(mutex_, std::defer_lock);
+    if (fraction < 0.0) {
+      if (!lock.try_lock()) return false;
+    } else {
+      lock.lock();
+    }
+    last_ = std::max(last_, std::min(fraction, 1.0));
+    if (progress_(last_)) cancelled_ = true;
+    return cancelled_;
+  }
+  bool cancelled() const { return cancelled_; }
+
+ private:
+  const ImportProgress& progress_;
+  const double share_;
+  std::mutex mutex_;
+  double last_ = 0.0;
+  std::atomic<bool> cancelled_{false};
+};
+
 }  // namespace
 
 Result<State> mesh_to_clay(const ImportedMesh& mesh, const GridSpec& g, const Placement& placement,
-                           const std::vector<Channel>& extra_channels, ClayReport* report) {
+                           const std::vector<Channel>& extra_channels, ClayReport* report, const ImportProgress& progress) {
   initialize_openvdb();
+  // shares of the work: OpenVDB's signed distance 60 %, the ray votes of an open mesh 15 %,
+  // the density 15 %, the colours 10 %
+  Reporter reporter(progress, 0.6);
+  const InputError cancelled{mesh.path, "", "cancelled"};
+  if (reporter.at(0.0)) return cancelled;
   const double h = g.cell;
   // placed in index space: world = scale·(p − centre of the box) + centre; index = world/h − ½
   const glm::dvec3 mesh_centre = (mesh.lo + mesh.hi) / 2.0;
@@ -483,13 +521,15 @@ Result<State> mesh_to_clay(const ImportedMesh& mesh, const GridSpec& g, const Pl
   const bool coloured = !mesh.colours.empty();
   openvdb::FloatGrid::Ptr sdf;
   try {
-    sdf = openvdb::tools::meshToVolume<openvdb::FloatGrid>(IndexSpaceMesh{points, mesh.triangles}, *transform, kBand, kBand, 0,
-                                                           coloured ? nearest.get() : nullptr);
+    sdf = openvdb::tools::meshToVolume<openvdb::FloatGrid>(reporter, IndexSpaceMesh{points, mesh.triangles}, *transform, kBand,
+                                                           kBand, 0, coloured ? nearest.get() : nullptr);
   } catch (const std::exception& e) {
     return InputError{mesh.path, "", std::string("mesh-to-volume conversion failed: ") + e.what()};
   }
+  if (reporter.at(0.6)) return cancelled;
   const bool open = mesh.boundary_edges > 0;
   const std::vector<std::uint8_t> votes = open ? ray_votes(points, mesh.triangles, g) : std::vector<std::uint8_t>{};
+  if (reporter.at(0.75)) return cancelled;
 
   // the signed distance of every cell; an open mesh's cells are inside by either test
   State s = make_state(g, extra_channels);
@@ -507,7 +547,8 @@ Result<State> mesh_to_clay(const ImportedMesh& mesh, const GridSpec& g, const Pl
       }
   // ρ = clamp(½ − d/h, 0, 1): the fraction of the cell inside a locally flat surface. Outside
   // an open mesh, only cells beside an inside cell take part: a lone sheet has no inside.
-  for (int k = 0; k < g.size.z; ++k)
+  for (int k = 0; k < g.size.z; ++k) {
+    if (reporter.at(0.75 + 0.15 * k / g.size.z)) return cancelled;
     for (int j = 0; j < g.size.y; ++j)
       for (int i = 0; i < g.size.x; ++i) {
         const std::size_t c = g.index(i, j, k);
@@ -522,6 +563,8 @@ Result<State> mesh_to_clay(const ImportedMesh& mesh, const GridSpec& g, const Pl
         if (rho > 1.0 - 1e-5) rho = 1.0;
         s.density[c] = float(rho);
       }
+  }
+  if (reporter.at(0.9)) return cancelled;
 
   std::size_t from_mesh = 0;
   if (coloured) {
@@ -560,6 +603,7 @@ Result<State> mesh_to_clay(const ImportedMesh& mesh, const GridSpec& g, const Pl
       }
     }
   }
+  if (reporter.at(1.0)) return cancelled;
   refresh_occupied(s);
   reset_accounting(s);
   if (!(s.initial_mass > 0.0))
