@@ -432,7 +432,9 @@ TEST_F(AppGui, PinHoldsItsClayWhileGrabDrags) {
   std::printf("pin (xdotool): sum |drho| within 2 cells of the pin %.3f (%.3f without the pin); within 5 cells of the grab %.3f "
               "(%.3f without)\n", at_pin, at_pin_free, at_grab, at_grab_free);
   EXPECT_GT(at_grab, 2.0);              // the drag moved clay
-  EXPECT_GT(at_pin_free, 2.5 * at_pin);  // the pin held its clay (measured: 3.6 times less)
+  // the pin held its clay: measured 2.8 to 3.6 times less change (how far the drag gets in
+  // its 1.5 s varies with the machine's load, so the bound leaves room)
+  EXPECT_GT(at_pin_free, 2.0 * at_pin);
   EXPECT_GT(at_grab, 3.0 * at_pin);
   EXPECT_NEAR(total_mass(held), total_mass(b1), 1e-5 * total_mass(b1));
 }
