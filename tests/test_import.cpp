@@ -274,6 +274,20 @@ TEST(ImportErrors, BadFilesNameTheFile) {
   test::write_text(dir / "noverts.ply", "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
                                         "property float z\nelement face 4\nproperty list uchar int vertex_indices\nend_header\n"
                                         "0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n0 0\n3 0 1 3\n3 0 3 2\n");
+  // glTF whose declared sizes exceed their data (a GLB chunk claiming 4 GB found by fuzz_mesh
+  // made assimp allocate it)
+  std::string glb("glTF\x02\0\0\0\0\0\0\0\x08\0\0\0JSON{}      ", 28);
+  glb[8] = char(glb.size());
+  test::write_text(dir / "ok-header.glb", glb);
+  glb[8] = char(200);
+  test::write_text(dir / "length.glb", glb);
+  glb[8] = char(glb.size());
+  glb[12] = '\xff', glb[15] = '\x7f';
+  test::write_text(dir / "chunk.glb", glb);
+  test::write_text(dir / "buffer.gltf", R"({"asset": {"version": "2.0"}, "buffers": [{"byteLength": 4000000000,
+                                            "uri": "data:application/octet-stream;base64,AAAAAAAA"}]})");
+  test::write_text(dir / "accessor.gltf", R"({"asset": {"version": "2.0"}, "buffers": [{"byteLength": 6, "uri": "data:;base64,AAAAAAAA"}],
+    "bufferViews": [{"buffer": 0, "byteLength": 6}], "accessors": [{"bufferView": 0, "componentType": 5121, "count": 100000000, "type": "SCALAR"}]})");
   test::write_text(dir / "badtype.ply", "ply\nformat ascii 1.0\nelement vertex 4\nproperty flo x\nend_header\n");
   const std::string tet = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n";
   test::write_text(dir / "range.obj", tet + "f 1 2 3\nf 1 2 4\nf 1 3 9\nf 2 3 4\n");
@@ -293,13 +307,18 @@ TEST(ImportErrors, BadFilesNameTheFile) {
       {"huge.ply", "truncated PLY: the header declares elements needing at least"},
       {"mangled.ply", "PLY header line 5: expected format, comment, obj_info, element, property or end_header"},
       {"noverts.ply", "mesh 0, face 1: no vertices (expected at least 1)"},
+      {"ok-header.glb", "cannot read as a mesh"},
+      {"length.glb", "truncated or corrupt GLB: the header declares 200 bytes but the file has 28"},
+      {"chunk.glb", "truncated GLB: the JSON chunk declares 2130706687 bytes, the file has 8 after its header"},
+      {"buffer.gltf", "glTF buffer 0 declares 4000000000 bytes but its data holds 8"},
+      {"accessor.gltf", "glTF accessor 0: 100000000 elements need 100000000 bytes, its bufferView has 6"},
       {"badtype.ply", "PLY header line 4: expected 'property TYPE NAME' with a known type"},
       {"range.obj", "out of range"},
       {"nan.obj", "a vertex has a non-finite coordinate (nan)"},
       {"inf.obj", "a vertex has a non-finite coordinate (-inf)"},
       {"points.obj", "cannot read as a mesh"},
       {"empty.obj", "empty file"},
-      {"text.glb", "cannot read as a mesh"},
+      {"text.glb", "not a GLB file: expected the magic 'glTF' at byte 0"},
       {"missing.obj", "no such file"},
   };
   for (const Bad& b : cases) {

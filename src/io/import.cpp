@@ -21,6 +21,7 @@
 #include <fstream>
 #include <limits>
 #include <mutex>
+#include <optional>
 #include <sstream>
 #include <unordered_map>
 #include <assimp/Importer.hpp>
@@ -28,6 +29,7 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 #include <glm/geometric.hpp>
+#include <nlohmann/json.hpp>
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/MeshToVolume.h>
 
@@ -74,6 +76,132 @@ std::string check_stl(const std::string& bytes_head, std::uintmax_t size) {
   std::size_t at = bytes_head.find_first_not_of(" \t\r\n");
   if (at != std::string::npos && bytes_head.compare(at, 5, "solid") == 0) return "";
   return "truncated binary STL: " + std::to_string(size) + " bytes, less than the 84-byte header";
+}
+
+// glTF 2.0 (.gltf JSON, .glb container): the container's lengths against the file, and the
+// sizes the JSON declares (buffers, buffer views, accessors) against the bytes that back them,
+// before assimp allocates what they declare (a GLB whose chunk claimed 4 GB, found by fuzz_mesh).
+std::string check_gltf(const std::string& path, std::uintmax_t size, bool binary) {
+  std::ifstream file(path, std::ios::binary);
+  auto read = [&](std::uintmax_t at, std::uintmax_t n) {
+    std::string b(std::size_t(n), '\0');
+    file.seekg(std::streamoff(at));
+    file.read(b.data(), std::streamsize(n));
+    return b;
+  };
+  auto u32 = [](const std::string& b, std::size_t at) {
+    std::uint32_t v;
+    std::memcpy(&v, b.data() + at, 4);
+    return v;
+  };
+  std::string text;
+  std::uintmax_t bin = 0;  // bytes of the GLB's binary chunk
+  if (binary) {
+    if (size < 20) return "truncated GLB: " + std::to_string(size) + " bytes, less than the 20-byte header and chunk header";
+    const std::string head = read(0, 20);
+    if (head.compare(0, 4, "glTF") != 0) return "not a GLB file: expected the magic 'glTF' at byte 0";
+    if (u32(head, 4) != 2) return "GLB version " + std::to_string(u32(head, 4)) + " (expected 2)";
+    if (u32(head, 8) != size)
+      return "truncated or corrupt GLB: the header declares " + std::to_string(u32(head, 8)) + " bytes but the file has " + std::to_string(size);
+    const std::uintmax_t json = u32(head, 12);
+    if (head.compare(16, 4, "JSON") != 0) return "GLB: the first chunk is not JSON (byte 16)";
+    if (20 + json > size)
+      return "truncated GLB: the JSON chunk declares " + std::to_string(json) + " bytes, the file has " + std::to_string(size - 20) + " after its header";
+    text = read(20, json);
+    const std::uintmax_t next = 20 + json;
+    if (next + 8 <= size) {
+      const std::string chunk = read(next, 8);
+      bin = u32(chunk, 0);
+      if (next + 8 + bin > size)
+        return "truncated GLB: the chunk at byte " + std::to_string(next) + " declares " + std::to_string(bin) + " bytes, the file has " +
+               std::to_string(size - next - 8) + " after it";
+      if (chunk.compare(4, 4, std::string("BIN\0", 4)) != 0) bin = 0;
+    }
+  } else {
+    text = read(0, size);
+  }
+  if (!file) return std::string("cannot read: ") + std::strerror(errno);
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return "glTF: the JSON does not parse as an object";
+  // a non-negative integer member, `fallback` when absent, kBad when not such a number
+  constexpr std::uintmax_t kBad = ~std::uintmax_t(0);
+  auto count = [](const nlohmann::json& o, const char* key, std::uintmax_t fallback) -> std::uintmax_t {
+    if (!o.is_object()) return kBad;
+    if (!o.contains(key)) return fallback;
+    const nlohmann::json& v = o[key];
+    if (!v.is_number_unsigned() && !(v.is_number_integer() && v.get<std::int64_t>() >= 0)) return kBad;
+    return v.get<std::uintmax_t>();
+  };
+  auto list = [&](const char* key) { return j.contains(key) && j[key].is_array() ? j[key] : nlohmann::json::array(); };
+  const nlohmann::json buffers = list("buffers"), views = list("bufferViews"), accessors = list("accessors");
+  std::vector<std::uintmax_t> buffer_bytes;
+  for (std::size_t i = 0; i < buffers.size(); ++i) {
+    const std::string what = "glTF buffer " + std::to_string(i);
+    const nlohmann::json& b = buffers[i];
+    const std::uintmax_t bytes = count(b, "byteLength", kBad);
+    if (bytes == kBad) return what + ": expected an object with a non-negative byteLength";
+    std::uintmax_t have = 0;
+    if (!b.contains("uri")) {
+      have = i == 0 ? bin : 0;
+    } else if (!b["uri"].is_string()) {
+      return what + ": uri is not a string";
+    } else if (const std::string uri = b["uri"]; uri.rfind("data:", 0) == 0) {
+      const std::size_t comma = uri.find(',');
+      have = comma == std::string::npos ? 0 : (uri.size() - comma - 1) / 4 * 3 + 2;
+    } else {
+      std::error_code ec;
+      const std::filesystem::path ext = std::filesystem::path(path).parent_path() / uri;
+      have = std::filesystem::is_regular_file(ext, ec) ? std::filesystem::file_size(ext, ec) : 0;
+      if (ec) have = 0;
+    }
+    if (bytes > have)
+      return what + " declares " + std::to_string(bytes) + " bytes but its data holds " + std::to_string(have);
+    buffer_bytes.push_back(bytes);
+  }
+  std::vector<std::uintmax_t> view_bytes, view_stride;
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    const std::string what = "glTF bufferView " + std::to_string(i);
+    const nlohmann::json& v = views[i];
+    const std::uintmax_t buffer = count(v, "buffer", kBad), offset = count(v, "byteOffset", 0), bytes = count(v, "byteLength", kBad),
+                         stride = count(v, "byteStride", 0);
+    if (buffer >= buffer_bytes.size() || offset == kBad || bytes == kBad || stride == kBad)
+      return what + ": expected a buffer index below " + std::to_string(buffer_bytes.size()) + " and non-negative byteOffset, byteLength";
+    if (offset > buffer_bytes[buffer] || bytes > buffer_bytes[buffer] - offset)
+      return what + ": bytes " + std::to_string(offset) + " + " + std::to_string(bytes) + " beyond its buffer's " +
+             std::to_string(buffer_bytes[buffer]);
+    view_bytes.push_back(bytes);
+    view_stride.push_back(stride);
+  }
+  for (std::size_t i = 0; i < accessors.size(); ++i) {
+    const std::string what = "glTF accessor " + std::to_string(i);
+    const nlohmann::json& a = accessors[i];
+    if (!a.is_object() || !a.contains("type") || !a["type"].is_string()) return what + ": expected an object with a type";
+    const std::string type = a["type"];
+    const int components = type == "SCALAR" ? 1 : type == "VEC2" ? 2 : type == "VEC3" ? 3 : type == "VEC4" ? 4 : type == "MAT2" ? 4
+                           : type == "MAT3" ? 9 : type == "MAT4" ? 16 : 0;
+    const std::uintmax_t kind = count(a, "componentType", 0);
+    const int bytes = kind == 5120 || kind == 5121 ? 1 : kind == 5122 || kind == 5123 ? 2 : kind == 5125 || kind == 5126 ? 4 : 0;
+    const std::uintmax_t n = count(a, "count", kBad), offset = count(a, "byteOffset", 0);
+    if (components == 0 || bytes == 0 || n == kBad || offset == kBad)
+      return what + ": expected a known type and componentType and a non-negative count";
+    const std::uintmax_t element = std::uintmax_t(components) * std::uintmax_t(bytes);
+    if (n > (std::uintmax_t(1) << 32) / element) return what + ": " + std::to_string(n) + " elements (too many)";
+    if (!a.contains("bufferView")) {
+      if (n * element > (std::uintmax_t(256) << 20)) return what + ": " + std::to_string(n) + " elements without data (at most 256 MiB)";
+      continue;
+    }
+    const std::uintmax_t view = count(a, "bufferView", kBad);
+    if (view >= view_bytes.size()) return what + ": bufferView index beyond the " + std::to_string(view_bytes.size()) + " views";
+    const std::uintmax_t stride = view_stride[view] ? view_stride[view] : element;
+    if (offset > view_bytes[view] || (n > 0 && stride > view_bytes[view]))
+      return what + ": byteOffset " + std::to_string(offset) + " or stride " + std::to_string(stride) + " beyond its bufferView's " +
+             std::to_string(view_bytes[view]) + " bytes";
+    const std::uintmax_t need = n == 0 ? 0 : offset + (n - 1) * stride + element;
+    if (need > view_bytes[view])
+      return what + ": " + std::to_string(n) + " elements need " + std::to_string(need) + " bytes, its bufferView has " +
+             std::to_string(view_bytes[view]);
+  }
+  return "";
 }
 
 // PLY: the header's element counts against the bytes that follow it (each element needs at
@@ -207,6 +335,10 @@ Result<ImportedMesh> read_mesh(const std::string& path) {
   if (size > kMaxMeshFileBytes) return InputError{path, "", "file too large: " + std::to_string(size) + " bytes (at most 1 GiB)"};
 
   const std::string ext = lower_extension(path);
+  if (ext == ".glb" || ext == ".gltf") {
+    std::string problem = check_gltf(path, size, ext == ".glb");
+    if (!problem.empty()) return InputError{path, "", problem};
+  }
   if (ext == ".stl" || ext == ".ply") {
     std::ifstream in(path, std::ios::binary);
     std::string head(std::size_t(std::min<std::uintmax_t>(size, 84)), '\0');
