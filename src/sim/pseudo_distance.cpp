@@ -120,30 +120,28 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
   for (int q = 0; q < 26; ++q) off[q] = nb[q].di + nb[q].dj * sy + nb[q].dk * sz;
   float lenf[26];
   for (int q = 0; q < 26; ++q) lenf[q] = float(nb[q].length);
+  const float* rho_of = s.density.data();
+  const float* fluid_of = s.props[kFluidity].data();
   auto relax = [&](float du, std::size_t b, int q) {
-    std::int32_t slot = w.owner_slot[b];
-    if (slot != 0) {
-      // a tool cell: own cells are seeds; other tools' cells are reached, never passed
-      const auto& l = w.owner_list[std::size_t(slot - 1)];
-      if (std::find(l.begin(), l.end(), tool) != l.end()) return;
-      float nd = du + float(nb[q].length);
-      for (int other : l) between[other] = std::min(between[other], nd);
-      const float db = dist[b];
-      if (nd < db) {
-        if (db == kInf) touch(b);
-        dist.set(b, nd);
-      }
+    // a step costs at least its length ((1 − f)·min(ρ, 1) ≤ 1, and rounding is monotone), so
+    // a cell that du + ℓ cannot improve is left before anything else of it is read. (Own
+    // cells are seeds at 0, so they are never improved.)
+    const float db = dist[b];
+    const float dl = du + lenf[q];
+    if (!(dl < db)) return;
+    if (w.owner_slot[b] != 0) {
+      // another tool's cell: reached at cost ℓ, never passed (d_ij is read off these cells
+      // after the propagation)
+      if (db == kInf) touch(b);
+      dist.set(b, dl);
       return;
     }
-    // a step costs at least its length ((1 − f)·min(ρ, 1) ≤ 1, and rounding is monotone), so
-    // a cell that du + ℓ cannot improve is left before its clay is read
-    const float db = dist[b];
-    if (!(du + lenf[q] < db)) return;
-    float rho = s.density[b];
+    const float rho = rho_of[b];
     if (rho < p.rho_empty) return;
-    float dry = 1.0f - s.props[kFluidity][b];
+    const float dry = 1.0f - fluid_of[b];
     if (dry <= 0.0f) return;  // fully liquid: transmits nothing
-    float nd = du + float(nb[q].length / (double(dry) * std::min(double(rho), 1.0)));
+    // full dry clay costs ℓ exactly: float(ℓ / (1·1)) is lenf[q]
+    const float nd = (dry == 1.0f && rho >= 1.0f) ? dl : du + float(nb[q].length / (double(dry) * std::min(double(rho), 1.0)));
     if (nd < db) {
       if (db == kInf) touch(b);
       dist.set(b, nd);
@@ -190,6 +188,20 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
     // of the front), not every cell it ever queued
     std::vector<std::uint32_t>().swap(bucket);
     ++cur;
+  }
+  // d_ij: the smallest distance this propagation gave a cell of tool j that is not also its
+  // own (the same minimum of the same sums as taking it at each step into such a cell)
+  for (std::size_t j = 0; j < sub.grabbers.size(); ++j) {
+    if (int(j) == tool) continue;
+    const CellBox& bj = w.owner_boxes[j];
+    for (int k = bj.lo.z; k < bj.hi.z; ++k)
+      for (int jj = bj.lo.y; jj < bj.hi.y; ++jj)
+        for (int i = bj.lo.x; i < bj.hi.x; ++i) {
+          const std::size_t c = g.index(i, jj, k);
+          if (w.owner_slot[c] == 0) continue;
+          const float d = dist[c];
+          if (d < between[j] && owns(w, c, int(j)) && !owns(w, c, tool)) between[j] = d;
+        }
   }
   for (std::size_t j = 0; j < between.size(); ++j)
     if (int(j) != tool && between[j] < 1.0f) between[j] = 1.0f;
