@@ -18,6 +18,8 @@
 // Reads: ρ, ν, cover, phi. Writes: ρ, ν.
 #include <algorithm>
 #include <cmath>
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 
 #include "sim/stages.h"
 
@@ -25,27 +27,53 @@ namespace vclay {
 
 // ---- the deform tools' fields at the end pose ----
 
+// Φ = the smallest signed distance to the deform tools at the end pose. The tools that do
+// not move in this sub-step are kept in static_phi for as long as they stay placed the same;
+// phi is then static_phi with the moving tools' distances taken in (min is exact, so the
+// order in which tools are taken does not matter).
 void update_tool_fields(const Params& p, const SubStep& sub, State& s, Workspace& w) {
   (void)p;
   const GridSpec& g = s.grid;
-  for (const CellBox& b : w.tool_boxes)
-    for (int k = b.lo.z; k < b.hi.z; ++k)
-      for (int j = b.lo.y; j < b.hi.y; ++j)
-        for (int i = b.lo.x; i < b.hi.x; ++i) {
-          w.phi.set(g.index(i, j, k), kInf);
-        }
-  w.tool_boxes.clear();
-  for (const ToolFrame& f : sub.deform) {
-    CellBox box = cells_near_tool(g, *f.tool, f.end, 2.0);
-    w.tool_boxes.push_back(box);
+  auto each_cell = [&](const CellBox& box, auto&& fn) {
     tbb::parallel_for(box.lo.z, box.hi.z, [&](int k) {
       for (int j = box.lo.y; j < box.hi.y; ++j)
-        for (int i = box.lo.x; i < box.hi.x; ++i) {
-          std::size_t c = g.index(i, j, k);
-          double d = tool_sdf(*f.tool, f.end, g.centre(i, j, k)) / g.cell;
-          w.phi.set(c, std::min(w.phi[c], float(d)));
-        }
+        for (int i = box.lo.x; i < box.hi.x; ++i) fn(g.index(i, j, k), i, j, k);
     });
+  };
+  auto take_in = [&](LazyInfFloats& field, const ToolFrame& f, const CellBox& box) {
+    each_cell(box, [&](std::size_t c, int i, int j, int k) {
+      double d = tool_sdf(*f.tool, f.end, g.centre(i, j, k)) / g.cell;
+      field.set(c, std::min(field[c], float(d)));
+    });
+  };
+  std::vector<Workspace::Placement> key;
+  std::vector<const ToolFrame*> moving;
+  for (const ToolFrame& f : sub.deform) {
+    if (f.moving) moving.push_back(&f);
+    else key.push_back({f.tool->shape, f.tool->grab, f.end});
+  }
+  if (key != w.static_key) {  // the static tools changed: rebuild static_phi and all of phi
+    for (const auto* boxes : {&w.static_boxes, &w.tool_boxes})
+      for (const CellBox& b : *boxes) each_cell(b, [&](std::size_t c, int, int, int) { w.phi.set(c, kInf); });
+    for (const CellBox& b : w.static_boxes) each_cell(b, [&](std::size_t c, int, int, int) { w.static_phi.set(c, kInf); });
+    w.static_boxes.clear();
+    w.tool_boxes.clear();
+    for (const ToolFrame& f : sub.deform) {
+      if (f.moving) continue;
+      CellBox box = cells_near_tool(g, *f.tool, f.end, 2.0);
+      w.static_boxes.push_back(box);
+      take_in(w.static_phi, f, box);
+    }
+    for (const CellBox& b : w.static_boxes) each_cell(b, [&](std::size_t c, int, int, int) { w.phi.set(c, w.static_phi[c]); });
+    w.static_key = std::move(key);
+  } else {  // undo the moving tools' last boxes: the static tools' Φ there (+∞ elsewhere)
+    for (const CellBox& b : w.tool_boxes) each_cell(b, [&](std::size_t c, int, int, int) { w.phi.set(c, w.static_phi[c]); });
+    w.tool_boxes.clear();
+  }
+  for (const ToolFrame* f : moving) {
+    CellBox box = cells_near_tool(g, *f->tool, f->end, 2.0);
+    w.tool_boxes.push_back(box);
+    take_in(w.phi, *f, box);
   }
 }
 
@@ -180,6 +208,9 @@ void narrow_active(const GridSpec& g, Workspace& w) {
 // room, through cells with capacity: the way out for excess in full clay. A breadth-first
 // search level by level: the cells with room (distance 0) are found by a scan, not queued,
 // so the queue holds one shell of the clay at a time, not every cell of the active blocks.
+// Each level's cells expand in parallel; a cell is claimed by exactly one of them (compare
+// and swap from +inf), and every cell gets its breadth-first level whichever claims it, so
+// the distances do not depend on the threads.
 void room_distance(const Params& p, State& s, Workspace& w) {
   const GridSpec& g = s.grid;
   // open: the block has a cell that the search may enter (no room, capacity left)
@@ -212,41 +243,52 @@ void room_distance(const Params& p, State& s, Workspace& w) {
     return false;
   };
   const long stride[3] = {1, long(g.size.x), long(g.size.x) * g.size.y};
-  std::vector<std::uint32_t> front, next;
+  tbb::enumerable_thread_specific<std::vector<std::uint32_t>> nexts;
   // cell c (at x) has its distance: give the next one to its free active neighbours
-  auto expand = [&](std::size_t c, const int x[3], float dn) {
+  auto expand = [&](std::vector<std::uint32_t>& next, std::size_t c, const int x[3], float dn) {
     for (int q = 0; q < 6; ++q) {
       int a = q / 2, d = (q & 1) ? -1 : 1;
       int m = x[a] + d;
       if (m < 0 || m >= g.size[a]) continue;
       std::size_t n = std::size_t(long(c) + d * stride[a]);
-      if (w.room_dist[n] != kInf || cover_of(w, n) >= 1.0f) continue;
+      if (w.room_dist.load_relaxed(n) != kInf || cover_of(w, n) >= 1.0f) continue;
       int y[3] = {x[0], x[1], x[2]};
       y[a] = m;
       if (!active_at(g, w, y[0], y[1], y[2])) continue;
-      w.room_dist.set(n, dn);
-      next.push_back(std::uint32_t(n));
+      if (w.room_dist.claim(n, dn)) next.push_back(std::uint32_t(n));
     }
   };
-  for (std::uint32_t b : w.active.list) {
-    if (!open_near(b)) continue;  // its cells with room have no neighbour to give a distance to
-    BlockRange r = block_range(g, b);
+  std::vector<std::uint32_t> front;
+  auto collect = [&] {  // the next level, from every thread's share
+    front.clear();
+    for (auto& v : nexts) {
+      front.insert(front.end(), v.begin(), v.end());
+      v.clear();
+    }
+  };
+  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
+    if (!open_near(b)) return;  // its cells with room have no neighbour to give a distance to
+    auto& next = nexts.local();
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
           std::size_t c = g.index(i, j, k);
-          if (w.room_dist[c] != 0.0f) continue;
+          if (w.room_dist.load_relaxed(c) != 0.0f) continue;
           const int x[3] = {i, j, k};
-          expand(c, x, 1.0f);
+          expand(next, c, x, 1.0f);
         }
-  }
-  while (!next.empty()) {
-    front.swap(next);
-    next.clear();
-    for (std::uint32_t c : front) {
-      const int x[3] = {int(c % g.size.x), int((c / g.size.x) % g.size.y), int(c / (std::size_t(g.size.x) * g.size.y))};
-      expand(c, x, w.room_dist[c] + 1.0f);
-    }
+  });
+  collect();
+  while (!front.empty()) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, front.size(), 512), [&](const tbb::blocked_range<std::size_t>& rg) {
+      auto& next = nexts.local();
+      for (std::size_t n = rg.begin(); n != rg.end(); ++n) {
+        const std::uint32_t c = front[n];
+        const int x[3] = {int(c % g.size.x), int((c / g.size.x) % g.size.y), int(c / (std::size_t(g.size.x) * g.size.y))};
+        expand(next, c, x, w.room_dist.load_relaxed(c) + 1.0f);
+      }
+    });
+    collect();
   }
 }
 
@@ -465,7 +507,7 @@ ConserveResult conserve_volume(const Params& p, State& s, Workspace& w) {
   bool have_room_distance = false, have_blur = false;
   w.pour_plan.fresh = w.draw_plan.fresh = true;
   for (int it = 0; it < p.volume_iterations; ++it) {
-    update_active(s, w, w.tool_boxes);
+    update_active(s, w);
     if (!have_room_distance) { room_distance(p, s, w); have_room_distance = true; }
     double max_e, total;
     plan_pour(s, w, max_e, total);
@@ -473,7 +515,7 @@ ConserveResult conserve_volume(const Params& p, State& s, Workspace& w) {
     bool changed = false;
     if (!settled) changed |= pour_excess(s, w);
     if (p.dilation) {
-      update_active(s, w, w.tool_boxes);
+      update_active(s, w);
       if (!have_blur) { blur_density(p, s, w); have_blur = true; }
       changed |= draw_void(p, s, w);
     }
@@ -482,7 +524,7 @@ ConserveResult conserve_volume(const Params& p, State& s, Workspace& w) {
     if (!changed) break;
     res.iterations = it + 1;
   }
-  update_active(s, w, w.tool_boxes);
+  update_active(s, w);
   double max_e;
   plan_pour(s, w, max_e, res.excess_left);
   return res;

@@ -22,7 +22,7 @@ void displacement_field(const Params& p, const SubStep& sub, State& s, Workspace
     for (int j = 0; j < n; ++j)
       if (i != j) e[i] = std::min(e[i], w.dist_between[i][j]);
 
-  update_active(s, w, {});
+  update_active(s, w);
   for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
     std::vector<double> k(static_cast<std::size_t>(n));
     for (int kk = r.lo.z; kk < r.hi.z; ++kk)

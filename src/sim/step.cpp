@@ -45,6 +45,10 @@ void Workspace::prepare(const State& s) {
   // every buffer starts as zeros (+inf for the LazyInfFloats), resident only once written
   phi.reset(n);
   tool_boxes.clear();
+  static_phi.reset(n);
+  static_key.clear();
+  static_boxes.clear();
+  placed_before.clear();
   owner_slot.reset(0);  // layer 1: allocated when first needed
   owner_boxes.clear();
   disp = DispField{};
@@ -108,7 +112,7 @@ Workspace& workspace(State& s) {
   return w;
 }
 
-void update_active(State& s, Workspace& w, const std::vector<CellBox>& extra) {
+void update_active(State& s, Workspace& w) {
   auto& f = w.active.flag;
   if (w.reference) {  // the whole grid, always
     std::fill(f.begin(), f.end(), 1);
@@ -118,7 +122,6 @@ void update_active(State& s, Workspace& w, const std::vector<CellBox>& extra) {
   for (std::size_t b = 0; b < f.size(); ++b) f[b] = w.recent[b] | w.changed_now[b] | w.wake[b];
   dilate_blocks(s.grid, f);
   for (const CellBox& b : w.tool_region) flag_blocks(s.grid, b, f);
-  for (const CellBox& b : extra) flag_blocks(s.grid, b, f);
   rebuild_active(s.grid, w);
 }
 
@@ -248,6 +251,11 @@ double max_active(const Workspace& w) {
   return t;
 }
 
+bool Workspace::Placement::operator==(const Placement& o) const {
+  return shape.kind == o.shape.kind && shape.radius == o.shape.radius && shape.half_length == o.shape.half_length &&
+         shape.half == o.shape.half && grab == o.grab && pose.pos == o.pose.pos && pose.rot == o.pose.rot;
+}
+
 // ---- sub-steps ----
 
 namespace {
@@ -327,15 +335,28 @@ SubStep make_substep(const std::vector<Tool>& tools, int n, int sub, int count) 
   return ss;
 }
 
-// The blocks around every tool of the sub-step, at its start and end poses: tool fields
-// (coverage, capacity) change there, so those blocks are awake whatever else sleeps.
+// The blocks around the sub-step's tools, at their start and end poses: tool fields
+// (coverage, capacity) change there, or material is added, carved or painted, so those blocks
+// are awake whatever else sleeps. A deform tool placed exactly as in the previous sub-step
+// (a base, a pin, a tool at rest) changes no field: its blocks sleep like any clay at rest
+// and wake only when the clay around them changes (docs/model.md, "Static tools sleep").
 void set_tool_region(const State& s, const SubStep& ss, Workspace& w) {
   w.tool_region.clear();
-  for (const auto* list : {&ss.deform, &ss.material})
-    for (const ToolFrame& f : *list) {
-      w.tool_region.push_back(cells_near_tool(s.grid, *f.tool, f.start, 2.0));
-      w.tool_region.push_back(cells_near_tool(s.grid, *f.tool, f.end, 2.0));
-    }
+  std::vector<Workspace::Placement> placed;
+  for (const ToolFrame& f : ss.deform) {
+    Workspace::Placement at{f.tool->shape, f.tool->grab, f.end};
+    const bool kept = !f.moving && !w.reference &&
+                      std::find(w.placed_before.begin(), w.placed_before.end(), at) != w.placed_before.end();
+    placed.push_back(at);
+    if (kept) continue;
+    w.tool_region.push_back(cells_near_tool(s.grid, *f.tool, f.start, 2.0));
+    w.tool_region.push_back(cells_near_tool(s.grid, *f.tool, f.end, 2.0));
+  }
+  for (const ToolFrame& f : ss.material) {
+    w.tool_region.push_back(cells_near_tool(s.grid, *f.tool, f.start, 2.0));
+    w.tool_region.push_back(cells_near_tool(s.grid, *f.tool, f.end, 2.0));
+  }
+  w.placed_before = std::move(placed);
 }
 
 std::vector<int> active_deform_tools(const std::vector<Tool>& tools, int n) {

@@ -38,7 +38,7 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
   const GridSpec& g = s.grid;
   const int P = s.components();
   const Neighbour* nb = neighbours26();
-  update_active(s, w, {});
+  update_active(s, w);
 
   // pass 1: what each fog cell gives and to whom
   for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {

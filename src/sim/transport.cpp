@@ -51,7 +51,7 @@ bool transport(const Params& p, State& s, Workspace& w) {
   const int P = s.components();
   const double empty = p.rho_empty;
   const long stride[3] = {1, long(g.size.x), long(g.size.x) * g.size.y};
-  update_active(s, w, {});
+  update_active(s, w);
   const LazyArray<std::uint8_t>& reached = w.reached();
 
   // pass 1: each cell's limiter, so that it never gives more than it holds

@@ -9,6 +9,7 @@
 #include <sys/mman.h>
 
 #include <algorithm>
+#include <atomic>
 #include <bit>
 #include <cstdint>
 #include <cstring>
@@ -78,6 +79,16 @@ class LazyInfFloats {
   std::size_t size() const { return raw_.size(); }
   float operator[](std::size_t i) const { return std::bit_cast<float>(raw_[i] ^ kInfBits); }
   void set(std::size_t i, float v) { raw_[i] = std::bit_cast<std::uint32_t>(v) ^ kInfBits; }
+  // For a parallel search, where several threads may claim a cell at once: a relaxed atomic
+  // read, and setting a cell that reads +inf to v (true for the one thread that did).
+  float load_relaxed(std::size_t i) {
+    return std::bit_cast<float>(std::atomic_ref<std::uint32_t>(raw_[i]).load(std::memory_order_relaxed) ^ kInfBits);
+  }
+  bool claim(std::size_t i, float v) {
+    std::uint32_t unset = 0;  // +inf, stored XOR +inf
+    return std::atomic_ref<std::uint32_t>(raw_[i]).compare_exchange_strong(unset, std::bit_cast<std::uint32_t>(v) ^ kInfBits,
+                                                                          std::memory_order_relaxed);
+  }
   // a plain copy (tests compare fields)
   operator std::vector<float>() const {
     std::vector<float> out(size());
@@ -137,11 +148,26 @@ struct Workspace {
   std::vector<std::uint8_t> changed_now;  // blocks changed so far in this step
   std::vector<std::uint8_t> wake;         // blocks woken during this step
   std::vector<std::uint8_t> spill;        // blocks whose cells held back a flow into a sleeping block
-  std::vector<CellBox> tool_region;       // this sub-step's tools (start and end poses), grown
+  std::vector<CellBox> tool_region;       // this sub-step's tools (start and end poses), grown,
+                                          // but not the deform tools that stay where they were
+  // A deform tool's placement as its fields see it (shape, grab flag, pose), compared
+  // exactly: a tool placed as in the previous sub-step has the same fields there.
+  struct Placement {
+    Shape shape;
+    bool grab = true;
+    Pose pose;
+    bool operator==(const Placement& o) const;
+  };
+  std::vector<Placement> placed_before;   // the deform tools of the previous sub-step, end poses
 
   // deform-tool fields at the sub-step's end pose (layer 2)
   LazyInfFloats phi;             // smallest signed distance to a deform tool (cells), +inf far away
-  std::vector<CellBox> tool_boxes;  // boxes where cover/phi were written (cleared next time)
+  std::vector<CellBox> tool_boxes;  // boxes where the moving tools wrote phi (reset next time)
+  // Φ of the tools that did not move in the sub-step (a base, pins), kept while they stay:
+  // only the moving tools' boxes are recomputed each sub-step
+  LazyInfFloats static_phi;
+  std::vector<Placement> static_key;    // the tools static_phi holds
+  std::vector<CellBox> static_boxes;    // where static_phi (and phi from it) were written
 
   // layer 1
   LazyArray<std::int32_t> owner_slot;        // 0: no tool cell; else 1 + index into owner_list
@@ -220,8 +246,8 @@ inline float cover_of(const Workspace& w, std::size_t c) {
   return d < 0.5f ? float(std::clamp(0.5 - double(d), 0.0, 1.0)) : 0.0f;
 }
 
-// Recompute the active block set (see Workspace::active), plus the blocks of `extra`.
-void update_active(State& s, Workspace& w, const std::vector<CellBox>& extra);
+// Recompute the active block set (see Workspace::active).
+void update_active(State& s, Workspace& w);
 
 // Wake the neighbours of the blocks marked in w.spill (and clear it).
 void wake_spilled(const GridSpec& g, Workspace& w);
