@@ -145,6 +145,11 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
     if (nd < db) {
       if (db == kInf) touch(b);
       dist.set(b, nd);
+      // already queued in the same bucket of the ring: that entry reads the new distance
+      // when its bucket comes (a bucket's distances are final by then), so a second entry
+      // would only repeat its relaxations
+      const std::size_t bn = bucket_of(nd);
+      if (db != kInf && !w.reference && bucket_of(db) == bn && bn - cur < kWindow) return;
       push(nd, std::uint32_t(b));
     }
   };
