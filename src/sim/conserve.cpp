@@ -190,6 +190,7 @@ void blur_density(const Params& p, State& s, Workspace& w) {
   w.active = base;
   pass(2, w.blur.data(), w.limit);
   std::swap(w.blur, w.limit);
+  ++w.blur_epoch;  // every block's DropMask is out of date
 }
 
 // Grow the blocks marked in w.block_changed by one and make those of them that are active
@@ -416,6 +417,23 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
   bool any = false;
   plan_visit(g, w, w.draw_plan);
   for (std::uint32_t b : w.active.list) w.block_changed[b] = 0;
+  // whether cell c has a neighbour (any, in the grid) with ρ̃ lower by more than the margin:
+  // without one every draw weight is 0 (drop ≤ margin for the lowest neighbour, hence for
+  // all), so the cell is no drawer and spills nothing. ρ̃ is fixed for the sub-step, so the
+  // answer is kept per block until the next blur.
+  auto may_draw = [&](std::size_t b, const BlockRange& r, int i, int j, int k, std::size_t c) {
+    Workspace::DropMask& m = w.drop_mask[b];
+    if (m.epoch != w.blur_epoch) m = Workspace::DropMask{{}, {}, w.blur_epoch};
+    const int l = mask_index(r, i, j, k);
+    const std::uint64_t bit = std::uint64_t(1) << (l & 63);
+    if (m.checked[l >> 6] & bit) return (m.drop[l >> 6] & bit) != 0;
+    float lowest = kInf;
+    each_neighbour(g, i, j, k, [&](int, std::size_t n) { lowest = std::min(lowest, w.blur[n]); });
+    const bool drop = double(w.blur[c]) - double(lowest) > p.dilation_margin;
+    m.checked[l >> 6] |= bit;
+    if (drop) m.drop[l >> 6] |= bit;
+    return drop;
+  };
   for_blocks(g, w.visit, [&](std::size_t b, BlockRange r) {
     bool drawers = false, spill = false;
     for (int k = r.lo.z; k < r.hi.z; ++k)
@@ -425,6 +443,7 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
           w.draw_mode[c] = 0;
           double rho = s.density[c];
           if (cover_of(w, c) > 0.0f || rho < 0.5 || 1.0 - rho <= p.dilation_tolerance) continue;
+          if (!may_draw(b, r, i, j, k, c)) continue;
           double sum = 0.0;
           each_active_neighbour(
               g, w, i, j, k, [&](int q, std::size_t n) { sum += draw_weight(p, s, w, c, n, nb[q]); },

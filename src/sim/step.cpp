@@ -68,6 +68,8 @@ void Workspace::prepare(const State& s) {
     ps->fresh = true;
   }
   blur.reset(n);
+  drop_mask.assign(s.grid.block_count(), {});
+  blur_epoch = 0;
   slot.assign(s.grid.block_count(), 0);
   next_density.clear();
   next_props.assign(s.props.size(), {});

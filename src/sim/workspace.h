@@ -199,6 +199,15 @@ struct Workspace {
   LazyArray<std::uint8_t> mode;
   LazyArray<std::uint8_t> draw_mode;  // 1 where a cell draws void (dilation), else 0
   LazyArray<float> blur;         // ρ̃: density blurred by a Gaussian (dilation)
+  // Per block, for the blur of this sub-step (blur_epoch): which cells have been checked for
+  // a neighbour whose ρ̃ is lower by more than the dilation margin (`checked`), and which
+  // have one (`drop`). A cell without one draws nothing in any iteration of the sub-step.
+  struct DropMask {
+    std::uint64_t checked[8] = {}, drop[8] = {};
+    std::uint32_t epoch = 0;
+  };
+  std::vector<DropMask> drop_mask;
+  std::uint32_t blur_epoch = 0;
 
   // next state of the active blocks, stored block by block: block b of w.active.list has
   // slot[b], and cell c of it is next_density[slot·kBlock³ + local(c)]. Only two slabs of
