@@ -69,7 +69,7 @@ int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
   s.reference = o.child_reference;
   Mesher mesher;
   mesher.update(s);
-  std::vector<double> frame, materials, pseudo, transport, conserve, tension, surface;
+  std::vector<double> frame, materials, pseudo, transport, conserve, tension, surface, substeps, iterations, awake;
   const int total = o.warmup + o.frames;
   for (int f = 0; f < total; ++f) {
     const auto t0 = Clock::now();
@@ -86,6 +86,9 @@ int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
     transport.push_back(s.last.ms.transport);
     conserve.push_back(s.last.ms.conserve);
     tension.push_back(s.last.ms.tension);
+    substeps.push_back(s.last.substeps);
+    iterations.push_back(s.last.conserve_iterations);
+    awake.push_back(s.last.active_blocks);
   }
   const double med = median(frame);
   out = {{"fps", 1000.0 / med},
@@ -105,6 +108,11 @@ int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
            {"tension", median(tension)},
            {"surface", median(surface)}}},
          {"triangles", mesher.mesh().triangle_count()},
+         // how much work a frame is (medians over the frames): sub-steps, layer 2's
+         // iterations summed over them, and the most blocks awake in a sub-step (8³ cells each)
+         {"substeps", median(substeps)},
+         {"conserve_iterations", median(iterations)},
+         {"awake_blocks", median(awake)},
          {"peak_mb", peak_mb()}};
   return kExitOk;
 }
@@ -153,11 +161,12 @@ int run_child(const SceneBenchOptions& o, const std::string& name, bool referenc
 void print_row(const std::string& name, const json& r) {
   const json& ms = r["ms"];
   std::printf("%-12s %8.1f fps  [%6.1f … %6.1f]  frame %8.1f ms | materials %6.2f  pseudo %8.2f  transport %7.2f  "
-              "conserve %8.2f  tension %7.2f  surface %7.2f ms | %7.0f MiB\n",
+              "conserve %8.2f  tension %7.2f  surface %7.2f ms | %7.0f MiB | %4.0f sub-steps %4.0f iterations %6.0f blocks awake\n",
               name.c_str(), r["fps"].get<double>(), r["fps_min"].get<double>(), r["fps_max"].get<double>(),
               r["frame_ms"].get<double>(), ms["materials"].get<double>(), ms["pseudo_distance"].get<double>(),
               ms["transport"].get<double>(), ms["conserve"].get<double>(), ms["tension"].get<double>(),
-              ms["surface"].get<double>(), r["peak_mb"].get<double>());
+              ms["surface"].get<double>(), r["peak_mb"].get<double>(), r.value("substeps", 0.0), r.value("conserve_iterations", 0.0),
+              r.value("awake_blocks", 0.0));
   std::fflush(stdout);
 }
 

@@ -110,7 +110,7 @@ TEST(CliRun, TinySceneWritesStatsAndDocuments) {
   std::vector<nlohmann::json> lines = json_lines(dir / "stats.jsonl");
   ASSERT_EQ(lines.size(), 3u);
   const std::set<std::string> top = {"step",     "mass",      "added",    "removed", "property_mass",       "max_density", "tool_mass",
-                                     "fog_mass", "excess",    "substeps", "conserve_iterations", "ms"};
+                                     "fog_mass", "excess",    "substeps", "conserve_iterations", "active_blocks", "ms"};
   for (std::size_t n = 0; n < lines.size(); ++n) {
     const nlohmann::json& l = lines[n];
     SCOPED_TRACE(l.dump());
@@ -129,6 +129,9 @@ TEST(CliRun, TinySceneWritesStatsAndDocuments) {
     for (const char* k : {"max_density", "tool_mass", "fog_mass", "excess"}) EXPECT_TRUE(l[k].is_number()) << k;
     EXPECT_GE(l["substeps"].get<int>(), 1);
     EXPECT_GE(l["conserve_iterations"].get<int>(), 0);
+    // a moving step has awake blocks, and never more than the grid has
+    EXPECT_GE(l["active_blocks"].get<int>(), 1);
+    EXPECT_LE(l["active_blocks"].get<int>(), int(build_state(scene).grid.block_count()));
   }
 
   for (int step = 0; step <= 3; ++step) {
