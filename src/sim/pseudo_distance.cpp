@@ -230,9 +230,12 @@ void pseudo_distances(const Params& p, const SubStep& sub, State& s, Workspace& 
   if (w.buckets.size() < n) w.buckets.resize(n);
   w.dist_between.resize(n);
   tbb::parallel_for(std::size_t(0), n, [&](std::size_t t) { propagate(p, sub, s, w, int(t)); });
-  // the clay the tools reach moves: wake its blocks
+  // the clay the tools reach moves: wake its blocks. A block the propagation touched that
+  // holds no clay (a static base's floor, seeded whole) has nothing to move; it wakes only if
+  // a neighbour does (transport's inflow reaches it through the awake blocks' dilation).
   for (std::size_t t = 0; t < n; ++t)
-    for (std::uint32_t b : w.touched[t]) w.wake[b] = 1;
+    for (std::uint32_t b : w.touched[t])
+      if (s.occupied.flag[b]) w.wake[b] = 1;
 }
 
 }  // namespace vclay
