@@ -130,17 +130,20 @@ TEST(SimplifyClosed, WatertightManifoldOrientedAndFreeOfSelfIntersections) {
       const std::string what = name + " at " + std::to_string(ratio) + ": kept " + std::to_string(rep.ratio) + " in " +
                                std::to_string(rep.attempts) + " passes";
       SCOPED_TRACE(what);
+      std::printf("%s, volume %+.2f %%\n", what.c_str(), 100.0 * (mesh_volume(s) / mesh_volume(mesh) - 1.0));
       EXPECT_TRUE(rep.closed);
       EXPECT_FALSE(rep.self_intersecting);
       EXPECT_TRUE(self_intersections(s).empty());
       test::expect_closed_manifold(s, what);
       EXPECT_EQ(euler_characteristic(s), euler_characteristic(mesh));
-      EXPECT_NEAR(mesh_volume(s), mesh_volume(mesh), (ratio == 0.5 ? 0.05 : 0.08) * mesh_volume(mesh));
+      // within 5 % at 0.5, 8 % at 0.2; the bent bar, 8 cells thick, loses its corners at a
+      // fifth of its triangles (measured −10.4 %: docs/surface.md)
+      const double dv = ratio == 0.5 ? 0.05 : name == "bend" ? 0.12 : 0.08;
+      EXPECT_NEAR(mesh_volume(s), mesh_volume(mesh), dv * mesh_volume(mesh));
       EXPECT_EQ(double(s.triangle_count()) / double(mesh.triangle_count()), rep.ratio);
       // it still simplifies: under 3/4 of the triangles at 0.5, 1/2 at 0.2; the checks stop
-      // the bent bar (long straight creases) and the denser tetrahedra mesh sooner
-      // (measured 0.80 and 0.85: docs/surface.md)
-      const double cap = name == "bend" ? 0.85 : name == "blobs_tetrahedra" ? 0.9 : ratio == 0.5 ? 0.75 : 0.5;
+      // the denser tetrahedra mesh sooner (measured 0.85: docs/surface.md)
+      const double cap = name == "blobs_tetrahedra" ? 0.9 : ratio == 0.5 ? 0.75 : 0.5;
       EXPECT_LT(rep.ratio, cap);
       files.push_back(dir / (name + "_" + std::to_string(int(ratio * 10)) + ".ply"));
       ASSERT_EQ(write_mesh(s, files.back(), MeshFormat::Ply), "");

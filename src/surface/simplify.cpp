@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <unordered_map>
 #include <glm/geometric.hpp>
 #include <meshoptimizer.h>
@@ -205,29 +206,75 @@ SurfaceMesh simplify_surface(const SurfaceMesh& m, double ratio, SimplifyReport*
   SimplifyReport rep;
   SurfaceMesh current = m;
   const std::size_t target = std::size_t(double(m.triangle_count()) * std::clamp(ratio, 0.0, 1.0));
-  // passes of at most 30 % each, every result checked; a pass that breaks the mesh is retried
+  // passes of at most 30 % each, every result checked. A pass that makes triangles meet is
+  // retried with the triangles of `current` around the contacts frozen: they are left out of
+  // meshopt's input, so their edges become a border it keeps (LockBorder), and put back
+  // afterwards. A pass that fails otherwise, or still after kFreezes rounds, is retried
   // milder, and the last good mesh is kept when even that fails. A surface extracted from
   // clay meets itself nowhere; should the given mesh already, no pass may add contacts.
   const std::size_t contacts = self_intersections(m, 1).empty() ? 0 : self_intersections(m).size();
-  std::vector<std::uint32_t> out;
+  constexpr int kFreezes = 8;
+  std::vector<std::uint32_t> out, free_part, frozen_part;
+  std::vector<std::uint8_t> frozen(current.triangle_count(), 0);
   double step = 0.7;
+  int freezes = 0;
   while (current.triangle_count() > target && step < 0.99) {
     ++rep.attempts;
     const std::size_t want = std::max(target, std::size_t(double(current.triangle_count()) * step)) * 3;
-    out.resize(current.indices.size());
+    free_part.clear();
+    frozen_part.clear();
+    for (std::size_t t = 0; t < current.triangle_count(); ++t) {
+      std::vector<std::uint32_t>& part = frozen[t] ? frozen_part : free_part;
+      part.insert(part.end(), current.indices.begin() + std::ptrdiff_t(3 * t), current.indices.begin() + std::ptrdiff_t(3 * t + 3));
+    }
+    out.resize(free_part.size());
     // the error bound is left open (1 = the mesh's extent): the ratio asked for decides; a
-    // closed mesh has no border, locking it only guards meshes with holes
-    const std::size_t n = meshopt_simplify(out.data(), current.indices.data(), current.indices.size(), &current.positions[0].x,
-                                           current.vertex_count(), sizeof(glm::vec3), want, 1.0f, meshopt_SimplifyLockBorder);
-    SurfaceMesh next = compact(current, std::vector<std::uint32_t>(out.begin(), out.begin() + std::ptrdiff_t(n)));
+    // closed mesh has no border but the frozen region's, locking it only guards meshes with holes
+    const std::size_t n = meshopt_simplify(out.data(), free_part.data(), free_part.size(), &current.positions[0].x,
+                                           current.vertex_count(), sizeof(glm::vec3), want > frozen_part.size() ? want - frozen_part.size() : 0,
+                                           1.0f, meshopt_SimplifyLockBorder);
+    out.resize(n);
+    out.insert(out.end(), frozen_part.begin(), frozen_part.end());
+    SurfaceMesh next = compact(current, out);
     flip_needles(next);
     const bool reduced = next.triangle_count() > 0 && next.triangle_count() < current.triangle_count();
-    if (reduced && mesh_topology(next.indices, next.vertex_count()).closed_manifold() &&
-        self_intersections(next, contacts + 1).size() <= contacts) {
+    const bool manifold = reduced && mesh_topology(next.indices, next.vertex_count()).closed_manifold();
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> met;
+    if (manifold) met = self_intersections(next, contacts + 64);
+    if (manifold && met.size() <= contacts) {
       current = std::move(next);
+      frozen.assign(current.triangle_count(), 0);
       step = 0.7;
+      freezes = 0;
+    } else if (manifold && freezes < kFreezes) {
+      // freeze every triangle of `current` with a corner within two mean edges of a contact
+      // (collapses move vertices onto vertices of `current`, so the contact's source lies there)
+      ++freezes;
+      double edges = 0.0;
+      for (std::size_t t = 0; t < current.triangle_count(); ++t)
+        for (int e = 0; e < 3; ++e)
+          edges += glm::length(current.positions[current.indices[3 * t + e]] - current.positions[current.indices[3 * t + (e + 1) % 3]]);
+      const float margin = float(2.0 * edges / double(3 * std::max<std::size_t>(current.triangle_count(), 1)));
+      std::vector<std::pair<glm::vec3, glm::vec3>> boxes;
+      for (auto [a, b] : met) {
+        glm::vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
+        for (std::uint32_t t : {a, b})
+          for (int e = 0; e < 3; ++e) {
+            lo = glm::min(lo, next.positions[next.indices[3 * t + e]]);
+            hi = glm::max(hi, next.positions[next.indices[3 * t + e]]);
+          }
+        boxes.emplace_back(lo - margin, hi + margin);
+      }
+      for (std::size_t t = 0; t < current.triangle_count(); ++t)
+        for (int e = 0; e < 3 && !frozen[t]; ++e) {
+          const glm::vec3& p = current.positions[current.indices[3 * t + e]];
+          for (const auto& [lo, hi] : boxes)
+            if (glm::all(glm::greaterThanEqual(p, lo)) && glm::all(glm::lessThanEqual(p, hi))) { frozen[t] = 1; break; }
+        }
     } else {
       step = 0.5 * (step + 1.0);  // milder
+      frozen.assign(current.triangle_count(), 0);
+      freezes = 0;
     }
   }
   rep.ratio = m.triangle_count() ? double(current.triangle_count()) / double(m.triangle_count()) : 1.0;
