@@ -302,6 +302,72 @@ TEST(Stages, TwoToolWeightsFollowEquation2) {
   EXPECT_FLOAT_EQ(w.disp[8].y, 0.0f);
 }
 
+// A tool's motion is performed by its screw: the flow of v(x) = ω × x + v₀ over one step
+// carries every point onto its image R·x + t (integrated here by RK4 in 2000 steps).
+TEST(Stages, TheScrewOfAToolMotionFlowsOntoIt) {
+  Pose a, b;
+  a.pos = {3.0, -2.0, 5.0};
+  a.rot = {10.0, 20.0, -15.0};
+  b.pos = {4.5, -1.0, 4.0};
+  b.rot = {-25.0, 40.0, 10.0};
+  const RigidMotion m = motion_between(a, b);
+  EXPECT_GT(glm::length(m.omega), 0.5);  // a turn of over 30°
+  for (glm::dvec3 x0 : {glm::dvec3(0.0), glm::dvec3(7.0, 1.0, -3.0), glm::dvec3(-4.0, 9.0, 2.0)}) {
+    glm::dvec3 x = x0;
+    const int n = 2000;
+    const double h = 1.0 / n;
+    for (int i = 0; i < n; ++i) {
+      glm::dvec3 k1 = m.velocity(x), k2 = m.velocity(x + 0.5 * h * k1), k3 = m.velocity(x + 0.5 * h * k2),
+                 k4 = m.velocity(x + h * k3);
+      x += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    }
+    EXPECT_LT(glm::length(x - m.apply(x0)), 1e-9) << x0.x << " " << x0.y << " " << x0.z;
+  }
+  // a translation is its own screw, exactly
+  Pose c = a;
+  c.pos += glm::dvec3(0.25, -0.5, 0.125);
+  const RigidMotion t = motion_between(a, c);
+  EXPECT_EQ(t.omega, glm::dvec3(0.0));
+  EXPECT_EQ(t.v0, glm::dvec3(0.25, -0.5, 0.125));
+}
+
+// Layer 1 moves clay by the screw's velocity, which has no divergence: full clay turned by a
+// grabbing tool stays full. (The chord M(x) − x would have squeezed every cell by 2(1 − cos θ):
+// 1.2e-3 for this 2° turn, all of it excess for layer 2.)
+TEST(Stages, FullClayTurnedByAGrabbingToolStaysFull) {
+  GridSpec g;
+  g.size = {24, 24, 24};
+  State s = make_state(g);
+  for (int k = 4; k < 20; ++k)
+    for (int j = 4; j < 20; ++j)
+      for (int i = 4; i < 20; ++i) s.density[g.index(i, j, k)] = 1.0f;
+  refresh_occupied(s);
+  Tool t;
+  t.shape.kind = ShapeKind::Box;
+  t.shape.half = {1.0, 1.0, 1.0};
+  t.path = {key(0, {12.0, 12.0, 12.0}), key(1, {12.0, 12.0, 12.0})};
+  t.path[1].pose.rot = {0.0, 0.0, 2.0};
+  std::vector<Tool> tools = {t};
+  SubStep sub;
+  ToolFrame f;
+  f.tool = &tools[0];
+  f.start = pose_at(t, 0);
+  f.end = pose_at(t, 1);
+  f.motion = motion_between(f.start, f.end);
+  f.moving = true;
+  sub.grabbers = {f};
+  Workspace& w = workspace(s);
+  pseudo_distances(Params{}, sub, s, w);
+  displacement_field(Params{}, sub, s, w);
+  EXPECT_NEAR(w.disp[g.index(19, 12, 12)].y, 7.5 * glm::radians(2.0), 1e-6);  // the lever arm of the corner cell's row
+  ASSERT_TRUE(transport(Params{}, s, w));
+  double worst = 0.0;
+  for (int k = 6; k < 18; ++k)
+    for (int j = 6; j < 18; ++j)
+      for (int i = 6; i < 18; ++i) worst = std::max(worst, std::abs(double(s.density[g.index(i, j, k)]) - 1.0));
+  EXPECT_LT(worst, 1e-5);
+}
+
 TEST(Stages, CoverageOfEveryShape) {
   auto at = [](Tool t, glm::dvec3 rot, glm::dvec3 x) {
     t.path = {key(0, {0, 0, 0})};

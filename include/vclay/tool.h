@@ -37,11 +37,20 @@ struct Key {
   Pose pose;
 };
 
-// The rigid motion x ↦ R·x + t that carries a point attached to the tool from one pose to another.
+// The rigid motion x ↦ R·x + t that carries a point attached to the tool from one pose to
+// another, and the screw that performs it at a constant rate: the velocity field
+// v(x) = ω × x + v₀ (per step; ω the rotation vector of R in radians), whose flow over one
+// step carries every x to R·x + t. It is the SE(3) logarithm of the motion, eq. 7's
+// δ_O + ω × OA with O at the origin.
 struct RigidMotion {
   glm::dmat3 R{1.0};
   glm::dvec3 t{0.0};
+  glm::dvec3 omega{0.0};  // rotation vector (radians per step)
+  glm::dvec3 v0{0.0};     // the screw's velocity at the origin (world units per step)
   glm::dvec3 apply(const glm::dvec3& x) const { return R * x + t; }
+  // The screw's velocity at a world point x, in world units per step: what passes through x
+  // during the step, as opposed to the chord apply(x) − x of the point that starts at x.
+  glm::dvec3 velocity(const glm::dvec3& x) const;
   bool identity() const;
 };
 RigidMotion motion_between(const Pose& from, const Pose& to);

@@ -54,14 +54,32 @@ RigidMotion motion_between(const Pose& from, const Pose& to) {
   RigidMotion m;
   if (from.rot == to.rot) {
     m.R = glm::dmat3(1.0);
-    m.t = to.pos - from.pos;
+    m.t = m.v0 = to.pos - from.pos;
     return m;
   }
-  glm::dmat3 rel = glm::mat3_cast(rotation_of(to) * glm::inverse(rotation_of(from)));
+  glm::dquat q = glm::normalize(rotation_of(to) * glm::inverse(rotation_of(from)));
+  if (q.w < 0.0) q = -q;  // the shorter way round: angle in [0, π]
+  glm::dmat3 rel = glm::mat3_cast(q);
   m.R = rel;
   m.t = to.pos - rel * from.pos;
+  // the screw: ω from the quaternion, v₀ = V⁻¹·t with V = I + (1 − cos θ)/θ²·W + (θ − sin θ)/θ³·W²
+  // (W = [ω]×), whose inverse is I − ½W + c·W², c = (1 − θ sin θ / (2(1 − cos θ)))/θ²
+  const glm::dvec3 axis{q.x, q.y, q.z};
+  const double sn = glm::length(axis);
+  if (sn == 0.0) {
+    m.v0 = m.t;
+    return m;
+  }
+  const double theta = 2.0 * std::atan2(sn, q.w);
+  m.omega = axis * (theta / sn);
+  const double c = theta < 1e-4 ? 1.0 / 12.0 + theta * theta / 720.0
+                                : (1.0 - theta * std::sin(theta) / (2.0 * (1.0 - std::cos(theta)))) / (theta * theta);
+  const glm::dvec3 wt = glm::cross(m.omega, m.t);
+  m.v0 = m.t - 0.5 * wt + c * glm::cross(m.omega, wt);
   return m;
 }
+
+glm::dvec3 RigidMotion::velocity(const glm::dvec3& x) const { return glm::cross(omega, x) + v0; }
 
 Pose pose_at(const Tool& tool, double t) {
   const auto& path = tool.path;

@@ -3,7 +3,9 @@
 // For a clay cell reached by at least one grabbing tool, each tool i with finite d_i gets
 //   m_i = min_{j≠i} d_j,  e_i = min_{j≠i} d_ij,  k_i = clamp(½·(1 − (d_i − m_i)/e_i), 0, 1)
 // (k_i = ½ when e_i = ∞); a tool's own cells follow it alone. The cell then moves by
-//   δ = (1 − f) · Σ k_i δ_i / Σ k_i,   δ_i(x) = M_i(x) − x  (the tool's rigid motion, eq. 7 exact).
+//   δ = (1 − f) · Σ k_i δ_i / Σ k_i,   δ_i(x) = ω_i × x + v_i  (eq. 7: the screw velocity of the
+// tool's rigid motion M_i, whose flow over the step carries x to M_i(x); docs/model.md says why
+// not the chord M_i(x) − x).
 //
 // Reads: dist, dist_between, owners, ρ, f. Writes: disp (cells), reached.
 #include <algorithm>
@@ -64,7 +66,7 @@ void displacement_field(const Params& p, const SubStep& sub, State& s, Workspace
           glm::dvec3 x = g.centre(i, j, kk);
           glm::dvec3 delta{0.0};
           for (int t = 0; t < n; ++t)
-            if (k[t] > 0.0) delta += k[t] * (sub.grabbers[t].motion.apply(x) - x);
+            if (k[t] > 0.0) delta += k[t] * sub.grabbers[t].motion.velocity(x);
           double dry = 1.0 - double(s.props[kFluidity][c]);
           w.disp[c] = glm::vec3(delta * (dry / (ksum * g.cell)));
           w.reached()[c] = 1;

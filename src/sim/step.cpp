@@ -267,12 +267,14 @@ double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-// Largest displacement (cells) of the affine map x ↦ M(x) − x over a world box: attained at a corner.
+// Largest motion (cells) of the motion's screw over a world box: |ω × x + v₀|, a convex function
+// of x, is largest at a corner. It bounds the chord |M(x) − x| too (the rotation's arc is
+// longer than its chord), so it bounds both the tool's points and the clay transport moves.
 double max_motion_over(const RigidMotion& m, glm::dvec3 lo, glm::dvec3 hi, double h) {
   double best = 0.0;
   for (int c = 0; c < 8; ++c) {
     glm::dvec3 x{(c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z};
-    best = std::max(best, glm::length(m.apply(x) - x) / h);
+    best = std::max(best, glm::length(m.velocity(x)) / h);
   }
   return best;
 }
