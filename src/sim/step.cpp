@@ -129,12 +129,17 @@ void update_active(State& s, Workspace& w) {
 
 void rebuild_active(const GridSpec& g, Workspace& w) {
   w.active.rebuild_list();
-  // the next state's storage (gather_commit): the active blocks in slabs of one block layer
-  // along z (the list is ascending, so z-major); alternate slabs take the two halves of the
-  // storage, each half as large as the largest slab
+  // the next state's storage (gather_commit): a slot for every block when there are few;
+  // otherwise the active blocks in slabs of one block layer along z (the list is ascending,
+  // so z-major), alternate slabs taking the two halves of the storage, each half as large as
+  // the largest slab
   w.slab_begin.clear();
   std::size_t widest = 0;
-  {
+  w.one_pass = w.active.list.size() <= Workspace::kOnePassBlocks;
+  if (w.one_pass) {
+    for (std::size_t n = 0; n < w.active.list.size(); ++n) w.slot[w.active.list[n]] = std::int32_t(n);
+    widest = (w.active.list.size() + 1) / 2;  // 2·widest slots: one per block
+  } else {
     const std::size_t layer = std::size_t(w.nblocks.x) * std::size_t(w.nblocks.y);
     const auto& list = w.active.list;
     for (std::size_t n = 0; n < list.size(); ++n)

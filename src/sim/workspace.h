@@ -210,8 +210,11 @@ struct Workspace {
   std::uint32_t blur_epoch = 0;
 
   // next state of the active blocks, stored block by block: block b of w.active.list has
-  // slot[b], and cell c of it is next_density[slot·kBlock³ + local(c)]. Only two slabs of
-  // blocks (one block layer along z each) hold a slot at a time (gather_commit).
+  // slot[b], and cell c of it is next_density[slot·kBlock³ + local(c)]. Up to kOnePassBlocks
+  // active blocks every block has its own slot and gather_commit gathers them all at once;
+  // beyond, only two slabs of blocks (one block layer along z each) hold a slot at a time.
+  static constexpr std::size_t kOnePassBlocks = 1024;  // 10 MiB of next state with 4 properties
+  bool one_pass = false;
   std::vector<std::int32_t> slot;
   std::vector<std::uint32_t> slab_begin;     // where each slab starts in active.list, then its size
   std::vector<std::uint8_t> gathered;        // per block: the last gather wrote its next state
@@ -304,13 +307,23 @@ void for_blocks(const GridSpec& g, const std::vector<std::uint32_t>& list, Fn&& 
 // A gather pass and its commit: fn(b, range) computes the next state of every active block
 // (write_cell at next_index; it reads the state only within one cell of the block) and
 // returns true, or returns false without writing when no cell of the block can change; then
-// the state takes it. Returns whether any cell changed. It runs slab by slab along z, each slab's
-// blocks in parallel, and commits slab z once slab z + 1 (the last to read its cells) has been
-// gathered: the same result as gathering everything first, with two slabs of next state.
+// the state takes it. Returns whether any cell changed. A few active blocks (w.one_pass) are
+// gathered all in one parallel pass, then committed in another. Otherwise it runs slab by
+// slab along z, each slab's blocks in parallel, and commits slab z once slab z + 1 (the last
+// to read its cells) has been gathered: the same result as gathering everything first, with
+// two slabs of next state.
 template <class Fn>
 bool gather_commit(State& s, Workspace& w, Fn&& fn) {
   const GridSpec& g = s.grid;
   const auto& list = w.active.list;
+  if (w.one_pass) {
+    tbb::parallel_for(std::size_t(0), list.size(), [&](std::size_t n) {
+      const std::size_t b = list[n];
+      w.gathered[b] = fn(b, block_range(g, b));
+    });
+    tbb::parallel_for(std::size_t(0), list.size(), [&](std::size_t n) { commit_block(s, w, list[n]); });
+    return finish_commit(s, w);
+  }
   const auto& slab = w.slab_begin;
   auto gather = [&](std::size_t z) {
     tbb::parallel_for(std::size_t(slab[z]), std::size_t(slab[z + 1]), [&](std::size_t n) {
