@@ -30,6 +30,8 @@ find_package(OpenVDB REQUIRED)
 find_package(TinyGLTF REQUIRED)
 find_package(meshoptimizer REQUIRED)
 find_package(assimp REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 
 # ---- core library: the clay model, no GUI dependency ----
 add_library(vclay_core
@@ -64,7 +66,7 @@ add_library(vclay_io
   src/io/import.cpp
 )
 target_include_directories(vclay_io PUBLIC include PRIVATE src)
-target_link_libraries(vclay_io PUBLIC vclay_core PRIVATE nlohmann_json::nlohmann_json OpenVDB::openvdb assimp::assimp)
+target_link_libraries(vclay_io PUBLIC vclay_core PRIVATE nlohmann_json::nlohmann_json OpenVDB::openvdb assimp::assimp PkgConfig::XXHASH)
 
 # ---- the clay's surface: extraction, incremental remeshing, checks, simplification ----
 add_library(vclay_surface

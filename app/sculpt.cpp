@@ -57,6 +57,10 @@ std::string default_scene_json() { return new_piece_json(NewPiece{}); }
 
 Sculpt::Sculpt(State state, Params params, std::vector<Tool> fixed_tools)
     : state_(std::move(state)), params_(params) {
+  // a document opened at rest (load_document_full) stays at rest if every one of its tools is
+  // kept, each active and static: the same deform tools by the same indices
+  const std::size_t given = fixed_tools.size();
+  const bool at_rest = state_.settled && !state_.work.stale;
   // Keep the tools that never move (bases, holders); a scene's moving tools belong to its run.
   for (Tool& t : fixed_tools) {
     bool moves = false;
@@ -70,7 +74,9 @@ Sculpt::Sculpt(State state, Params params, std::vector<Tool> fixed_tools)
       tools_.push_back(std::move(t));
     }
   }
-  refresh_occupied(state_);
+  std::vector<int> all(tools_.size());
+  for (std::size_t i = 0; i < all.size(); ++i) all[i] = int(i);
+  if (!(at_rest && tools_.size() == given && state_.settled_tools == all)) refresh_occupied(state_);
   history_.reset(state_);
   dirty_blocks_.assign(state_.grid.block_count(), 0);
 }

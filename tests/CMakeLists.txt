@@ -5,7 +5,7 @@ include(GoogleTest)
 file(GLOB VCLAY_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(vclay_tests ${VCLAY_TEST_SOURCES} support.cpp)
 target_include_directories(vclay_tests PRIVATE ${PROJECT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(vclay_tests PRIVATE vclay_io vclay_export GTest::gtest_main nlohmann_json::nlohmann_json)
+target_link_libraries(vclay_tests PRIVATE vclay_io vclay_export GTest::gtest_main nlohmann_json::nlohmann_json OpenVDB::openvdb)
 target_compile_definitions(vclay_tests PRIVATE
   VCLAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   VCLAY_BINARY="$<TARGET_FILE:vclay>")

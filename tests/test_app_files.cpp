@@ -17,6 +17,7 @@
 #include "vclay/document.h"
 #include "vclay/measure.h"
 #include "vclay/scene.h"
+#include "vclay/step.h"
 
 namespace vclay {
 namespace {
@@ -137,6 +138,31 @@ TEST(AppAutosave, ThreadWritesEveryIntervalWithoutTheCaller) {
   version = 2;
   EXPECT_EQ(wait_for(2), 2);
   a.finish();
+}
+
+// A piece saved at rest reopens at rest in the window: opening it wakes nothing, and the first
+// step with the same fixed tools is skipped (with the whole piece awake it took a step of all
+// of it, seconds at 256³).
+TEST(AppOpen, APieceSavedAtRestOpensAtRest) {
+  test::TempDir dir;
+  Result<Scene> sc = parse_scene(app::default_scene_json(), "default");
+  const Scene& scene = std::get<Scene>(sc);
+  State s = build_state(scene);
+  for (int n = 0; n < 400 && !s.last.at_rest; ++n) step(scene.params, scene.tools, s);
+  ASSERT_TRUE(s.last.at_rest) << "the default piece did not come to rest";
+  ASSERT_EQ(save_document(s, dir / "piece.vdb", DocumentExtras{scene.params, scene.tools, {}}), "");
+  Result<app::ClayFile> back = app::load_clay_file(dir / "piece.vdb");
+  ASSERT_TRUE(std::holds_alternative<app::ClayFile>(back)) << std::get<InputError>(back).text();
+  app::ClayFile& f = std::get<app::ClayFile>(back);
+  app::Sculpt sculpt(std::move(f.state), f.params, f.tools);
+  EXPECT_TRUE(sculpt.state().settled);
+  EXPECT_FALSE(sculpt.state().work.stale);
+  // the same piece with its base dropped (not every saved tool kept) wakes whole
+  Result<app::ClayFile> again = app::load_clay_file(dir / "piece.vdb");
+  ASSERT_TRUE(std::holds_alternative<app::ClayFile>(again));
+  app::Sculpt bare(std::move(std::get<app::ClayFile>(again).state), f.params, {});
+  EXPECT_FALSE(bare.state().settled);
+  EXPECT_TRUE(bare.state().work.stale);
 }
 
 // An autosave keeps what a save keeps: the scene's parameters and the fixed tools (the base

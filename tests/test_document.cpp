@@ -5,6 +5,7 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
@@ -12,10 +13,13 @@
 #include <unistd.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <openvdb/openvdb.h>
+#include <openvdb/io/File.h>
 
 #include "temp_dir.h"
 #include "vclay/document.h"
 #include "vclay/scene.h"
+#include "vclay/step.h"
 
 namespace vclay {
 namespace {
@@ -248,6 +252,87 @@ TEST(DocumentLoad, BadSceneMetadataIsAnError) {
   Result<State> r = load_document(dir / "doc.vdb");
   ASSERT_TRUE(std::holds_alternative<InputError>(r));
   EXPECT_EQ(std::get<InputError>(r).text(), dir / "doc.vdb" + ": metadata 'vclay_scene': tools[0].rate: expected a number, got null");
+}
+
+// A document saved at rest opens at rest: the first step with the same static tools is
+// skipped, and a press afterwards wakes only the blocks around the tools instead of the whole
+// clay. A file whose clay another program changed keeps the marker but not its digest: it
+// opens like any document (every block holding clay wakes).
+TEST(DocumentRest, SavedAtRestOpensAtRest) {
+  Result<Scene> r = parse_scene(R"({"grid": {"size": [64, 64, 64]},
+    "clay": [{"shape": "sphere", "center": [32, 32, 27], "radius": 22}],
+    "tools": [{"name": "stand", "shape": "box", "half": [6, 6, 2], "path": [{"step": 0, "pos": [32, 32, 3]}]}]})",
+                                "ball.json");
+  ASSERT_TRUE(std::holds_alternative<Scene>(r)) << std::get<InputError>(r).text();
+  const Scene& scene = std::get<Scene>(r);
+  State s = build_state(scene);
+  for (int n = 0; n < 400 && !s.last.at_rest; ++n) step(scene.params, scene.tools, s);
+  ASSERT_TRUE(s.last.at_rest) << "the ball did not come to rest";
+  test::TempDir dir;
+  ASSERT_EQ(save_document(s, dir / "rest.vdb", DocumentExtras{scene.params, scene.tools, {}}), "");
+
+  Result<Document> loaded = load_document_full(dir / "rest.vdb");
+  ASSERT_TRUE(std::holds_alternative<Document>(loaded)) << std::get<InputError>(loaded).text();
+  State at_rest = std::get<Document>(loaded).state;  // a copy's scratch is stale: move instead
+  at_rest = std::move(std::get<Document>(loaded).state);
+  EXPECT_TRUE(at_rest.settled);
+  EXPECT_FALSE(at_rest.work.stale);
+  step(scene.params, scene.tools, at_rest);
+  EXPECT_TRUE(at_rest.last.at_rest);
+
+  // a press: the rest-opened clay wakes the finger's and the base's blocks, the plain load
+  // (load_document: no setup, so no rest) every block holding clay
+  Result<State> plain = load_document(dir / "rest.vdb");
+  ASSERT_TRUE(std::holds_alternative<State>(plain));
+  State whole = std::move(std::get<State>(plain));
+  EXPECT_FALSE(whole.settled);
+  EXPECT_TRUE(whole.work.stale);
+  std::vector<Tool> tools = scene.tools;
+  Tool finger;
+  finger.name = "finger";
+  finger.shape.radius = 3.0;
+  finger.grab = false;
+  finger.path = {Key{at_rest.step, Pose{{32, 32, 53}, {}}}, Key{at_rest.step + 20, Pose{{32, 32, 45}, {}}}};
+  tools.push_back(finger);
+  whole.step = at_rest.step;
+  step(scene.params, tools, at_rest);
+  step(scene.params, tools, whole);
+  EXPECT_FALSE(at_rest.last.at_rest);
+  const int occupied = int(whole.occupied.list.size());
+  EXPECT_GE(whole.last.active_blocks, occupied);
+  // (measured 212 against 428: the finger's and the stand's regions, against the whole ball's)
+  EXPECT_LT(at_rest.last.active_blocks, whole.last.active_blocks * 3 / 5) << "of " << occupied << " blocks holding clay";
+  std::printf("press after opening: %d blocks awake at rest, %d woken whole (%d hold clay)\n", at_rest.last.active_blocks,
+              whole.last.active_blocks, occupied);
+
+  // another program changes one cell and writes the file back, metadata and all
+  {
+    openvdb::initialize();
+    openvdb::io::File in(dir / "rest.vdb");
+    in.open(false);
+    openvdb::GridPtrVecPtr grids = in.getGrids();
+    openvdb::MetaMap::Ptr meta = in.getMetadata();
+    in.close();
+    ASSERT_TRUE((*meta)["vclay_at_rest"]);
+    for (const openvdb::GridBase::Ptr& g : *grids)
+      if (g->getName() == "density") openvdb::gridPtrCast<openvdb::FloatGrid>(g)->tree().setValueOn(openvdb::Coord(32, 32, 27), 0.5f);
+    openvdb::io::File out(dir / "edited.vdb");
+    out.write(*grids, *meta);
+  }
+  Result<Document> edited = load_document_full(dir / "edited.vdb");
+  ASSERT_TRUE(std::holds_alternative<Document>(edited)) << std::get<InputError>(edited).text();
+  EXPECT_FALSE(std::get<Document>(edited).state.settled);
+  EXPECT_TRUE(std::get<Document>(edited).state.work.stale);
+  EXPECT_EQ(std::get<Document>(edited).state.density[s.grid.index(32, 32, 27)], 0.5f);
+
+  // a document saved while the clay moves has no marker
+  State moving = build_state(scene);
+  step(scene.params, scene.tools, moving);
+  ASSERT_FALSE(moving.settled);
+  ASSERT_EQ(save_document(moving, dir / "moving.vdb", DocumentExtras{scene.params, scene.tools, {}}), "");
+  Result<Document> m = load_document_full(dir / "moving.vdb");
+  ASSERT_TRUE(std::holds_alternative<Document>(m));
+  EXPECT_FALSE(std::get<Document>(m).state.settled);
 }
 
 // OpenVDB's Python module reads the saved file: grids, active voxels, values, transform,

@@ -3,7 +3,7 @@
 set -euo pipefail
 pkgs=(cmake ninja-build g++ pkg-config libtbb-dev libglm-dev nlohmann-json3-dev libcli11-dev
       libopenvdb-dev libboost-iostreams-dev libgtest-dev libbenchmark-dev python3-numpy python3-openvdb
-      libtinygltf-dev libmeshoptimizer-dev libassimp-dev python3-open3d
+      libtinygltf-dev libmeshoptimizer-dev libassimp-dev python3-open3d libxxhash-dev
       # the sculpting application (docs/app.md): window, GL loader, UI, PNG, headless GL, X tests
       libglfw3-dev libepoxy-dev libimgui-dev libstb-dev libegl-dev libegl1-mesa-dev libgl1-mesa-dri
       xvfb xauth xdotool

@@ -5,7 +5,8 @@
 // (Vec3i), `vclay_initial_mass`, `vclay_added`, `vclay_removed` (double) and
 // `vclay_extra_channels` (string: a JSON list of {"name", "components"}); optionally
 // `vclay_scene` (string: the scene's grid, params, channels and tools in scene-format JSON,
-// no clay) and `vclay_import_scale` (float: world units per mesh unit of an import).
+// no clay), `vclay_import_scale` (float: world units per mesh unit of an import) and, with
+// `vclay_scene`, `vclay_at_rest` (string: the clay was at rest; a digest of clay and setup).
 // Layout in full: docs/scene-format.md, "Documents".
 #pragma once
 #include <optional>
@@ -38,7 +39,10 @@ std::string save_document(const State& s, const std::string& path, const Documen
 // of every cell with ρ > 0 bit-exactly, the properties of empty cells at their channel's
 // default, step and mass accounting as saved.
 Result<State> load_document(const std::string& path);
-// The same, with the parameters, tools and import scale it holds (bit-exact as saved).
+// The same, with the parameters, tools and import scale it holds (bit-exact as saved). A
+// document saved at rest whose clay and setup still match its digest opens at rest
+// (state.settled: the next step with the same static deform tools is skipped, and nothing
+// wakes until a tool or an edit does); load_document never does.
 Result<Document> load_document_full(const std::string& path);
 
 // The names of the grids a channel is stored in: its name for 1 or 3 components (a float or

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <mutex>
 #include <unistd.h>
+#include <xxhash.h>
 #include <nlohmann/json.hpp>
 #include <openvdb/openvdb.h>
 #include <openvdb/io/File.h>
@@ -86,6 +87,39 @@ openvdb::GridCPtrVec document_grids(const State& s) {
   return grids;
 }
 
+// A digest of what a document stores and its loader gives back: the grid, the density of every
+// cell, every property of the cells with ρ > 0 (the others read as their channel's default)
+// and the stored setup. Saved with a document at rest, so that a loader can tell the clay is
+// still the clay that was at rest under that setup (XXH3, 64 bits).
+std::uint64_t content_digest(const State& s, const std::string& setup) {
+  XXH3_state_t* h = XXH3_createState();
+  XXH3_64bits_reset(h);
+  const int size[3] = {s.grid.size.x, s.grid.size.y, s.grid.size.z};
+  XXH3_64bits_update(h, size, sizeof size);
+  XXH3_64bits_update(h, &s.grid.cell, sizeof s.grid.cell);
+  XXH3_64bits_update(h, s.density.data(), s.density.size() * sizeof(float));
+  const std::size_t nx = std::size_t(s.grid.size.x);
+  std::vector<float> row(nx);
+  for (const Channel& ch : s.channels)
+    for (int k = 0; k < ch.components; ++k) {
+      const std::vector<float>& p = s.props[std::size_t(ch.first + k)];
+      for (std::size_t r = 0; r < s.density.size(); r += nx) {
+        for (std::size_t i = 0; i < nx; ++i) row[i] = s.density[r + i] > 0.0f ? p[r + i] : ch.default_value[k];
+        XXH3_64bits_update(h, row.data(), nx * sizeof(float));
+      }
+    }
+  XXH3_64bits_update(h, setup.data(), setup.size());
+  const std::uint64_t d = XXH3_64bits_digest(h);
+  XXH3_freeState(h);
+  return d;
+}
+
+std::string hex(std::uint64_t v) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
+  return buf;
+}
+
 openvdb::MetaMap document_metadata(const State& s, const DocumentExtras& extras) {
   nlohmann::json extra = nlohmann::json::array();
   for (std::size_t c = 2; c < s.channels.size(); ++c)
@@ -106,7 +140,13 @@ openvdb::MetaMap document_metadata(const State& s, const DocumentExtras& extras)
     scene.params = *extras.params;
     scene.extra_channels.assign(s.channels.begin() + 2, s.channels.end());
     scene.tools = extras.tools;
-    meta.insertMeta("vclay_scene", openvdb::StringMetadata(scene_setup_json(scene)));
+    const std::string setup = scene_setup_json(scene);
+    meta.insertMeta("vclay_scene", openvdb::StringMetadata(setup));
+    // at rest under this setup: the loader may skip waking the clay (load_document_full)
+    if (s.settled) {
+      const nlohmann::json rest = {{"digest", hex(content_digest(s, setup))}, {"tools", s.settled_tools}};
+      meta.insertMeta("vclay_at_rest", openvdb::StringMetadata(rest.dump()));
+    }
   }
   if (extras.import_scale) meta.insertMeta("vclay_import_scale", openvdb::FloatMetadata(*extras.import_scale));
   return meta;
@@ -255,6 +295,29 @@ State read_document(openvdb::io::File& file) {
   return s;
 }
 
+// A document saved at rest (`vclay_at_rest`) whose clay and setup still match its digest
+// opens at rest: the next step with the same static deform tools is skipped, and nothing
+// wakes until a tool or an edit does. A marker that does not parse or does not match is
+// ignored (the clay then wakes whole, as for any document): it is an optimisation only.
+void restore_rest(const openvdb::MetaMap& meta, State& s) {
+  const auto rest_meta = meta.getMetadata<openvdb::StringMetadata>("vclay_at_rest");
+  const auto setup_meta = meta.getMetadata<openvdb::StringMetadata>("vclay_scene");
+  if (!rest_meta || !setup_meta) return;
+  const nlohmann::json rest = nlohmann::json::parse(rest_meta->value(), nullptr, false);
+  if (!rest.is_object() || !rest.contains("digest") || !rest["digest"].is_string() || !rest.contains("tools") ||
+      !rest["tools"].is_array())
+    return;
+  std::vector<int> tools;
+  for (const nlohmann::json& t : rest["tools"]) {
+    if (!t.is_number_integer() || t.get<long long>() < 0 || t.get<long long>() > 1000000) return;
+    tools.push_back(t.get<int>());
+  }
+  if (rest["digest"].get<std::string>() != hex(content_digest(s, setup_meta->value()))) return;
+  s.settled = true;
+  s.settled_tools = std::move(tools);
+  s.work.stale = false;
+}
+
 }  // namespace
 
 std::string save_document(const State& s, const std::string& path, const DocumentExtras& extras) {
@@ -279,7 +342,12 @@ std::string save_document(const State& s, const std::string& path, const Documen
 Result<State> load_document(const std::string& path) {
   Result<Document> d = load_document_full(path);
   if (const InputError* e = std::get_if<InputError>(&d)) return *e;
-  return std::move(std::get<Document>(d).state);
+  State s = std::move(std::get<Document>(d).state);
+  // without the stored setup the caller steps it with its own: the rest need not hold
+  s.settled = false;
+  s.settled_tools.clear();
+  s.work.stale = true;
+  return s;
 }
 
 Result<Document> load_document_full(const std::string& path) {
@@ -298,6 +366,7 @@ Result<Document> load_document_full(const std::string& path) {
   try {
     Document d{read_document(file), {}};
     d.extras = read_extras(*file.getMetadata(), d.state, path);
+    restore_rest(*file.getMetadata(), d.state);
     return d;
   } catch (const Problem& p) {
     return InputError{path, "", p.message};
