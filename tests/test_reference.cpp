@@ -7,12 +7,12 @@
 #include <random>
 
 #include "sim/stages.h"
+#include "sim_support.h"
 #include "support.h"
 
 namespace vclay::test {
 namespace {
 
-Key key(int step, glm::dvec3 pos) { Key k; k.step = step; k.pose.pos = pos; return k; }
 
 // The bucket queue gives Dijkstra's distances bit for bit: random densities and fluidities
 // (some very wet cells make steps long enough for the far heap), three grabbing tools.
@@ -37,16 +37,7 @@ TEST(Reference, BucketQueueEqualsDijkstra) {
     tools[t].grab = true;
     tools[t].path = {key(0, at[t]), key(1, at[t] + glm::dvec3(0.3, 0, 0))};
   }
-  SubStep sub;
-  for (const Tool& t : tools) {
-    ToolFrame f;
-    f.tool = &t;
-    f.start = pose_at(t, 0);
-    f.end = pose_at(t, 1);
-    f.motion = motion_between(f.start, f.end);
-    f.moving = true;
-    sub.grabbers.push_back(f);
-  }
+  const SubStep sub = grabbers_of(tools);
   std::vector<std::vector<float>> fast, slow, fast_between, slow_between;
   for (bool reference : {false, true}) {
     s.reference = reference;

@@ -5,6 +5,7 @@
 #include <tbb/global_control.h>
 
 #include "sim/stages.h"
+#include "sim_support.h"
 #include "support.h"
 #include "vclay/surface.h"
 
@@ -19,7 +20,6 @@ Tool sphere(double r, std::vector<Key> path, bool grab = true) {
   t.grab = grab;
   return t;
 }
-Key key(int step, glm::dvec3 pos) { Key k; k.step = step; k.pose.pos = pos; return k; }
 
 bool same_state(const State& a, const State& b) {
   if (a.density.size() != b.density.size()) return false;
@@ -195,14 +195,7 @@ TEST(Stages, PseudoDistanceGrowsWithFluidityAndThinness) {
   t.path = {key(0, {0.5, 0.5, 0.5}), key(1, {1.5, 0.5, 0.5})};
   std::vector<Tool> tools = {t};
   Workspace& w = workspace(s);
-  SubStep sub;
-  ToolFrame f;
-  f.tool = &tools[0];
-  f.start = pose_at(t, 0);
-  f.end = pose_at(t, 1);
-  f.motion = motion_between(f.start, f.end);
-  f.moving = true;
-  sub.grabbers = {f};
+  const SubStep sub = grabbers_of(tools);
   pseudo_distances(Params{}, sub, s, w);
   const float expected[8] = {0, 1, 2, 3, 4, 6, 10, 11};
   for (int i = 0; i < 8; ++i) EXPECT_FLOAT_EQ(w.dist[0][i], expected[i]) << "cell " << i;
@@ -283,16 +276,7 @@ TEST(Stages, TwoToolWeightsFollowEquation2) {
   a.path = {key(0, {0.5, 0.5, 0.5}), key(1, {0.5, 0.9, 0.5})};
   b.path = {key(0, {8.5, 0.5, 0.5})};
   std::vector<Tool> tools = {a, b};
-  SubStep sub;
-  for (const Tool& t : tools) {
-    ToolFrame f;
-    f.tool = &t;
-    f.start = pose_at(t, 0);
-    f.end = pose_at(t, 1);
-    f.motion = motion_between(f.start, f.end);
-    f.moving = !f.motion.identity();
-    sub.grabbers.push_back(f);
-  }
+  const SubStep sub = grabbers_of(tools);
   Workspace& w = workspace(s);
   pseudo_distances(Params{}, sub, s, w);
   EXPECT_FLOAT_EQ(w.dist_between[0][1], 8.0f);
@@ -348,14 +332,7 @@ TEST(Stages, FullClayTurnedByAGrabbingToolStaysFull) {
   t.path = {key(0, {12.0, 12.0, 12.0}), key(1, {12.0, 12.0, 12.0})};
   t.path[1].pose.rot = {0.0, 0.0, 2.0};
   std::vector<Tool> tools = {t};
-  SubStep sub;
-  ToolFrame f;
-  f.tool = &tools[0];
-  f.start = pose_at(t, 0);
-  f.end = pose_at(t, 1);
-  f.motion = motion_between(f.start, f.end);
-  f.moving = true;
-  sub.grabbers = {f};
+  const SubStep sub = grabbers_of(tools);
   Workspace& w = workspace(s);
   pseudo_distances(Params{}, sub, s, w);
   displacement_field(Params{}, sub, s, w);

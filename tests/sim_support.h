@@ -1,0 +1,31 @@
+// Helpers for the tests that drive the engine's stages directly (src/sim/stages.h).
+#pragma once
+#include <vector>
+
+#include "sim/stages.h"
+
+namespace vclay::test {
+
+inline Key key(int step, glm::dvec3 pos) {
+  Key k;
+  k.step = step;
+  k.pose.pos = pos;
+  return k;
+}
+
+// A sub-step from step 0 to 1 with every tool a grabber (moving when its pose changes).
+inline SubStep grabbers_of(const std::vector<Tool>& tools) {
+  SubStep sub;
+  for (const Tool& t : tools) {
+    ToolFrame f;
+    f.tool = &t;
+    f.start = pose_at(t, 0);
+    f.end = pose_at(t, 1);
+    f.motion = motion_between(f.start, f.end);
+    f.moving = !f.motion.identity();
+    sub.grabbers.push_back(f);
+  }
+  return sub;
+}
+
+}  // namespace vclay::test
