@@ -256,7 +256,7 @@ TEST(DocumentLoad, BadSceneMetadataIsAnError) {
 
 // A document saved at rest opens at rest: the first step with the same static tools is
 // skipped, and a press afterwards wakes only the blocks around the tools instead of the whole
-// clay. A file whose clay another program changed keeps the marker but not its digest: it
+// clay, with the same result. A file whose clay another program changed keeps the marker but not its digest: it
 // opens like any document (every block holding clay wakes).
 TEST(DocumentRest, SavedAtRestOpensAtRest) {
   Result<Scene> r = parse_scene(R"({"grid": {"size": [64, 64, 64]},
@@ -298,6 +298,9 @@ TEST(DocumentRest, SavedAtRestOpensAtRest) {
   step(scene.params, tools, at_rest);
   step(scene.params, tools, whole);
   EXPECT_FALSE(at_rest.last.at_rest);
+  // the blocks left asleep had nothing to do: the same clay, bit for bit
+  EXPECT_EQ(at_rest.density, whole.density);
+  EXPECT_EQ(at_rest.props, whole.props);
   const int occupied = int(whole.occupied.list.size());
   EXPECT_GE(whole.last.active_blocks, occupied);
   // (measured 212 against 428: the finger's and the stand's regions, against the whole ball's)
