@@ -273,8 +273,7 @@ TEST(DocumentRest, SavedAtRestOpensAtRest) {
 
   Result<Document> loaded = load_document_full(dir / "rest.vdb");
   ASSERT_TRUE(std::holds_alternative<Document>(loaded)) << std::get<InputError>(loaded).text();
-  State at_rest = std::get<Document>(loaded).state;  // a copy's scratch is stale: move instead
-  at_rest = std::move(std::get<Document>(loaded).state);
+  State at_rest = std::move(std::get<Document>(loaded).state);  // moved: a copy's scratch would be stale
   EXPECT_TRUE(at_rest.settled);
   EXPECT_FALSE(at_rest.work.stale);
   step(scene.params, scene.tools, at_rest);
