@@ -15,10 +15,14 @@ set(VCLAY_FUZZ_SECONDS 90 CACHE STRING "The most seconds ctest fuzzes each targe
 # the parsers of src/io over vclay_core: scenes (which name documents and meshes, hence the
 # document and import sources; the top level found OpenVDB), .vdb structure, meshes
 find_package(assimp REQUIRED)
+if(NOT TARGET PkgConfig::XXHASH)  # the digest of documents saved at rest
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
+endif()
 add_library(vclay_fuzz_io STATIC ${PROJECT_SOURCE_DIR}/src/io/scene.cpp ${PROJECT_SOURCE_DIR}/src/io/document.cpp
             ${PROJECT_SOURCE_DIR}/src/io/vdb_check.cpp ${PROJECT_SOURCE_DIR}/src/io/import.cpp)
 target_include_directories(vclay_fuzz_io PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(vclay_fuzz_io PUBLIC vclay_core PRIVATE nlohmann_json::nlohmann_json OpenVDB::openvdb assimp::assimp)
+target_link_libraries(vclay_fuzz_io PUBLIC vclay_core PRIVATE nlohmann_json::nlohmann_json OpenVDB::openvdb assimp::assimp PkgConfig::XXHASH)
 # OpenVDB's value-accessor registry is a TBB concurrent_hash_map, whose sentinel pointers
 # (0x3) UBSan's alignment check reports as misaligned downcasts: not checked where instantiated
 set_source_files_properties(${PROJECT_SOURCE_DIR}/src/io/document.cpp ${PROJECT_SOURCE_DIR}/src/io/import.cpp
