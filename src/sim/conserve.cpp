@@ -17,9 +17,9 @@
 //
 // Reads: ρ, ν, cover, phi. Writes: ρ, ν.
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <tbb/blocked_range.h>
-#include <tbb/enumerable_thread_specific.h>
 
 #include "sim/stages.h"
 
@@ -207,91 +207,120 @@ void narrow_active(const GridSpec& g, Workspace& w) {
 
 // Distance (cells, 6-connected) from every cell of the active blocks to the nearest cell with
 // room, through cells with capacity: the way out for excess in full clay. A breadth-first
-// search level by level: the cells with room (distance 0) are found by a scan, not queued,
-// so the queue holds one shell of the clay at a time, not every cell of the active blocks.
-// Each level's cells expand in parallel; a cell is claimed by exactly one of them (compare
-// and swap from +inf), and every cell gets its breadth-first level whichever claims it, so
-// the distances do not depend on the threads.
+// search level by level on bit masks: per active block, `enter` holds the cells the search may
+// still enter (no room, capacity left, not reached yet) and `front` the cells reached at the
+// last level, one bit a cell (bit lx + 8·ly of word lz). A level is the front grown by one
+// cell along the six axes, within the block and across its faces, and'ed with `enter`; only
+// the blocks at or next to the front take part. Every cell gets its breadth-first level, a
+// set computed block by block from the previous level alone, so the distances do not depend
+// on the threads.
+}  // namespace
+
 void room_distance(const Params& p, State& s, Workspace& w) {
+  using Mask = Workspace::CellMask;
   const GridSpec& g = s.grid;
-  // open: the block has a cell that the search may enter (no room, capacity left)
-  std::vector<std::uint8_t>& open = w.open_block;
-  open.resize(g.block_count(), 0);
-  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
-    bool any = false;
+  const auto& list = w.active.list;
+  const std::size_t na = list.size();
+  w.mask_slot.resize(g.block_count());
+  w.room_enter.resize(na);
+  w.room_front.resize(na);
+  w.room_next.resize(na);
+  // seeds (distance 0): the cells with room; the first front
+  tbb::parallel_for(std::size_t(0), na, [&](std::size_t n) {
+    const std::size_t b = list[n];
+    w.mask_slot[b] = std::int32_t(n);
+    const BlockRange r = block_range(g, b);
+    Mask enter{}, front{};
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
-          std::size_t c = g.index(i, j, k);
+          const std::size_t c = g.index(i, j, k);
           const bool seed = room(s, w, c) > p.excess_tolerance;
           w.room_dist.set(c, seed ? 0.0f : kInf);
-          any |= !seed && cover_of(w, c) < 1.0f;
+          const std::uint64_t bit = std::uint64_t(1) << ((i - r.lo.x) + kBlock * (j - r.lo.y));
+          if (seed) front[std::size_t(k - r.lo.z)] |= bit;
+          else if (cover_of(w, c) < 1.0f) enter[std::size_t(k - r.lo.z)] |= bit;
         }
-    open[b] = any;
+    w.room_enter[n] = enter;
+    w.room_front[n] = front;
   });
   const glm::ivec3 nbk = w.nblocks;
-  auto open_near = [&](std::size_t b) {  // the block or a face neighbour (active) is open
-    if (open[b]) return true;
-    const int x = int(b % std::size_t(nbk.x)), y = int((b / std::size_t(nbk.x)) % std::size_t(nbk.y)),
-              z = int(b / (std::size_t(nbk.x) * nbk.y));
-    const int d[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
-    for (const auto& e : d) {
-      const int X = x + e[0], Y = y + e[1], Z = z + e[2];
-      if (X < 0 || Y < 0 || Z < 0 || X >= nbk.x || Y >= nbk.y || Z >= nbk.z) continue;
-      const std::size_t n = std::size_t(X) + std::size_t(nbk.x) * (std::size_t(Y) + std::size_t(nbk.y) * Z);
-      if (w.active.flag[n] && open[n]) return true;
-    }
-    return false;
+  const long bstride[3] = {1, long(nbk.x), long(nbk.x) * nbk.y};
+  // the active face neighbour of block b along axis a, direction d (−1, +1), as a slot; −1 if none
+  auto neighbour_slot = [&](std::size_t b, int a, int d) -> std::int32_t {
+    const long coord = a == 0 ? long(b % std::size_t(nbk.x)) : a == 1 ? long((b / std::size_t(nbk.x)) % std::size_t(nbk.y))
+                                                                  : long(b / (std::size_t(nbk.x) * nbk.y));
+    const long m = coord + d;
+    if (m < 0 || m >= (a == 0 ? nbk.x : a == 1 ? nbk.y : nbk.z)) return -1;
+    const std::size_t n = std::size_t(long(b) + d * bstride[a]);
+    return w.active.flag[n] ? w.mask_slot[n] : -1;
   };
-  const long stride[3] = {1, long(g.size.x), long(g.size.x) * g.size.y};
-  tbb::enumerable_thread_specific<std::vector<std::uint32_t>> nexts;
-  // cell c (at x) has its distance: give the next one to its free active neighbours
-  auto expand = [&](std::vector<std::uint32_t>& next, std::size_t c, const int x[3], float dn) {
-    for (int q = 0; q < 6; ++q) {
-      int a = q / 2, d = (q & 1) ? -1 : 1;
-      int m = x[a] + d;
-      if (m < 0 || m >= g.size[a]) continue;
-      std::size_t n = std::size_t(long(c) + d * stride[a]);
-      if (w.room_dist.load_relaxed(n) != kInf || cover_of(w, n) >= 1.0f) continue;
-      int y[3] = {x[0], x[1], x[2]};
-      y[a] = m;
-      if (!active_at(g, w, y[0], y[1], y[2])) continue;
-      if (w.room_dist.claim(n, dn)) next.push_back(std::uint32_t(n));
-    }
+  constexpr std::uint64_t kCol0 = 0x0101010101010101ull;  // the cells with lx = 0
+  constexpr std::uint64_t kCol7 = kCol0 << 7;             // lx = 7
+  static const Mask kEmpty{};
+  auto nonzero = [](const Mask& m) {
+    std::uint64_t any = 0;
+    for (std::uint64_t v : m) any |= v;
+    return any != 0;
   };
-  std::vector<std::uint32_t> front;
-  auto collect = [&] {  // the next level, from every thread's share
-    front.clear();
-    for (auto& v : nexts) {
-      front.insert(front.end(), v.begin(), v.end());
-      v.clear();
+  // the front's blocks, then those and their neighbours with cells left to enter
+  std::vector<std::uint32_t> fronts, cand;
+  std::vector<std::uint32_t>& stamp = w.mask_stamp;
+  stamp.assign(na, 0);
+  for (std::size_t n = 0; n < na; ++n)
+    if (nonzero(w.room_front[n])) fronts.push_back(std::uint32_t(n));
+  for (std::uint32_t level = 1; !fronts.empty(); ++level) {
+    cand.clear();
+    auto consider = [&](std::int32_t n) {
+      if (n < 0 || stamp[std::size_t(n)] == level || !nonzero(w.room_enter[std::size_t(n)])) return;
+      stamp[std::size_t(n)] = level;
+      cand.push_back(std::uint32_t(n));
+    };
+    for (std::uint32_t n : fronts) {
+      consider(std::int32_t(n));
+      for (int a = 0; a < 3; ++a)
+        for (int d : {-1, 1}) consider(neighbour_slot(list[n], a, d));
     }
-  };
-  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
-    if (!open_near(b)) return;  // its cells with room have no neighbour to give a distance to
-    auto& next = nexts.local();
-    for (int k = r.lo.z; k < r.hi.z; ++k)
-      for (int j = r.lo.y; j < r.hi.y; ++j)
-        for (int i = r.lo.x; i < r.hi.x; ++i) {
-          std::size_t c = g.index(i, j, k);
-          if (w.room_dist.load_relaxed(c) != 0.0f) continue;
-          const int x[3] = {i, j, k};
-          expand(next, c, x, 1.0f);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cand.size(), 4), [&](const tbb::blocked_range<std::size_t>& rg) {
+      for (std::size_t t = rg.begin(); t != rg.end(); ++t) {
+        const std::uint32_t n = cand[t];
+        const std::size_t b = list[n];
+        const Mask& f = w.room_front[n];
+        auto side = [&](int a, int d) -> const Mask& {
+          const std::int32_t m = neighbour_slot(b, a, d);
+          return m < 0 ? kEmpty : w.room_front[std::size_t(m)];
+        };
+        const Mask &xm = side(0, -1), &xp = side(0, 1), &ym = side(1, -1), &yp = side(1, 1), &zm = side(2, -1), &zp = side(2, 1);
+        Mask& out = w.room_next[n];
+        Mask& enter = w.room_enter[n];
+        const BlockRange r = block_range(g, b);
+        for (int z = 0; z < kBlock; ++z) {
+          std::uint64_t v = ((f[z] << 1) & ~kCol0) | ((f[z] >> 1) & ~kCol7) | (f[z] << 8) | (f[z] >> 8);
+          v |= ((xm[z] & kCol7) >> 7) | ((xp[z] & kCol0) << 7) | (ym[z] >> 56) | (yp[z] << 56);
+          v |= z > 0 ? f[z - 1] : zm[kBlock - 1];
+          v |= z < kBlock - 1 ? f[z + 1] : zp[0];
+          v &= enter[z];
+          enter[z] &= ~v;
+          out[z] = v;
+          for (std::uint64_t bits = v; bits; bits &= bits - 1) {
+            const int l = std::countr_zero(bits);
+            w.room_dist.set(g.index(r.lo.x + (l & 7), r.lo.y + (l >> 3), r.lo.z + z), float(level));
+          }
         }
-  });
-  collect();
-  while (!front.empty()) {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, front.size(), 512), [&](const tbb::blocked_range<std::size_t>& rg) {
-      auto& next = nexts.local();
-      for (std::size_t n = rg.begin(); n != rg.end(); ++n) {
-        const std::uint32_t c = front[n];
-        const int x[3] = {int(c % g.size.x), int((c / g.size.x) % g.size.y), int(c / (std::size_t(g.size.x) * g.size.y))};
-        expand(next, c, x, w.room_dist.load_relaxed(c) + 1.0f);
       }
     });
-    collect();
+    // the new front: the candidates' next masks (every other block's front is empty)
+    for (std::uint32_t n : fronts) w.room_front[n] = kEmpty;
+    fronts.clear();
+    for (std::uint32_t n : cand)
+      if (nonzero(w.room_next[n])) {
+        w.room_front[n] = w.room_next[n];
+        fronts.push_back(n);
+      }
   }
 }
+
+namespace {
 
 // Pass 1 of pouring: each donor's excess, mode and normaliser, and the excess statistics.
 void plan_pour(State& s, Workspace& w, double& max_e, double& total) {

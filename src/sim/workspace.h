@@ -9,7 +9,7 @@
 #include <sys/mman.h>
 
 #include <algorithm>
-#include <atomic>
+#include <array>
 #include <bit>
 #include <cstdint>
 #include <cstring>
@@ -79,16 +79,6 @@ class LazyInfFloats {
   std::size_t size() const { return raw_.size(); }
   float operator[](std::size_t i) const { return std::bit_cast<float>(raw_[i] ^ kInfBits); }
   void set(std::size_t i, float v) { raw_[i] = std::bit_cast<std::uint32_t>(v) ^ kInfBits; }
-  // For a parallel search, where several threads may claim a cell at once: a relaxed atomic
-  // read, and setting a cell that reads +inf to v (true for the one thread that did).
-  float load_relaxed(std::size_t i) {
-    return std::bit_cast<float>(std::atomic_ref<std::uint32_t>(raw_[i]).load(std::memory_order_relaxed) ^ kInfBits);
-  }
-  bool claim(std::size_t i, float v) {
-    std::uint32_t unset = 0;  // +inf, stored XOR +inf
-    return std::atomic_ref<std::uint32_t>(raw_[i]).compare_exchange_strong(unset, std::bit_cast<std::uint32_t>(v) ^ kInfBits,
-                                                                          std::memory_order_relaxed);
-  }
   // a plain copy (tests compare fields)
   operator std::vector<float>() const {
     std::vector<float> out(size());
@@ -218,7 +208,13 @@ struct Workspace {
   std::vector<std::int32_t> slot;
   std::vector<std::uint32_t> slab_begin;     // where each slab starts in active.list, then its size
   std::vector<std::uint8_t> gathered;        // per block: the last gather wrote its next state
-  std::vector<std::uint8_t> open_block;      // room distance: the block has cells it may enter
+  // the room distance's search: per active block (by its place in active.list, mask_slot[b]),
+  // one bit a cell (bit lx + kBlock·ly of word lz)
+  static_assert(kBlock == 8, "a CellMask word holds one 8×8 layer of a block");
+  using CellMask = std::array<std::uint64_t, kBlock>;
+  std::vector<std::int32_t> mask_slot;
+  std::vector<CellMask> room_enter, room_front, room_next;
+  std::vector<std::uint32_t> mask_stamp;
   std::vector<float> next_density;
   std::vector<std::vector<float>> next_props;
   std::size_t next_index(std::size_t b, int i, int j, int k) const {
