@@ -205,6 +205,9 @@ TEST(SurfaceIncremental, EqualsFullExtractionAfterLocalEdits) {
     BlockRange r = block_range(s.grid, b);
     s.density[s.grid.index(r.lo.x, r.lo.y, r.lo.z)] = 0.75f;
     EXPECT_EQ(mesher.update(s, {b}), extract_surface(s, {method}));
+    // and an empty one: the mesh stands, nothing is remeshed
+    EXPECT_EQ(mesher.update(s, std::vector<std::uint32_t>{}), extract_surface(s, {method}));
+    EXPECT_EQ(mesher.last_remeshed_blocks(), 0u);
   }
 }
 

@@ -331,6 +331,9 @@ struct BlockMesher {
   // assembly state: where each block's vertices and triangle corners start in `mesh`, and
   // the blocks re-extracted or re-linked since the last assembly
   std::vector<std::size_t> voff, toff;
+  std::vector<std::size_t> old_voff, old_toff;  // the previous assembly's (kept: at 256³ each
+                                                // is 256 KiB, which a fresh vector would map
+                                                // and fault in on every update)
   std::vector<std::uint8_t> touched;
 
   void start(const GridSpec& g) {
@@ -355,6 +358,10 @@ struct BlockMesher {
   void rebuild(const State& s, const std::vector<std::uint8_t>& changed, bool all) {
     const CaseTable& table = case_table(options.method);
     const std::size_t nb = blocks.size();
+    if (!all && std::find(changed.begin(), changed.end(), std::uint8_t(1)) == changed.end()) {
+      remeshed = 0;  // nothing changed: the mesh stands (the passes below would do nothing)
+      return;
+    }
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 8), [&](const tbb::blocked_range<std::size_t>& r) {
       for (std::size_t b = r.begin(); b < r.end(); ++b)
         if (all || changed[b]) classes[b] = block_class(s, b);
@@ -406,7 +413,8 @@ struct BlockMesher {
   // offsets and its neighbours' vertex offsets did not move, is already in place.
   void assemble() {
     const std::size_t nb = blocks.size();
-    std::vector<std::size_t> old_voff = voff, old_toff = toff;
+    old_voff.assign(voff.begin(), voff.end());
+    old_toff.assign(toff.begin(), toff.end());
     for (std::size_t b = 0; b < nb; ++b) {
       voff[b + 1] = voff[b] + (blocks[b] ? blocks[b]->keys.size() : 0);
       toff[b + 1] = toff[b] + (blocks[b] ? blocks[b]->tris.size() : 0);
