@@ -183,7 +183,10 @@ void add_bench_command(CLI::App& app) {
   sub->add_option("--scene", so->scene, "scenes: run only this one (a name in the scene directory)");
   sub->add_option("--dir", so->dir, "scenes: the scene directory")->check(CLI::ExistingDirectory);
   sub->add_option("--json", so->json_path, "scenes: also write the results as JSON to FILE")->type_name("FILE");
-  sub->add_option("--frames", so->frames, "scenes: frames measured per scene (after the warm-up)")->check(CLI::Range(1, 100000));
+  sub->add_option("--frames", so->frames, "scenes: frames measured per scene after the warm-up (default 0: the rest of the scene)")
+      ->check(CLI::Range(0, 100000));
+  sub->add_option("--budget", so->budget_s, "scenes: seconds of measured frames per scene before measuring stops (default 40; 0: no limit)")
+      ->check(CLI::Range(0.0, 1e6));
   sub->add_option("--warmup", so->warmup, "scenes: frames run before measuring")->check(CLI::Range(0, 100000));
   sub->add_option("--settle", so->settle_limit, "scenes: most steps to let the initial clay come to rest (untimed)")
       ->check(CLI::Range(0, 100000));

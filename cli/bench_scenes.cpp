@@ -1,7 +1,8 @@
 // `vclay bench` (no argument, or `scenes`): the standard scenes of bench/scenes/, each run in a
 // child process of its own (so its peak memory is its own), reporting per scene the frames per
 // second — a frame is one step plus the incremental surface update — as the median over the
-// frames after a warm-up, with min and max, the median milliseconds of each stage, and the
+// frames after a warm-up (by default the scene's remaining steps, or as many as --budget
+// seconds of measuring allow, which it says), with min and max, the median milliseconds of each stage, and the
 // peak resident memory (docs/performance.md). Each scene starts from settled clay: its
 // tools are held at their first pose until the clay is at rest (untimed, at most
 // --settle steps).
@@ -46,7 +47,8 @@ double peak_mb() {
   return double(u.ru_maxrss) / 1024.0;  // MiB (ru_maxrss is in KiB on Linux); the JSON key keeps the name
 }
 
-// One scene in this process: warm-up, then `frames` measured frames.
+// One scene in this process: warm-up, then the measured frames: `frames`, or by default the
+// scene's steps after the warm-up; fewer if they take longer than the budget (at least 3).
 int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
   const std::string file = (std::filesystem::path(o.dir) / (name + ".json")).string();
   auto loaded = load_scene(file);
@@ -70,8 +72,15 @@ int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
   Mesher mesher;
   mesher.update(s);
   std::vector<double> frame, materials, pseudo, transport, conserve, tension, surface, substeps, iterations, awake;
-  const int total = o.warmup + o.frames;
+  const int want = o.frames > 0 ? o.frames : std::max(1, sc.steps - o.warmup);
+  const int total = o.warmup + want;
+  double measured_ms = 0.0;
+  bool cut = false;
   for (int f = 0; f < total; ++f) {
+    if (f >= o.warmup + 3 && o.budget_s > 0.0 && measured_ms > 1000.0 * o.budget_s) {
+      cut = true;  // the budget is spent: the frames so far stand for the scene
+      break;
+    }
     const auto t0 = Clock::now();
     step(sc.params, sc.tools, s);
     const auto t1 = Clock::now();
@@ -80,6 +89,7 @@ int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
     (void)m;
     if (f < o.warmup) continue;
     frame.push_back(std::chrono::duration<double, std::milli>(t2 - t0).count());
+    measured_ms += frame.back();
     surface.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
     materials.push_back(s.last.ms.materials);
     pseudo.push_back(s.last.ms.pseudo_distance);
@@ -95,8 +105,13 @@ int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
          {"fps_min", 1000.0 / *std::max_element(frame.begin(), frame.end())},
          {"fps_max", 1000.0 / *std::min_element(frame.begin(), frame.end())},
          {"frame_ms", med},
-         {"frames", o.frames},
+         {"frames", int(frame.size())},
          {"warmup", o.warmup},
+         // the scene steps measured (1-based, after the warm-up) and whether the budget cut them
+         {"first_step", o.warmup + 1},
+         {"last_step", o.warmup + int(frame.size())},
+         {"scene_steps", sc.steps},
+         {"cut_by_budget", cut},
          {"settle_steps", settle},
          {"settled", s.last.at_rest || settle == 0},
          {"grid", {s.grid.size.x, s.grid.size.y, s.grid.size.z}},
@@ -134,7 +149,7 @@ int run_child(const SceneBenchOptions& o, const std::string& name, bool referenc
   std::vector<std::string> args = {"/proc/self/exe", "bench", "--scene", name, "--dir", o.dir,
                                    "--settle", std::to_string(o.settle_limit),
                                    "--frames", std::to_string(o.frames), "--warmup", std::to_string(o.warmup),
-                                   "--child", tmp};
+                                   "--budget", std::to_string(o.budget_s), "--child", tmp};
   if (o.threads > 0) { args.push_back("--threads"); args.push_back(std::to_string(o.threads)); }
   if (reference) args.push_back("--child-reference");
   std::vector<char*> argv;
@@ -161,12 +176,14 @@ int run_child(const SceneBenchOptions& o, const std::string& name, bool referenc
 void print_row(const std::string& name, const json& r) {
   const json& ms = r["ms"];
   std::printf("%-12s %8.1f fps  [%6.1f … %6.1f]  frame %8.1f ms | materials %6.2f  pseudo %8.2f  transport %7.2f  "
-              "conserve %8.2f  tension %7.2f  surface %7.2f ms | %7.0f MiB | %4.0f sub-steps %4.0f iterations %6.0f blocks awake\n",
+              "conserve %8.2f  tension %7.2f  surface %7.2f ms | %7.0f MiB | %4.0f sub-steps %4.0f iterations %6.0f blocks awake"
+              " | steps %d–%d of %d%s\n",
               name.c_str(), r["fps"].get<double>(), r["fps_min"].get<double>(), r["fps_max"].get<double>(),
               r["frame_ms"].get<double>(), ms["materials"].get<double>(), ms["pseudo_distance"].get<double>(),
               ms["transport"].get<double>(), ms["conserve"].get<double>(), ms["tension"].get<double>(),
               ms["surface"].get<double>(), r["peak_mb"].get<double>(), r.value("substeps", 0.0), r.value("conserve_iterations", 0.0),
-              r.value("awake_blocks", 0.0));
+              r.value("awake_blocks", 0.0), r.value("first_step", 0), r.value("last_step", 0), r.value("scene_steps", 0),
+              r.value("cut_by_budget", false) ? " (budget)" : "");
   std::fflush(stdout);
 }
 
@@ -187,7 +204,7 @@ int bench_scenes(const SceneBenchOptions& o) {
     print_error(o.dir + ": no scenes (*.json) there");
     return kExitBadInput;
   }
-  json all = {{"threads", o.threads}, {"frames", o.frames}, {"warmup", o.warmup}, {"reference", o.reference},
+  json all = {{"threads", o.threads}, {"frames", o.frames}, {"warmup", o.warmup}, {"budget_s", o.budget_s}, {"reference", o.reference},
               {"scenes", json::object()}};
   for (const std::string& name : names) {
     json r;

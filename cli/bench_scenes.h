@@ -11,8 +11,9 @@ struct SceneBenchOptions {
   std::string scene;       // one scene by name; empty: every scene of the directory
   std::string json_path;   // --json FILE
   std::string child;       // internal: run `scene` here and write its result to this file
-  int frames = 20;         // measured frames per scene
+  int frames = 0;          // measured frames per scene; 0: the rest of the scene's steps
   int warmup = 3;          // frames run before measuring
+  double budget_s = 40.0;  // measuring stops once the measured frames took this long (0: no limit)
   int settle_limit = 60;   // steps allowed for the initial clay to come to rest
   int threads = 0;         // 0: all cores
   bool reference = false;  // also time the reference engine (State::reference) on each scene
