@@ -79,6 +79,7 @@ void Workspace::prepare(const State& s) {
   gathered.assign(s.grid.block_count(), 0);
   active.flag.assign(s.grid.block_count(), 0);
   surrounded.assign(s.grid.block_count(), 0);
+  around.assign(s.grid.block_count(), 0);
   nblocks = s.grid.blocks();
   recent.assign(s.grid.block_count(), 0);
   changed_now.assign(s.grid.block_count(), 0);
@@ -170,14 +171,18 @@ void rebuild_active(const GridSpec& g, Workspace& w) {
   for (std::uint32_t b : w.active.list) {
     int x = int(b % std::size_t(nb.x)), y = int((b / std::size_t(nb.x)) % std::size_t(nb.y)), z = int(b / (std::size_t(nb.x) * nb.y));
     bool all = true;
-    for (int dz = -1; dz <= 1 && all; ++dz)
-      for (int dy = -1; dy <= 1 && all; ++dy)
-        for (int dx = -1; dx <= 1 && all; ++dx) {
+    std::uint32_t around = 0;
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
           int X = x + dx, Y = y + dy, Z = z + dz;
           if (X < 0 || Y < 0 || Z < 0 || X >= nb.x || Y >= nb.y || Z >= nb.z) continue;  // the grid's edge: each_neighbour checks it
-          all = f[std::size_t(X) + std::size_t(nb.x) * (std::size_t(Y) + std::size_t(nb.y) * Z)] != 0;
+          const bool on = f[std::size_t(X) + std::size_t(nb.x) * (std::size_t(Y) + std::size_t(nb.y) * Z)] != 0;
+          all &= on;
+          if (on) around |= std::uint32_t(1) << ((dx + 1) + 3 * (dy + 1) + 9 * (dz + 1));
         }
     w.surrounded[b] = all;
+    w.around[b] = around;
   }
 }
 

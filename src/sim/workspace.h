@@ -133,6 +133,9 @@ struct Workspace {
   BlockSet active;
   bool reference = false;                 // State::reference: every block is always active
   std::vector<std::uint8_t> surrounded;   // active blocks whose 26 neighbour blocks are all active
+  // per active block, which of the 27 blocks around it (itself included) are active: bit
+  // (dx+1) + 3·(dy+1) + 9·(dz+1)
+  std::vector<std::uint32_t> around;
   glm::ivec3 nblocks{0};                  // blocks per axis
   std::vector<std::uint8_t> recent;       // blocks changed in the previous step
   std::vector<std::uint8_t> changed_now;  // blocks changed so far in this step
@@ -370,11 +373,25 @@ inline void each_active_neighbour(const GridSpec& g, const Workspace& w, int i, 
     return;
   }
   const Neighbour* nb = neighbours26();
+  if (w.reference) {  // the reference: every neighbour's block looked up
+    for (int q = 0; q < 26; ++q) {
+      int ni = i + nb[q].di, nj = j + nb[q].dj, nk = k + nb[q].dk;
+      if (!g.inside(ni, nj, nk)) continue;
+      if (active_at(g, w, ni, nj, nk)) fn(q, g.index(ni, nj, nk));
+      else blocked(q, g.index(ni, nj, nk));
+    }
+    return;
+  }
+  // a cell on its block's faces: the neighbour's block from the local coordinates
+  const std::uint32_t around = w.around[std::size_t(i / kBlock) + std::size_t(w.nblocks.x) * (std::size_t(j / kBlock) + std::size_t(w.nblocks.y) * (k / kBlock))];
+  const long c = long(g.index(i, j, k)), sy = g.size.x, sz = long(g.size.x) * g.size.y;
+  auto side = [](int l) { return l < 0 ? 0 : l >= kBlock ? 2 : 1; };
   for (int q = 0; q < 26; ++q) {
-    int ni = i + nb[q].di, nj = j + nb[q].dj, nk = k + nb[q].dk;
+    const int ni = i + nb[q].di, nj = j + nb[q].dj, nk = k + nb[q].dk;
     if (!g.inside(ni, nj, nk)) continue;
-    if (active_at(g, w, ni, nj, nk)) fn(q, g.index(ni, nj, nk));
-    else blocked(q, g.index(ni, nj, nk));
+    const std::size_t n = std::size_t(c + nb[q].di + nb[q].dj * sy + nb[q].dk * sz);
+    if ((around >> (side(li + nb[q].di) + 3 * side(lj + nb[q].dj) + 9 * side(lk + nb[q].dk))) & 1u) fn(q, n);
+    else blocked(q, n);
   }
 }
 
