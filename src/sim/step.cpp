@@ -72,6 +72,7 @@ void Workspace::prepare(const State& s) {
   blur_epoch = 0;
   slot.assign(s.grid.block_count(), 0);
   next_density.clear();
+  next_kept.clear();
   next_props.assign(s.props.size(), {});
   block_sum.assign(s.grid.block_count(), 0.0);
   block_max.assign(s.grid.block_count(), 0.0);
@@ -162,6 +163,9 @@ void rebuild_active(const GridSpec& g, Workspace& w) {
     };
     grow(w.next_density);
     for (auto& v : w.next_props) grow(v);
+    std::vector<std::uint8_t>().swap(w.next_kept);
+    w.next_kept.reserve(cap);
+    w.next_kept.resize(cap);
   }
   const glm::ivec3 nb = w.nblocks;
   const auto& f = w.active.flag;
@@ -213,6 +217,10 @@ void commit_block(State& s, Workspace& w, std::size_t b) {
       const std::size_t c0 = g.index(r.lo.x, j, k), x0 = w.next_index(b, r.lo.x, j, k);
       for (std::size_t c = c0; c < c0 + std::size_t(r.hi.x - r.lo.x); ++c) {
         const std::size_t x = x0 + (c - c0);
+        if (w.next_kept[x]) {
+          occupied |= s.density[c] > 0.0f;
+          continue;
+        }
         float rho = w.next_density[x];
         if (rho != s.density[c]) { s.density[c] = rho; changed = true; }
         for (int q = 0; q < P; ++q) {

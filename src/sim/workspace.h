@@ -219,6 +219,7 @@ struct Workspace {
   std::vector<CellMask> room_enter, room_front, room_next;
   std::vector<std::uint32_t> mask_stamp;
   std::vector<float> next_density;
+  std::vector<std::uint8_t> next_kept;  // 1: the gather left the cell as it is (nothing stored)
   std::vector<std::vector<float>> next_props;
   std::size_t next_index(std::size_t b, int i, int j, int k) const {
     return std::size_t(slot[b]) * kBlockCells + std::size_t(i % kBlock + kBlock * (j % kBlock + kBlock * (k % kBlock)));
@@ -428,16 +429,18 @@ inline int mask_index(const BlockRange& r, int i, int j, int k) {
   return (i - r.lo.x) + kBlock * ((j - r.lo.y) + kBlock * (k - r.lo.z));
 }
 
-// Write the gathered content of cell c: kept + Σ inflows with their properties.
+// Write the gathered content of cell c: kept + Σ inflows with their properties. A cell with
+// no flow in or out is only marked kept: copying it would move its five values through the
+// cache twice (the commit leaves it alone instead).
 // x: the cell's place in the next state (Workspace::next_index).
 inline void write_cell(State& s, Workspace& w, std::size_t c, std::size_t x, double out, double in,
                        const std::vector<double>& nu) {
   const int P = s.components();
-  if (in == 0.0 && out == 0.0) {
-    w.next_density[x] = s.density[c];
-    for (int v = 0; v < P; ++v) w.next_props[v][x] = s.props[v][c];
+  if (in == 0.0 && out == 0.0) {  // unchanged: the commit leaves the cell as it is
+    w.next_kept[x] = 1;
     return;
   }
+  w.next_kept[x] = 0;
   double kept = double(s.density[c]) - out;
   double nr = kept + in;
   w.next_density[x] = float(std::max(nr, 0.0));
