@@ -322,6 +322,42 @@ void room_distance(const Params& p, State& s, Workspace& w) {
 
 namespace {
 
+// The cells of block b that are set in `bits` or have a set cell among their 26 neighbours
+// (in the blocks around it), one bit a cell; returns whether any is. Separable: the layers
+// grown along x, then y, then z, each across the block's faces.
+bool near_bits(const Workspace& w, const std::vector<Workspace::CellMask>& bits, std::size_t b, Workspace::CellMask& out) {
+  constexpr std::uint64_t kCol0 = 0x0101010101010101ull, kCol7 = kCol0 << 7;
+  const glm::ivec3 nbk = w.nblocks;
+  const int x = int(b % std::size_t(nbk.x)), y = int((b / std::size_t(nbk.x)) % std::size_t(nbk.y)), z = int(b / (std::size_t(nbk.x) * nbk.y));
+  static const Workspace::CellMask kEmpty{};
+  auto at = [&](int dx, int dy, int dz) -> const Workspace::CellMask& {
+    const int X = x + dx, Y = y + dy, Z = z + dz;
+    if (X < 0 || Y < 0 || Z < 0 || X >= nbk.x || Y >= nbk.y || Z >= nbk.z) return kEmpty;
+    return bits[std::size_t(X) + std::size_t(nbk.x) * (std::size_t(Y) + std::size_t(nbk.y) * std::size_t(Z))];
+  };
+  std::uint64_t grown_y[kBlock + 2];  // layers −1 … 8, grown along x and y
+  bool any_near = false;
+  for (int dz = -1; dz <= 1 && !any_near; ++dz)
+    for (int dy = -1; dy <= 1 && !any_near; ++dy)
+      for (int dx = -1; dx <= 1 && !any_near; ++dx)
+        for (std::uint64_t v : at(dx, dy, dz)) any_near |= v != 0;
+  if (!any_near) return false;
+  for (int zz = -1; zz <= kBlock; ++zz) {
+    const int dz = zz < 0 ? -1 : zz >= kBlock ? 1 : 0, l = (zz + kBlock) % kBlock;
+    std::uint64_t grown_x[3];
+    for (int dy = -1; dy <= 1; ++dy) {
+      const std::uint64_t v = at(0, dy, dz)[std::size_t(l)];
+      grown_x[dy + 1] = v | ((v << 1) & ~kCol0) | ((v >> 1) & ~kCol7) | ((at(-1, dy, dz)[std::size_t(l)] & kCol7) >> 7) |
+                        ((at(1, dy, dz)[std::size_t(l)] & kCol0) << 7);
+    }
+    const std::uint64_t v = grown_x[1];
+    grown_y[zz + 1] = v | (v << 8) | (v >> 8) | (grown_x[0] >> 56) | (grown_x[2] << 56);
+  }
+  std::uint64_t any = 0;
+  for (int l = 0; l < kBlock; ++l) any |= out[std::size_t(l)] = grown_y[l] | grown_y[l + 1] | grown_y[l + 2];
+  return any != 0;
+}
+
 // Pass 1 of pouring: each donor's excess, mode and normaliser, and the excess statistics.
 void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
   const GridSpec& g = s.grid;
@@ -331,6 +367,7 @@ void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
   for_blocks(g, w.visit, [&](std::size_t b, BlockRange r) {
     double mx = 0.0, sum = 0.0;
     bool spill = false;
+    Workspace::CellMask givers{};
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
@@ -384,7 +421,9 @@ void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
             }
           }
           w.mode[c] = mode;
+          if (mode != kNone) givers[std::size_t(k - r.lo.z)] |= std::uint64_t(1) << ((i - r.lo.x) + kBlock * (j - r.lo.y));
         }
+    w.giver_bits[b] = givers;
     w.block_max[b] = mx;
     w.block_sum[b] = sum;
     w.block_changed[b] = w.pour_plan.work[b] = sum > 0.0;
@@ -401,15 +440,15 @@ bool pour_excess(State& s, Workspace& w) {
   narrow_active(g, w);
   return gather_commit(s, w, [&](std::size_t b, BlockRange r) {
     std::vector<double> nu(static_cast<std::size_t>(s.components()));
-    BlockMask near;  // cells with a donor in or around them
-    if (!near_flagged(g, r, [&](std::size_t n) { return w.mode[n] != kNone; }, near)) return false;  // no donor near
+    Workspace::CellMask near;  // cells with a donor in or around them
+    if (!near_bits(w, w.giver_bits, b, near)) return false;  // no donor near
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
           std::size_t c = g.index(i, j, k);
           double in = 0.0;
           std::fill(nu.begin(), nu.end(), 0.0);
-          if (!near[mask_index(r, i, j, k)]) {  // no donor around: the cell keeps its content
+          if (!((near[std::size_t(k - r.lo.z)] >> ((i - r.lo.x) + kBlock * (j - r.lo.y))) & 1u)) {  // no donor around: kept
             write_cell(s, w, c, w.next_index(b, i, j, k), 0.0, 0.0, nu);
             continue;
           }
@@ -465,6 +504,7 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
   };
   for_blocks(g, w.visit, [&](std::size_t b, BlockRange r) {
     bool drawers = false, spill = false;
+    Workspace::CellMask bits{};
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
@@ -482,7 +522,9 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
           w.norm[c] = float(sum);
           w.amount[c] = float(1.0 - rho);
           drawers = true;
+          bits[std::size_t(k - r.lo.z)] |= std::uint64_t(1) << ((i - r.lo.x) + kBlock * (j - r.lo.y));
         }
+    w.drawer_bits[b] = bits;
     w.block_changed[b] = w.draw_plan.work[b] = drawers;
     w.spill[b] |= spill;
   });
@@ -502,15 +544,17 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
   };
   // pass 2: each source's limit, so that it never gives more than it holds
   // (cells with no drawer around are asked nothing: limit 1)
-  auto drawer = [&](std::size_t c) { return w.draw_mode[c] != 0; };
-  for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
-    BlockMask near;
-    near_flagged(g, r, drawer, near);
+  auto near_at = [](const Workspace::CellMask& m, const BlockRange& r, int i, int j, int k) {
+    return ((m[std::size_t(k - r.lo.z)] >> ((i - r.lo.x) + kBlock * (j - r.lo.y))) & 1u) != 0;
+  };
+  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
+    Workspace::CellMask near{};
+    near_bits(w, w.drawer_bits, b, near);
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
           std::size_t n = g.index(i, j, k);
-          const bool asked = near[mask_index(r, i, j, k)] && s.density[n] >= p.rho_empty;
+          const bool asked = near_at(near, r, i, j, k) && s.density[n] >= p.rho_empty;
           double req = asked ? asked_of(i, j, k, n) : 0.0;
           w.limit[n] = req > double(s.density[n]) ? float(double(s.density[n]) / req) : 1.0f;
         }
@@ -518,15 +562,15 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
   // pass 3: gather — drawers take, sources give
   return gather_commit(s, w, [&](std::size_t b, BlockRange r) {
     std::vector<double> nu(std::size_t(s.components()));
-    BlockMask near;
-    if (!near_flagged(g, r, drawer, near)) return false;  // no drawer near: unchanged
+    Workspace::CellMask near;
+    if (!near_bits(w, w.drawer_bits, b, near)) return false;  // no drawer near: unchanged
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
           std::size_t c = g.index(i, j, k);
           double in = 0.0;
           std::fill(nu.begin(), nu.end(), 0.0);
-          if (!near[mask_index(r, i, j, k)]) {  // no drawer in or around it: unchanged
+          if (!near_at(near, r, i, j, k)) {  // no drawer in or around it: unchanged
             write_cell(s, w, c, w.next_index(b, i, j, k), 0.0, 0.0, nu);
             continue;
           }

@@ -81,6 +81,8 @@ void Workspace::prepare(const State& s) {
   active.flag.assign(s.grid.block_count(), 0);
   surrounded.assign(s.grid.block_count(), 0);
   around.assign(s.grid.block_count(), 0);
+  giver_bits.assign(s.grid.block_count(), {});
+  drawer_bits.assign(s.grid.block_count(), {});
   nblocks = s.grid.blocks();
   recent.assign(s.grid.block_count(), 0);
   changed_now.assign(s.grid.block_count(), 0);

@@ -218,6 +218,9 @@ struct Workspace {
   std::vector<std::int32_t> mask_slot;
   std::vector<CellMask> room_enter, room_front, room_next;
   std::vector<std::uint32_t> mask_stamp;
+  // per block, the pour's givers as the last plan of the block found them (one bit a cell)
+  std::vector<CellMask> giver_bits;
+  std::vector<CellMask> drawer_bits;  // the same for the dilation's drawers
   std::vector<float> next_density;
   std::vector<std::uint8_t> next_kept;  // 1: the gather left the cell as it is (nothing stored)
   std::vector<std::vector<float>> next_props;
