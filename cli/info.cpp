@@ -1,5 +1,6 @@
 // `vclay info FILE.vdb [--json]`: what a document holds — grid, cell, step, mass accounting,
-// channels, the scene's parameters and tools, the clay's bounding box, an import's scale.
+// channels, the scene's parameters and tools, the clay's bounding box, an import's scale,
+// whether it opens at rest.
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -67,6 +68,9 @@ ojson describe(const Document& d, const std::string& path) {
     j["tools"] = nullptr;
   }
   j["import_scale"] = d.extras.import_scale ? ojson(*d.extras.import_scale) : ojson(nullptr);
+  // saved at rest, and the clay and setup still match the digest stored with it: the
+  // document opens at rest (docs/scene-format.md, `vclay_at_rest`)
+  j["at_rest"] = s.settled;
   return j;
 }
 
@@ -95,6 +99,7 @@ void print_text(const ojson& j) {
     std::printf("params:    %s\n", j["params"].dump().c_str());
   }
   if (!j["import_scale"].is_null()) std::printf("import:    scale %s world units per mesh unit\n", num(j["import_scale"]).c_str());
+  std::printf("rest:      %s\n", j["at_rest"].get<bool>() ? "saved at rest: opens at rest (no settling steps)" : "not at rest");
 }
 
 int info(const InfoOptions& o) {

@@ -191,6 +191,26 @@ TEST(CliRun, ContinuesFromADocument) {
   EXPECT_EQ(j["params"]["volume_iterations"], 16);
   EXPECT_EQ(j["channels"].size(), 3u);
   EXPECT_TRUE(j["import_scale"].is_null());
+  EXPECT_EQ(j["at_rest"], false);  // the clay still moves after the finger's last step
+}
+
+// `vclay info` says whether a document opens at rest: a run that ends with the clay at rest
+// saves the marker; editing the file through the library's save without it drops it.
+TEST(CliInfo, SaysWhetherADocumentOpensAtRest) {
+  test::TempDir dir;
+  test::write_text(dir / "scene.json", kTinyScene);
+  Outcome run = vclay(dir, "run '" + (dir / "scene.json") + "' --steps 60 --save '" + (dir / "rest.vdb") + "'");
+  ASSERT_EQ(run.status, 0) << run.err;
+  Outcome info = vclay(dir, "info '" + (dir / "rest.vdb") + "' --json");
+  ASSERT_EQ(info.status, 0) << info.err;
+  EXPECT_EQ(nlohmann::json::parse(info.out)["at_rest"], true);
+  Outcome text = vclay(dir, "info '" + (dir / "rest.vdb") + "'");
+  EXPECT_NE(text.out.find("opens at rest"), std::string::npos) << text.out;
+  State s = std::get<State>(load_document(dir / "rest.vdb"));  // opened without its rest
+  ASSERT_EQ(save_document(s, dir / "plain.vdb"), "");
+  Outcome plain = vclay(dir, "info '" + (dir / "plain.vdb") + "' --json");
+  ASSERT_EQ(plain.status, 0) << plain.err;
+  EXPECT_EQ(nlohmann::json::parse(plain.out)["at_rest"], false);
 }
 
 }  // namespace
