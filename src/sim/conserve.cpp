@@ -255,8 +255,7 @@ void room_distance(const Params& p, State& s, Workspace& w) {
     const std::size_t n = std::size_t(long(b) + d * bstride[a]);
     return w.active.flag[n] ? w.mask_slot[n] : -1;
   };
-  constexpr std::uint64_t kCol0 = 0x0101010101010101ull;  // the cells with lx = 0
-  constexpr std::uint64_t kCol7 = kCol0 << 7;             // lx = 7
+  constexpr std::uint64_t kCol0 = Workspace::kMaskCol0, kCol7 = Workspace::kMaskCol7;
   static const Mask kEmpty{};
   auto nonzero = [](const Mask& m) {
     std::uint64_t any = 0;
@@ -326,7 +325,7 @@ namespace {
 // (in the blocks around it), one bit a cell; returns whether any is. Separable: the layers
 // grown along x, then y, then z, each across the block's faces.
 bool near_bits(const Workspace& w, const std::vector<Workspace::CellMask>& bits, std::size_t b, Workspace::CellMask& out) {
-  constexpr std::uint64_t kCol0 = 0x0101010101010101ull, kCol7 = kCol0 << 7;
+  constexpr std::uint64_t kCol0 = Workspace::kMaskCol0, kCol7 = Workspace::kMaskCol7;
   const glm::ivec3 nbk = w.nblocks;
   const int x = int(b % std::size_t(nbk.x)), y = int((b / std::size_t(nbk.x)) % std::size_t(nbk.y)), z = int(b / (std::size_t(nbk.x) * nbk.y));
   static const Workspace::CellMask kEmpty{};

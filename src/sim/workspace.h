@@ -215,6 +215,8 @@ struct Workspace {
   // one bit a cell (bit lx + kBlock·ly of word lz)
   static_assert(kBlock == 8, "a CellMask word holds one 8×8 layer of a block");
   using CellMask = std::array<std::uint64_t, kBlock>;
+  static constexpr std::uint64_t kMaskCol0 = 0x0101010101010101ull;  // a word's cells with lx = 0
+  static constexpr std::uint64_t kMaskCol7 = kMaskCol0 << 7;          // and with lx = 7
   std::vector<std::int32_t> mask_slot;
   std::vector<CellMask> room_enter, room_front, room_next;
   std::vector<std::uint32_t> mask_stamp;
