@@ -237,9 +237,8 @@ void room_distance(const Params& p, State& s, Workspace& w) {
           const std::size_t c = g.index(i, j, k);
           const bool seed = room(s, w, c) > p.excess_tolerance;
           w.room_dist.set(c, seed ? 0.0f : kInf);
-          const std::uint64_t bit = std::uint64_t(1) << ((i - r.lo.x) + kBlock * (j - r.lo.y));
-          if (seed) front[std::size_t(k - r.lo.z)] |= bit;
-          else if (cover_of(w, c) < 1.0f) enter[std::size_t(k - r.lo.z)] |= bit;
+          if (seed) set_cell_bit(front, r, i, j, k);
+          else if (cover_of(w, c) < 1.0f) set_cell_bit(enter, r, i, j, k);
         }
     w.room_enter[n] = enter;
     w.room_front[n] = front;
@@ -335,12 +334,6 @@ bool near_bits(const Workspace& w, const std::vector<Workspace::CellMask>& bits,
     return bits[std::size_t(X) + std::size_t(nbk.x) * (std::size_t(Y) + std::size_t(nbk.y) * std::size_t(Z))];
   };
   std::uint64_t grown_y[kBlock + 2];  // layers −1 … 8, grown along x and y
-  bool any_near = false;
-  for (int dz = -1; dz <= 1 && !any_near; ++dz)
-    for (int dy = -1; dy <= 1 && !any_near; ++dy)
-      for (int dx = -1; dx <= 1 && !any_near; ++dx)
-        for (std::uint64_t v : at(dx, dy, dz)) any_near |= v != 0;
-  if (!any_near) return false;
   for (int zz = -1; zz <= kBlock; ++zz) {
     const int dz = zz < 0 ? -1 : zz >= kBlock ? 1 : 0, l = (zz + kBlock) % kBlock;
     std::uint64_t grown_x[3];
@@ -420,7 +413,7 @@ void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
             }
           }
           w.mode[c] = mode;
-          if (mode != kNone) givers[std::size_t(k - r.lo.z)] |= std::uint64_t(1) << ((i - r.lo.x) + kBlock * (j - r.lo.y));
+          if (mode != kNone) set_cell_bit(givers, r, i, j, k);
         }
     w.giver_bits[b] = givers;
     w.block_max[b] = mx;
@@ -447,7 +440,7 @@ bool pour_excess(State& s, Workspace& w) {
           std::size_t c = g.index(i, j, k);
           double in = 0.0;
           std::fill(nu.begin(), nu.end(), 0.0);
-          if (!((near[std::size_t(k - r.lo.z)] >> ((i - r.lo.x) + kBlock * (j - r.lo.y))) & 1u)) {  // no donor around: kept
+          if (!cell_bit(near, r, i, j, k)) {  // no donor around: the cell keeps its content
             write_cell(s, w, c, w.next_index(b, i, j, k), 0.0, 0.0, nu);
             continue;
           }
@@ -521,7 +514,7 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
           w.norm[c] = float(sum);
           w.amount[c] = float(1.0 - rho);
           drawers = true;
-          bits[std::size_t(k - r.lo.z)] |= std::uint64_t(1) << ((i - r.lo.x) + kBlock * (j - r.lo.y));
+          set_cell_bit(bits, r, i, j, k);
         }
     w.drawer_bits[b] = bits;
     w.block_changed[b] = w.draw_plan.work[b] = drawers;
@@ -543,17 +536,14 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
   };
   // pass 2: each source's limit, so that it never gives more than it holds
   // (cells with no drawer around are asked nothing: limit 1)
-  auto near_at = [](const Workspace::CellMask& m, const BlockRange& r, int i, int j, int k) {
-    return ((m[std::size_t(k - r.lo.z)] >> ((i - r.lo.x) + kBlock * (j - r.lo.y))) & 1u) != 0;
-  };
   for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
-    Workspace::CellMask near{};
+    Workspace::CellMask near;
     near_bits(w, w.drawer_bits, b, near);
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
           std::size_t n = g.index(i, j, k);
-          const bool asked = near_at(near, r, i, j, k) && s.density[n] >= p.rho_empty;
+          const bool asked = cell_bit(near, r, i, j, k) && s.density[n] >= p.rho_empty;
           double req = asked ? asked_of(i, j, k, n) : 0.0;
           w.limit[n] = req > double(s.density[n]) ? float(double(s.density[n]) / req) : 1.0f;
         }
@@ -569,7 +559,7 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
           std::size_t c = g.index(i, j, k);
           double in = 0.0;
           std::fill(nu.begin(), nu.end(), 0.0);
-          if (!near_at(near, r, i, j, k)) {  // no drawer in or around it: unchanged
+          if (!cell_bit(near, r, i, j, k)) {  // no drawer in or around it: unchanged
             write_cell(s, w, c, w.next_index(b, i, j, k), 0.0, 0.0, nu);
             continue;
           }

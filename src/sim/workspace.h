@@ -430,6 +430,13 @@ inline bool near_flagged(const GridSpec& g, const BlockRange& r, Flagged&& flagg
     }
   return any;
 }
+// Cell (i,j,k) of block range r in a Workspace::CellMask: set it, read it.
+inline void set_cell_bit(Workspace::CellMask& m, const BlockRange& r, int i, int j, int k) {
+  m[std::size_t(k - r.lo.z)] |= std::uint64_t(1) << ((i - r.lo.x) + kBlock * (j - r.lo.y));
+}
+inline bool cell_bit(const Workspace::CellMask& m, const BlockRange& r, int i, int j, int k) {
+  return ((m[std::size_t(k - r.lo.z)] >> ((i - r.lo.x) + kBlock * (j - r.lo.y))) & 1u) != 0;
+}
 inline int mask_index(const BlockRange& r, int i, int j, int k) {
   return (i - r.lo.x) + kBlock * ((j - r.lo.y) + kBlock * (k - r.lo.z));
 }
