@@ -20,6 +20,7 @@
 #include <bit>
 #include <cmath>
 #include <tbb/blocked_range.h>
+#include <type_traits>
 
 #include "sim/stages.h"
 
@@ -87,18 +88,40 @@ enum : std::uint8_t { kNone = 0, kAway = 1, kRoomInside = 2, kRoom = 3, kToward 
   return cover_of(w, n) > 0.0f ? 0.0 : std::max(0.0, 1.0 - double(s.density[n]));
 }
 
-// The weight with which a donor in `mode` at cell c pours into neighbour n (table entry q).
-[[gnu::always_inline]] inline double pour_weight(const State& s, const Workspace& w, std::uint8_t mode, std::size_t c, std::size_t n,
-                          const Neighbour& q) {
+// What a pour weight reads of the receiving cell, loaded once where one receiver meets many
+// donors (the gather); where one donor meets many receivers (the plan) the weights below
+// are inlined with a fixed mode and the fields they do not use are never loaded.
+struct Receiver {
+  double phi, room_dist, room, density_floor;
+  bool inside, free;
+};
+[[gnu::always_inline]] inline Receiver receiver(const State& s, const Workspace& w, std::size_t n) {
+  return {double(w.phi[n]), double(w.room_dist[n]), room(s, w, n), std::max(double(s.density[n]), 1e-3),
+          s.density[n] >= 0.5f, cover_of(w, n) < 1.0f};
+}
+
+// The weight with which a donor at cell c in mode M pours into receiver r (table entry q).
+template <std::uint8_t M>
+[[gnu::always_inline]] inline double pour_weight(const Workspace& w, std::size_t c, const Receiver& r, const Neighbour& q) {
+  if constexpr (M == kAway) return q.stencil * std::max(0.0, r.phi - double(w.phi[c])) / q.length;
+  if constexpr (M == kRoomInside) return r.inside ? q.stencil * r.room : 0.0;
+  if constexpr (M == kRoom) return q.stencil * r.room * r.density_floor;
+  if constexpr (M == kToward) return q.stencil * std::max(0.0, double(w.room_dist[c]) - r.room_dist) / q.length;
+  if constexpr (M == kFree) return r.free ? q.stencil : 0.0;
+  return 0.0;
+}
+[[gnu::always_inline]] inline double pour_weight(std::uint8_t mode, const Workspace& w, std::size_t c, const Receiver& r, const Neighbour& q) {
   switch (mode) {
-    case kAway: return q.stencil * std::max(0.0, double(w.phi[n]) - double(w.phi[c])) / q.length;
-    case kRoomInside: return s.density[n] >= 0.5f ? q.stencil * room(s, w, n) : 0.0;
-    case kRoom: return q.stencil * room(s, w, n) * std::max(double(s.density[n]), 1e-3);
-    case kToward: return q.stencil * std::max(0.0, double(w.room_dist[c]) - double(w.room_dist[n])) / q.length;
-    case kFree: return cover_of(w, n) < 1.0f ? q.stencil : 0.0;
+    case kAway: return pour_weight<kAway>(w, c, r, q);
+    case kRoomInside: return pour_weight<kRoomInside>(w, c, r, q);
+    case kRoom: return pour_weight<kRoom>(w, c, r, q);
+    case kToward: return pour_weight<kToward>(w, c, r, q);
+    case kFree: return pour_weight<kFree>(w, c, r, q);
     default: return 0.0;
   }
 }
+template <std::uint8_t M>
+using PourMode = std::integral_constant<std::uint8_t, M>;
 
 // The weight with which a drawer at c draws from neighbour n (dilation), 0 if n is no source.
 [[gnu::always_inline]] inline double draw_weight(const Params& p, const State& s, const Workspace& w, std::size_t c, std::size_t n,
@@ -375,19 +398,29 @@ void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
           // through the clay for the nearest room
           std::uint8_t first = kNone;
           double wsum = 0.0, room_sum = 0.0;
-          for (std::uint8_t m : {kAway, kRoomInside, kRoom}) {
-            if (m == kAway && cover_of(w, c) <= 0.0f) continue;
+          bool any_room = false;  // any neighbour with room: without one kRoom weighs 0 too
+          auto weigh_first = [&](auto tag) {
+            constexpr std::uint8_t m = decltype(tag)::value;
             wsum = room_sum = 0.0;
             each_active_neighbour(
                 g, w, i, j, k,
                 [&](int q, std::size_t n) {
-                  double wt = pour_weight(s, w, m, c, n, nb[q]);
+                  const Receiver rn = receiver(s, w, n);
+                  double wt = pour_weight<m>(w, c, rn, nb[q]);
                   wsum += wt;
-                  if (wt > 0.0) room_sum += room(s, w, n);
+                  if (wt > 0.0) room_sum += rn.room;
+                  if constexpr (m == kRoomInside) any_room |= rn.room > 0.0;
                 },
-                [&](int q, std::size_t n) { spill |= pour_weight(s, w, m, c, n, nb[q]) > 0.0; });
-            if (wsum > 0.0) { first = m; break; }
-          }
+                [&](int q, std::size_t n) {
+                  const Receiver rn = receiver(s, w, n);
+                  spill |= pour_weight<m>(w, c, rn, nb[q]) > 0.0;
+                  if constexpr (m == kRoomInside) any_room |= rn.room > 0.0;
+                });
+            return wsum > 0.0;
+          };
+          if (cover_of(w, c) > 0.0f && weigh_first(PourMode<kAway>{})) first = kAway;
+          else if (weigh_first(PourMode<kRoomInside>{})) first = kRoomInside;
+          else if (any_room && weigh_first(PourMode<kRoom>{})) first = kRoom;
           double primary = first == kAway ? e : std::min(e, room_sum);
           std::uint8_t mode = 0;
           if (first != kNone && primary > 0.0) {
@@ -398,20 +431,19 @@ void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
             primary = 0.0;
           }
           double rest = e - primary;
-          if (rest > 0.0) {
-            for (std::uint8_t m : {kToward, kFree}) {
-              double sum2 = 0.0;
-              each_active_neighbour(
-                  g, w, i, j, k, [&](int q, std::size_t n) { sum2 += pour_weight(s, w, m, c, n, nb[q]); },
-                  [&](int, std::size_t) { spill = true; });
-              if (sum2 > 0.0) {
-                mode |= std::uint8_t(m << 4);
-                w.limit[c] = float(sum2);
-                w.amount2[c] = float(rest);
-                break;
-              }
-            }
-          }
+          auto weigh_rest = [&](auto tag) {
+            constexpr std::uint8_t m = decltype(tag)::value;
+            double sum2 = 0.0;
+            each_active_neighbour(
+                g, w, i, j, k, [&](int q, std::size_t n) { sum2 += pour_weight<m>(w, c, receiver(s, w, n), nb[q]); },
+                [&](int, std::size_t) { spill = true; });
+            if (sum2 <= 0.0) return false;
+            mode |= std::uint8_t(m << 4);
+            w.limit[c] = float(sum2);
+            w.amount2[c] = float(rest);
+            return true;
+          };
+          if (rest > 0.0 && !weigh_rest(PourMode<kToward>{})) weigh_rest(PourMode<kFree>{});
           w.mode[c] = mode;
           if (mode != kNone) set_cell_bit(givers, r, i, j, k);
         }
@@ -444,16 +476,17 @@ bool pour_excess(State& s, Workspace& w) {
             write_cell(s, w, c, w.next_index(b, i, j, k), 0.0, 0.0, nu);
             continue;
           }
+          const Receiver rc = receiver(s, w, c);
           each_active_neighbour(g, w, i, j, k, [&](int q, std::size_t n) {
             std::uint8_t m = w.mode[n];
             if (m == kNone) return;
             double f = 0.0;
             if (m & 15) {
-              double wt = pour_weight(s, w, m & 15, n, c, nb[25 - q]);
+              double wt = pour_weight(m & 15, w, n, rc, nb[25 - q]);
               if (wt > 0.0) f += double(w.amount[n]) * wt / double(w.norm[n]);
             }
             if (m >> 4) {
-              double wt = pour_weight(s, w, m >> 4, n, c, nb[25 - q]);
+              double wt = pour_weight(m >> 4, w, n, rc, nb[25 - q]);
               if (wt > 0.0) f += double(w.amount2[n]) * wt / double(w.limit[n]);
             }
             if (f <= 0.0) return;

@@ -351,7 +351,7 @@ bool gather_commit(State& s, Workspace& w, Fn&& fn) {
 // fn(q, n) for each of the 26 neighbours n of cell (i,j,k) inside the grid, q its index in
 // neighbours26(). Cells away from the grid's faces take a fast path without bounds checks.
 template <class Fn>
-inline void each_neighbour(const GridSpec& g, int i, int j, int k, Fn&& fn) {
+[[gnu::flatten]] inline void each_neighbour(const GridSpec& g, int i, int j, int k, Fn&& fn) {
   const Neighbour* nb = neighbours26();
   if (i > 0 && j > 0 && k > 0 && i < g.size.x - 1 && j < g.size.y - 1 && k < g.size.z - 1) {
     const long sx = 1, sy = g.size.x, sz = long(g.size.x) * g.size.y;
@@ -368,7 +368,7 @@ inline void each_neighbour(const GridSpec& g, int i, int j, int k, Fn&& fn) {
 // Like each_neighbour, for a cell of an active block: fn(q, n) for the neighbours in active
 // blocks, blocked(q, n) for those in sleeping blocks.
 template <class Fn, class Blocked>
-inline void each_active_neighbour(const GridSpec& g, const Workspace& w, int i, int j, int k, Fn&& fn, Blocked&& blocked) {
+[[gnu::flatten]] inline void each_active_neighbour(const GridSpec& g, const Workspace& w, int i, int j, int k, Fn&& fn, Blocked&& blocked) {
   const int li = i % kBlock, lj = j % kBlock, lk = k % kBlock;
   if (li > 0 && lj > 0 && lk > 0 && li < kBlock - 1 && lj < kBlock - 1 && lk < kBlock - 1) {
     each_neighbour(g, i, j, k, fn);  // all in the cell's own (active) block
