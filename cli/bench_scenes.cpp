@@ -71,7 +71,7 @@ int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
   s.reference = o.child_reference;
   Mesher mesher;
   mesher.update(s);
-  std::vector<double> frame, materials, pseudo, transport, conserve, tension, surface, substeps, iterations, awake;
+  std::vector<double> frame, materials, pseudo, transport, conserve, tension, surface, substeps, iterations, awake, givers, drawers, excess;
   const int want = o.frames > 0 ? o.frames : std::max(1, sc.steps - o.warmup);
   const int total = o.warmup + want;
   double measured_ms = 0.0;
@@ -99,6 +99,9 @@ int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
     substeps.push_back(s.last.substeps);
     iterations.push_back(s.last.conserve_iterations);
     awake.push_back(s.last.active_blocks);
+    givers.push_back(double(s.last.conserve_givers));
+    drawers.push_back(double(s.last.conserve_drawers));
+    excess.push_back(s.last.excess_left);
   }
   const double med = median(frame);
   out = {{"fps", 1000.0 / med},
@@ -128,6 +131,11 @@ int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
          {"substeps", median(substeps)},
          {"conserve_iterations", median(iterations)},
          {"awake_blocks", median(awake)},
+         // layer 2's work and what it left: the cells that poured and that drew, summed over
+         // its iterations, and the excess left for the next step (medians)
+         {"conserve_givers", median(givers)},
+         {"conserve_drawers", median(drawers)},
+         {"excess_left", median(excess)},
          {"peak_mb", peak_mb()}};
   return kExitOk;
 }
@@ -176,13 +184,13 @@ int run_child(const SceneBenchOptions& o, const std::string& name, bool referenc
 void print_row(const std::string& name, const json& r) {
   const json& ms = r["ms"];
   std::printf("%-12s %8.1f fps  [%6.1f … %6.1f]  frame %8.1f ms | materials %6.2f  pseudo %8.2f  transport %7.2f  "
-              "conserve %8.2f  tension %7.2f  surface %7.2f ms | %7.0f MiB | %4.0f sub-steps %4.0f iterations %6.0f blocks awake"
+              "conserve %8.2f  tension %7.2f  surface %7.2f ms | %7.0f MiB | %4.0f sub-steps %4.0f iterations %8.0f givers %8.0f drawers %6.0f blocks awake"
               " | steps %d–%d of %d%s\n",
               name.c_str(), r["fps"].get<double>(), r["fps_min"].get<double>(), r["fps_max"].get<double>(),
               r["frame_ms"].get<double>(), ms["materials"].get<double>(), ms["pseudo_distance"].get<double>(),
               ms["transport"].get<double>(), ms["conserve"].get<double>(), ms["tension"].get<double>(),
               ms["surface"].get<double>(), r["peak_mb"].get<double>(), r.value("substeps", 0.0), r.value("conserve_iterations", 0.0),
-              r.value("awake_blocks", 0.0), r.value("first_step", 0), r.value("last_step", 0), r.value("scene_steps", 0),
+              r.value("conserve_givers", 0.0), r.value("conserve_drawers", 0.0), r.value("awake_blocks", 0.0), r.value("first_step", 0), r.value("last_step", 0), r.value("scene_steps", 0),
               r.value("cut_by_budget", false) ? " (budget)" : "");
   std::fflush(stdout);
 }

@@ -57,6 +57,8 @@ nlohmann::ordered_json step_stats(const State& s, const std::vector<Tool>& tools
           {"excess", s.last.excess_left},
           {"substeps", s.last.substeps},
           {"conserve_iterations", s.last.conserve_iterations},
+          {"conserve_givers", s.last.conserve_givers},
+          {"conserve_drawers", s.last.conserve_drawers},
           {"active_blocks", s.last.active_blocks},
           {"ms", {{"materials", ms.materials}, {"deform", ms.pseudo_distance + ms.transport}, {"conserve", ms.conserve},
                   {"tension", ms.tension}, {"total", ms.total}}}};

@@ -110,7 +110,8 @@ TEST(CliRun, TinySceneWritesStatsAndDocuments) {
   std::vector<nlohmann::json> lines = json_lines(dir / "stats.jsonl");
   ASSERT_EQ(lines.size(), 3u);
   const std::set<std::string> top = {"step",     "mass",      "added",    "removed", "property_mass",       "max_density", "tool_mass",
-                                     "fog_mass", "excess",    "substeps", "conserve_iterations", "active_blocks", "ms"};
+                                     "fog_mass", "excess",    "substeps", "conserve_iterations", "conserve_givers", "conserve_drawers",
+                                     "active_blocks", "ms"};
   for (std::size_t n = 0; n < lines.size(); ++n) {
     const nlohmann::json& l = lines[n];
     SCOPED_TRACE(l.dump());
@@ -129,6 +130,12 @@ TEST(CliRun, TinySceneWritesStatsAndDocuments) {
     for (const char* k : {"max_density", "tool_mass", "fog_mass", "excess"}) EXPECT_TRUE(l[k].is_number()) << k;
     EXPECT_GE(l["substeps"].get<int>(), 1);
     EXPECT_GE(l["conserve_iterations"].get<int>(), 0);
+    // givers and drawers are counted per iteration: none without iterations
+    EXPECT_GE(l["conserve_givers"].get<std::int64_t>(), 0);
+    EXPECT_GE(l["conserve_drawers"].get<std::int64_t>(), 0);
+    if (l["conserve_iterations"].get<int>() == 0) {
+      EXPECT_EQ(l["conserve_givers"].get<std::int64_t>() + l["conserve_drawers"].get<std::int64_t>(), 0);
+    }
     // a moving step has awake blocks, and never more than the grid has
     EXPECT_GE(l["active_blocks"].get<int>(), 1);
     EXPECT_LE(l["active_blocks"].get<int>(), int(build_state(scene).grid.block_count()));

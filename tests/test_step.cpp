@@ -219,6 +219,40 @@ TEST(Stages, ExcessPoursWithTheIsotropicStencil) {
   EXPECT_FLOAT_EQ(s.density[g.index(2, 2, 2)], float(0.5 * 1 / 128));
 }
 
+TEST(Stages, LayerTwoCountsItsGiversAndDrawers) {
+  Params p;
+  {  // one over-full cell in an empty grid: one giver, one iteration, then nothing left
+    GridSpec g;
+    g.size = {3, 3, 3};
+    State s = make_state(g);
+    s.density[g.index(1, 1, 1)] = 1.5f;
+    refresh_occupied(s);
+    p.dilation = false;
+    ConserveResult r = conserve_volume(p, s, workspace(s));
+    EXPECT_EQ(r.iterations, 1);
+    EXPECT_EQ(r.givers, 1);
+    EXPECT_EQ(r.drawers, 0);
+  }
+  {  // a full cube with one under-full cell under its bottom face: it alone draws, from the
+     // face's cells below it (one iteration, so the face's cells do not draw in turn)
+    GridSpec g;
+    g.size = {10, 10, 10};
+    State s = make_state(g);
+    for (int k = 2; k < 8; ++k)
+      for (int j = 2; j < 8; ++j)
+        for (int i = 2; i < 8; ++i) s.density[g.index(i, j, k)] = 1.0f;
+    s.density[g.index(4, 4, 3)] = 0.7f;
+    refresh_occupied(s);
+    p.dilation = true;
+    p.volume_iterations = 1;
+    ConserveResult r = conserve_volume(p, s, workspace(s));
+    EXPECT_EQ(r.iterations, 1);
+    EXPECT_EQ(r.givers, 0);
+    EXPECT_EQ(r.drawers, 1);
+    EXPECT_GT(s.density[g.index(4, 4, 3)], 0.7f);
+  }
+}
+
 TEST(Stages, CoverageIsFractionalAtTheBorder) {
   Tool t = sphere(2.0, {key(0, {0, 0, 0})});
   Pose p = pose_at(t, 0);

@@ -33,6 +33,10 @@ struct StepReport {
   double excess_left = 0.0;     // total excess layer 2 left for the next step
   bool at_rest = false;         // the step was skipped: nothing could change
   int active_blocks = 0;        // the most blocks awake at once (layer 2's, per sub-step)
+  // layer 2's work: the cells that poured excess (givers) and that drew void (drawers),
+  // summed over its iterations and the sub-steps. Each costs a visit of 26 neighbours in the
+  // plan and in the gather.
+  std::int64_t conserve_givers = 0, conserve_drawers = 0;
   StageTimes ms;
 };
 

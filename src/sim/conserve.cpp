@@ -613,6 +613,15 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
   });
 }
 
+// The cells flagged in the masks of the active blocks. A block without work since its last
+// plan has an empty mask (its plan found no cell), so the count is the last plans' cells.
+std::int64_t flagged_cells(const Workspace& w, const std::vector<Workspace::CellMask>& bits) {
+  std::int64_t n = 0;
+  for (std::uint32_t b : w.active.list)
+    for (std::uint64_t word : bits[b]) n += std::popcount(word);
+  return n;
+}
+
 }  // namespace
 
 ConserveResult conserve_volume(const Params& p, State& s, Workspace& w) {
@@ -627,11 +636,16 @@ ConserveResult conserve_volume(const Params& p, State& s, Workspace& w) {
     plan_pour(s, w, max_e, total);
     bool settled = max_e <= p.excess_tolerance && total <= p.volume_tolerance * std::max(mass, 1.0);
     bool changed = false;
-    if (!settled) changed |= pour_excess(s, w);
+    if (!settled) {
+      res.givers += flagged_cells(w, w.giver_bits);
+      changed |= pour_excess(s, w);
+    }
     if (p.dilation) {
       update_active(s, w);
       if (!have_blur) { blur_density(p, s, w); have_blur = true; }
-      changed |= draw_void(p, s, w);
+      const bool drew = draw_void(p, s, w);
+      if (drew) res.drawers += flagged_cells(w, w.drawer_bits);
+      changed |= drew;
     }
     wake_spilled(s.grid, w);
     res.changed |= changed;

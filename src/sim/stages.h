@@ -1,6 +1,7 @@
 // Internal: the stages of one sub-step, in pipeline order (see step.cpp and
 // docs/architecture.md for what each reads and writes).
 #pragma once
+#include <cstdint>
 #include "sim/workspace.h"
 
 namespace vclay {
@@ -31,7 +32,13 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed);
 // breadth-first distance (cells) from the cells with room, through cells with capacity left.
 void room_distance(const Params& p, State& s, Workspace& w);
 
-struct ConserveResult { int iterations = 0; double excess_left = 0.0; bool changed = false; };
+// givers / drawers: the cells that poured excess / drew void, summed over the iterations
+struct ConserveResult {
+  int iterations = 0;
+  double excess_left = 0.0;
+  bool changed = false;
+  std::int64_t givers = 0, drawers = 0;
+};
 ConserveResult conserve_volume(const Params& p, State& s, Workspace& w);
 
 }  // namespace vclay

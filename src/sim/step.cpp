@@ -458,6 +458,8 @@ void step(const Params& p, const std::vector<Tool>& tools, State& s) {
     ConserveResult cr = conserve_volume(p, s, w);
     changed |= cr.changed;
     rep.conserve_iterations += cr.iterations;
+    rep.conserve_givers += cr.givers;
+    rep.conserve_drawers += cr.drawers;
     rep.excess_left = cr.excess_left;
     rep.active_blocks = std::max(rep.active_blocks, int(w.active.list.size()));
     rep.ms.conserve += ms_since(t0);
