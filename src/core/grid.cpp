@@ -5,6 +5,8 @@
 #include <cmath>
 #include <glm/common.hpp>
 
+#include "core/region.h"
+
 namespace vclay {
 
 BlockRange block_range(const GridSpec& g, std::size_t b) {
@@ -38,8 +40,7 @@ const Neighbour* neighbours26() { return kTable.n; }
 
 void BlockSet::rebuild_list() {
   list.clear();
-  for (std::size_t b = 0; b < flag.size(); ++b)
-    if (flag[b]) list.push_back(std::uint32_t(b));
+  each_flagged(flag, [&](std::size_t b) { list.push_back(std::uint32_t(b)); });
 }
 
 }  // namespace vclay

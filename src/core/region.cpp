@@ -35,17 +35,16 @@ void flag_blocks(const GridSpec& g, const CellBox& box, std::vector<std::uint8_t
 }
 
 void dilate_blocks(const GridSpec& g, std::vector<std::uint8_t>& flag) {
-  glm::ivec3 nb = g.blocks();
+  const glm::ivec3 nb = g.blocks();
   std::vector<std::uint8_t> out(flag.size(), 0);
-  for (int z = 0; z < nb.z; ++z)
-    for (int y = 0; y < nb.y; ++y)
-      for (int x = 0; x < nb.x; ++x) {
-        if (!flag[std::size_t(x) + std::size_t(nb.x) * (y + std::size_t(nb.y) * z)]) continue;
-        for (int dz = std::max(z - 1, 0); dz <= std::min(z + 1, nb.z - 1); ++dz)
-          for (int dy = std::max(y - 1, 0); dy <= std::min(y + 1, nb.y - 1); ++dy)
-            for (int dx = std::max(x - 1, 0); dx <= std::min(x + 1, nb.x - 1); ++dx)
-              out[std::size_t(dx) + std::size_t(nb.x) * (dy + std::size_t(nb.y) * dz)] = 1;
-      }
+  each_flagged(flag, [&](std::size_t b) {
+    const int x = int(b % std::size_t(nb.x)), y = int((b / std::size_t(nb.x)) % std::size_t(nb.y)),
+              z = int(b / (std::size_t(nb.x) * std::size_t(nb.y)));
+    for (int dz = std::max(z - 1, 0); dz <= std::min(z + 1, nb.z - 1); ++dz)
+      for (int dy = std::max(y - 1, 0); dy <= std::min(y + 1, nb.y - 1); ++dy)
+        for (int dx = std::max(x - 1, 0); dx <= std::min(x + 1, nb.x - 1); ++dx)
+          out[std::size_t(dx) + std::size_t(nb.x) * (dy + std::size_t(nb.y) * dz)] = 1;
+  });
   flag.swap(out);
 }
 

@@ -1,5 +1,7 @@
 // Internal: cell boxes around tools and the blocks stages visit.
 #pragma once
+#include <cstdint>
+#include <cstring>
 #include <vector>
 #include "vclay/grid.h"
 #include "vclay/tool.h"
@@ -18,6 +20,23 @@ CellBox cells_near_tool(const GridSpec& g, const Tool& t, const Pose& pose, doub
 
 // Flag every block that meets `box`.
 void flag_blocks(const GridSpec& g, const CellBox& box, std::vector<std::uint8_t>& flag);
+
+// fn(b) for each b with flag[b] ≠ 0, ascending. Eight flags are tested at once: a block set
+// of a large grid is mostly zeros, and the stages walk theirs several times an iteration.
+template <class Fn>
+inline void each_flagged(const std::vector<std::uint8_t>& flag, Fn&& fn) {
+  const std::size_t n = flag.size();
+  std::size_t b = 0;
+  for (; b + 8 <= n; b += 8) {
+    std::uint64_t word;
+    std::memcpy(&word, flag.data() + b, 8);
+    if (word == 0) continue;
+    for (std::size_t i = b; i < b + 8; ++i)
+      if (flag[i]) fn(i);
+  }
+  for (; b < n; ++b)
+    if (flag[b]) fn(b);
+}
 
 // Grow a block set by one block in each of the 26 directions.
 void dilate_blocks(const GridSpec& g, std::vector<std::uint8_t>& flag);
