@@ -137,10 +137,21 @@ else()
   message(STATUS "vclay: GLFW, epoxy, imgui, EGL or stb missing: no sculpting application (vclay render, vclay sculpt)")
 endif()
 
+# ---- microbenchmarks of the stages (Google Benchmark; bench/micro.cpp) ----
+find_package(benchmark QUIET)
+if(benchmark_FOUND)
+  add_executable(vclay_microbench bench/micro.cpp)
+  target_include_directories(vclay_microbench PRIVATE src)
+  target_link_libraries(vclay_microbench PRIVATE vclay_surface benchmark::benchmark)
+endif()
+
 if(VCLAY_TESTS)
   enable_testing()
   add_subdirectory(tests)
   target_link_libraries(vclay_tests PRIVATE vclay_app_core)
+  if(TARGET vclay_microbench)  # that it runs, once each on the smallest grids: no timing is checked
+    add_test(NAME microbench COMMAND vclay_microbench --benchmark_min_time=0.001 --benchmark_filter=/64)
+  endif()
   if(VCLAY_APP)
     target_include_directories(vclay_tests PRIVATE ${STB_INCLUDE_DIR})
     target_link_libraries(vclay_tests PRIVATE ${STB_LIBRARY})

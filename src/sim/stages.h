@@ -27,12 +27,12 @@ bool transport(const Params& p, State& s, Workspace& w);
 // tension.cpp — layer 3: clay of cells with ρ < ½ moves to denser neighbours.
 bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed);
 
-// conserve.cpp — layer 2: pour excess out of tools and full cells, draw dilation void outward.
 // conserve.cpp — layer 2's way out: w.room_dist over the active blocks, the 6-connected
 // breadth-first distance (cells) from the cells with room, through cells with capacity left.
 void room_distance(const Params& p, State& s, Workspace& w);
 
-// givers / drawers: the cells that poured excess / drew void, summed over the iterations
+// conserve.cpp — layer 2: pour excess out of tools and full cells, draw dilation void outward.
+// givers / drawers: the cells that poured excess / drew void, summed over the iterations.
 struct ConserveResult {
   int iterations = 0;
   double excess_left = 0.0;

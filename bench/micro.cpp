@@ -1,0 +1,201 @@
+// Microbenchmarks of the step's stages (Google Benchmark): each stage on a fixed input, so
+// that its cost per unit of work can be read apart from the scenes of `vclay bench`.
+//
+//   ./build/release/vclay_microbench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+//
+// The clay is a full dry ball of radius 0.4·N in an N³ grid (N the benchmark's argument).
+// Stages that change the clay run on a copy restored outside the timing. The counters are
+// per second of the timed work (Google Benchmark's rates, on the wall clock): invert them for
+// the time a unit. The stages run on TBB's default threads, all the machine's cores.
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <vector>
+
+#include "sim/stages.h"
+#include "vclay/step.h"
+#include "vclay/surface.h"
+
+namespace vclay {
+namespace {
+
+State ball(int n) {
+  GridSpec g;
+  g.size = {n, n, n};
+  State s = make_state(g);
+  const double c = 0.5 * n, r = 0.4 * n;
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        const double d = std::sqrt((i + 0.5 - c) * (i + 0.5 - c) + (j + 0.5 - c) * (j + 0.5 - c) + (k + 0.5 - c) * (k + 0.5 - c));
+        if (d <= r) s.density[g.index(i, j, k)] = 1.0f;
+      }
+  refresh_occupied(s);
+  return s;
+}
+
+Tool sphere_at(glm::dvec3 from, glm::dvec3 to, double radius, bool grab) {
+  Tool t;
+  t.shape.kind = ShapeKind::Sphere;
+  t.shape.radius = radius;
+  t.grab = grab;
+  Key a, b;
+  a.step = 0;
+  a.pose.pos = from;
+  b.step = 1;
+  b.pose.pos = to;
+  t.path = {a, b};
+  return t;
+}
+
+// `count` grabbing spheres (radius 4) on the ball's surface around its equator, each moving
+// 0.4 cells outward in the sub-step
+std::vector<Tool> grabbers_on(int n, int count) {
+  std::vector<Tool> tools;
+  const double c = 0.5 * n, r = 0.4 * n;
+  for (int t = 0; t < count; ++t) {
+    const double a = 2.0 * M_PI * t / count;
+    const glm::dvec3 out{std::cos(a), std::sin(a), 0.0};
+    const glm::dvec3 at = glm::dvec3(c) + (r - 1.0) * out;
+    tools.push_back(sphere_at(at, at + 0.4 * out, 4.0, true));
+  }
+  return tools;
+}
+
+SubStep substep_of(const std::vector<Tool>& tools) {
+  SubStep sub;
+  for (const Tool& t : tools) {
+    ToolFrame f;
+    f.tool = &t;
+    f.start = pose_at(t, 0);
+    f.end = pose_at(t, 1);
+    f.motion = motion_between(f.start, f.end);
+    f.moving = !f.motion.identity();
+    sub.deform.push_back(f);
+    if (t.grab) {
+      sub.grabbers.push_back(f);
+      sub.any_grabber_moving |= f.moving;
+    }
+  }
+  return sub;
+}
+
+std::size_t clay_cells(const State& s) {
+  std::size_t n = 0;
+  for (float d : s.density) n += d > 0.0f;
+  return n;
+}
+
+// Layer 1's pseudo-distances: one propagation per grabbing tool over the whole ball, then
+// eq. 6's weights and the displacement. Counter: cells × tools.
+void BM_PseudoDistance(benchmark::State& state) {
+  const int n = int(state.range(0)), count = int(state.range(1));
+  State s = ball(n);
+  const std::vector<Tool> tools = grabbers_on(n, count);
+  const SubStep sub = substep_of(tools);
+  Params p;
+  Workspace& w = workspace(s);
+  for (auto _ : state) {
+    pseudo_distances(p, sub, s, w);
+    displacement_field(p, sub, s, w);
+    benchmark::DoNotOptimize(w.disp.x);
+  }
+  state.counters["cell_tools"] = benchmark::Counter(double(clay_cells(s)) * count, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_PseudoDistance)->Args({64, 1})->Args({64, 2})->Args({64, 8})->Args({96, 2})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Layer 1's transport of the whole ball by the displacement of two grabbing tools (one
+// moving). Counter: clay cells.
+void BM_Transport(benchmark::State& state) {
+  const int n = int(state.range(0));
+  State s = ball(n);
+  std::vector<Tool> tools = grabbers_on(n, 2);
+  tools[1].path.resize(1);  // the second holds still
+  const SubStep sub = substep_of(tools);
+  Params p;
+  Workspace& w = workspace(s);
+  const std::vector<float> rho = s.density;
+  const auto props = s.props;
+  for (auto _ : state) {
+    state.PauseTiming();
+    s.density = rho;
+    s.props = props;
+    refresh_occupied(s);
+    pseudo_distances(p, sub, s, w);
+    displacement_field(p, sub, s, w);
+    state.ResumeTiming();
+    benchmark::DoNotOptimize(transport(p, s, w));
+  }
+  state.counters["cells"] = benchmark::Counter(double(clay_cells(s)), benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_Transport)->Arg(64)->Arg(96)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Layer 2 with a finger pressed into the top of the ball: a static pressing sphere (r = 8)
+// whose lower half lies inside the clay, so the clay it covers is excess that has to reach
+// the free surface. One call is a sub-step's layer 2 (at most volume_iterations = 16
+// iterations), on the same pressed clay each time. Counters: givers and drawers (each a
+// 26-neighbour visit in a plan and a gather), iterations.
+void BM_ConservePress(benchmark::State& state) {
+  const int n = int(state.range(0));
+  State s = ball(n);
+  const double c = 0.5 * n, r = 0.4 * n;
+  const glm::dvec3 at{c, c, c + r};
+  std::vector<Tool> tools = {sphere_at(at, at, 8.0, false)};
+  tools[0].path.resize(1);
+  const SubStep sub = substep_of(tools);
+  Params p;
+  Workspace& w = workspace(s);
+  update_tool_fields(p, sub, s, w);
+  const std::vector<float> rho = s.density;
+  const auto props = s.props;
+  std::int64_t givers = 0, drawers = 0, iterations = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    s.density = rho;
+    s.props = props;
+    refresh_occupied(s);
+    std::fill(w.wake.begin(), w.wake.end(), 1);  // every block awake, as after a load
+    state.ResumeTiming();
+    const ConserveResult r2 = conserve_volume(p, s, w);
+    givers += r2.givers;
+    drawers += r2.drawers;
+    iterations += r2.iterations;
+  }
+  state.counters["givers"] = benchmark::Counter(double(givers), benchmark::Counter::kIsRate);
+  state.counters["drawers"] = benchmark::Counter(double(drawers), benchmark::Counter::kIsRate);
+  state.counters["iterations"] = benchmark::Counter(double(iterations), benchmark::Counter::kAvgIterations);
+}
+BENCHMARK(BM_ConservePress)->Arg(64)->Arg(96)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Surface extraction of the whole ball (every block remeshed). Counter: triangles.
+void BM_SurfaceExtract(benchmark::State& state) {
+  const int n = int(state.range(0));
+  const State s = ball(n);
+  std::size_t triangles = 0;
+  for (auto _ : state) {
+    Mesher m;
+    triangles = m.update(s).triangle_count();
+    benchmark::DoNotOptimize(triangles);
+  }
+  state.counters["triangles"] = benchmark::Counter(double(triangles), benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_SurfaceExtract)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// A step of clay at rest with a static tool: the rest check alone.
+void BM_StepAtRest(benchmark::State& state) {
+  const int n = int(state.range(0));
+  State s = ball(n);
+  const double c = 0.5 * n, r = 0.4 * n;
+  std::vector<Tool> tools = {sphere_at({c, c, c + r + 8.0}, {c, c, c + r + 8.0}, 4.0, false)};
+  tools[0].path.resize(1);
+  Params p;
+  for (int settle = 0; settle < 400 && !s.last.at_rest; ++settle) step(p, tools, s);
+  if (!s.last.at_rest) state.SkipWithError("the ball did not come to rest");
+  for (auto _ : state) step(p, tools, s);
+}
+BENCHMARK(BM_StepAtRest)->Arg(64)->Unit(benchmark::kMicrosecond)->UseRealTime();
+
+}  // namespace
+}  // namespace vclay
+
+BENCHMARK_MAIN();
