@@ -62,24 +62,6 @@ std::vector<Tool> grabbers_on(int n, int count) {
   return tools;
 }
 
-SubStep substep_of(const std::vector<Tool>& tools) {
-  SubStep sub;
-  for (const Tool& t : tools) {
-    ToolFrame f;
-    f.tool = &t;
-    f.start = pose_at(t, 0);
-    f.end = pose_at(t, 1);
-    f.motion = motion_between(f.start, f.end);
-    f.moving = !f.motion.identity();
-    sub.deform.push_back(f);
-    if (t.grab) {
-      sub.grabbers.push_back(f);
-      sub.any_grabber_moving |= f.moving;
-    }
-  }
-  return sub;
-}
-
 std::size_t clay_cells(const State& s) {
   std::size_t n = 0;
   for (float d : s.density) n += d > 0.0f;
@@ -92,7 +74,7 @@ void BM_PseudoDistance(benchmark::State& state) {
   const int n = int(state.range(0)), count = int(state.range(1));
   State s = ball(n);
   const std::vector<Tool> tools = grabbers_on(n, count);
-  const SubStep sub = substep_of(tools);
+  const SubStep sub = make_substep(tools, 0, 0, 1);
   Params p;
   Workspace& w = workspace(s);
   for (auto _ : state) {
@@ -111,7 +93,7 @@ void BM_Transport(benchmark::State& state) {
   State s = ball(n);
   std::vector<Tool> tools = grabbers_on(n, 2);
   tools[1].path.resize(1);  // the second holds still
-  const SubStep sub = substep_of(tools);
+  const SubStep sub = make_substep(tools, 0, 0, 1);
   Params p;
   Workspace& w = workspace(s);
   const std::vector<float> rho = s.density;
@@ -142,7 +124,7 @@ void BM_ConservePress(benchmark::State& state) {
   const glm::dvec3 at{c, c, c + r};
   std::vector<Tool> tools = {sphere_at(at, at, 8.0, false)};
   tools[0].path.resize(1);
-  const SubStep sub = substep_of(tools);
+  const SubStep sub = make_substep(tools, 0, 0, 1);
   Params p;
   Workspace& w = workspace(s);
   update_tool_fields(p, sub, s, w);

@@ -332,33 +332,6 @@ int substep_count(const Params& p, const std::vector<Tool>& tools, const State& 
   return std::clamp(count, 1, p.max_substeps);
 }
 
-SubStep make_substep(const std::vector<Tool>& tools, int n, int sub, int count) {
-  SubStep ss;
-  ss.fraction = 1.0 / count;
-  double t0 = n + double(sub) / count, t1 = n + double(sub + 1) / count;
-  for (std::size_t i = 0; i < tools.size(); ++i) {
-    const Tool& t = tools[i];
-    if (!t.active_at(n)) continue;
-    ToolFrame f;
-    f.index = int(i);
-    f.tool = &t;
-    f.start = pose_at(t, t0);
-    f.end = pose_at(t, t1);
-    f.motion = motion_between(f.start, f.end);
-    f.moving = !f.motion.identity();
-    if (t.is_deform()) {
-      ss.deform.push_back(f);
-      if (t.grab) {
-        ss.grabbers.push_back(f);
-        ss.any_grabber_moving |= f.moving;
-      }
-    } else {
-      ss.material.push_back(f);
-    }
-  }
-  return ss;
-}
-
 // The blocks around the sub-step's tools, at their start and end poses: tool fields
 // (coverage, capacity) change there, or material is added, carved or painted, so those blocks
 // are awake whatever else sleeps. A deform tool placed exactly as in the previous sub-step
@@ -400,6 +373,33 @@ bool step_is_idle(const std::vector<Tool>& tools, int n) {
 }
 
 }  // namespace
+
+SubStep make_substep(const std::vector<Tool>& tools, int n, int sub, int count) {
+  SubStep ss;
+  ss.fraction = 1.0 / count;
+  double t0 = n + double(sub) / count, t1 = n + double(sub + 1) / count;
+  for (std::size_t i = 0; i < tools.size(); ++i) {
+    const Tool& t = tools[i];
+    if (!t.active_at(n)) continue;
+    ToolFrame f;
+    f.index = int(i);
+    f.tool = &t;
+    f.start = pose_at(t, t0);
+    f.end = pose_at(t, t1);
+    f.motion = motion_between(f.start, f.end);
+    f.moving = !f.motion.identity();
+    if (t.is_deform()) {
+      ss.deform.push_back(f);
+      if (t.grab) {
+        ss.grabbers.push_back(f);
+        ss.any_grabber_moving |= f.moving;
+      }
+    } else {
+      ss.material.push_back(f);
+    }
+  }
+  return ss;
+}
 
 void step(const Params& p, const std::vector<Tool>& tools, State& s) {
   const auto t_step = Clock::now();

@@ -124,6 +124,11 @@ struct SubStep {
   bool any_grabber_moving = false;
 };
 
+// Sub-step `sub` of `count` of step n: the tools active at step n, each from its pose at
+// n + sub/count to its pose at n + (sub + 1)/count, sorted into deform tools (and among them
+// the grabbing ones) and material tools.
+SubStep make_substep(const std::vector<Tool>& tools, int n, int sub, int count);
+
 struct Workspace {
   // Which blocks the current pass visits (the awake blocks): those that changed in the last
   // step or so far in this one, grown by one block, plus the blocks around the sub-step's
