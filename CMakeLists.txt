@@ -41,7 +41,10 @@ add_library(vclay_core
   src/core/state.cpp
   src/core/measure.cpp
   src/core/region.cpp
-  src/sim/step.cpp
+  src/core/validate.cpp
+  src/sim/engine.cpp
+  src/sim/schedule.cpp
+  src/sim/substep.cpp
   src/sim/material_tools.cpp
   src/sim/pseudo_distance.cpp
   src/sim/deform.cpp
@@ -83,11 +86,18 @@ add_library(vclay_export src/io/mesh_export.cpp)
 target_include_directories(vclay_export PUBLIC include PRIVATE src)
 target_link_libraries(vclay_export PUBLIC vclay_surface PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
 
+# ---- the reference engine: plain full-grid loops written from MODEL.md, sharing no code with
+# src/sim; the test oracle (tests/reference/test_reference_engine.cpp) and `vclay bench --reference` ----
+add_library(vclay_reference STATIC tests/reference/reference.cpp)
+target_include_directories(vclay_reference PUBLIC ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(vclay_reference PUBLIC vclay_core)
+set_target_properties(vclay_reference PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
 # ---- the command line ----
 add_executable(vclay cli/main.cpp cli/run.cpp cli/mesh.cpp cli/import.cpp cli/info.cpp cli/bench.cpp cli/bench_scenes.cpp)
 # `vclay bench` finds the standard scenes here unless told otherwise
 target_compile_definitions(vclay PRIVATE VCLAY_BENCH_SCENES="${PROJECT_SOURCE_DIR}/bench/scenes")
-target_link_libraries(vclay PRIVATE vclay_io vclay_export CLI11::CLI11 nlohmann_json::nlohmann_json OpenVDB::openvdb)
+target_link_libraries(vclay PRIVATE vclay_io vclay_export vclay_reference CLI11::CLI11 nlohmann_json::nlohmann_json OpenVDB::openvdb)
 
 # ---- the sculpting application (docs/app.md) ----
 # The part with no GUI dependency (camera, picking, input files) is always built and tested.

@@ -5,7 +5,7 @@
 #include <filesystem>
 
 #include "vclay/document.h"
-#include "vclay/step.h"
+#include "vclay/engine.h"
 
 namespace vclay::app {
 
@@ -18,6 +18,7 @@ Result<ClayFile> load_clay_file(const std::string& path, int steps) {
     if (const InputError* e = std::get_if<InputError>(&loaded)) return *e;
     Document& d = std::get<Document>(loaded);
     f.state = std::move(d.state);
+    f.at_rest = d.at_rest;
     if (d.extras.params) {  // saved with its parameters and tools (the base, pins)
       f.params = *d.extras.params;
       f.tools = std::move(d.extras.tools);
@@ -34,7 +35,16 @@ Result<ClayFile> load_clay_file(const std::string& path, int steps) {
   f.tools = scene.tools;
   f.is_scene = true;
   f.params_saved = true;
-  for (int n = 0; n < steps; ++n) step(f.params, f.tools, f.state);
+  if (steps > 0) {
+    try {
+      Engine e(std::move(f.state), f.params, f.tools);
+      for (int n = 0; n < steps; ++n) e.step();
+      f.at_rest = e.at_rest();
+      f.state = e.release();
+    } catch (const InvalidSetup& e) {
+      return InputError{path, e.field, e.what()};
+    }
+  }
   return f;
 }
 

@@ -17,6 +17,7 @@ struct ClayFile {
   std::vector<Tool> tools;  // the scene's or the document's tools (base, pins)
   bool is_scene = false;
   bool params_saved = false;  // a document that kept its parameters and tools (or a scene)
+  bool at_rest = false;       // the clay is settled under params and tools (Start::AtRest)
 };
 
 // Loads `path`; `steps` > 0 runs a scene that many steps first (ignored for documents).

@@ -150,7 +150,9 @@ std::vector<std::uint32_t> blocks_in(const GridSpec& g, glm::ivec3 lo, glm::ivec
 
 // ---- smooth ----
 
-double smooth_pass(State& s, const Tool& region, const Pose& pose, double strength, std::vector<std::uint8_t>& blocks) {
+double smooth_pass(State& s, const Tool& region, const Pose& pose, double strength, std::vector<std::uint8_t>& blocks,
+                   std::vector<std::uint32_t>* woken) {
+  if (woken) woken->clear();
   const GridSpec& g = s.grid;
   const double h = g.cell;
   const glm::dvec3 he = shape_half_extent(region.shape);
@@ -241,7 +243,7 @@ double smooth_pass(State& s, const Tool& region, const Pose& pose, double streng
         s.density[gi] = float(r1);
       }
   mark_blocks(g, lo, hi, blocks);
-  refresh_occupied(s, blocks_in(g, lo, hi));  // only the tool's box wakes
+  if (woken) *woken = blocks_in(g, lo, hi);  // only the tool's box wakes
   return moved;
 }
 
@@ -313,7 +315,8 @@ std::optional<PastePlan> plan_paste(const State& s, const Clip& clip, glm::ivec3
   return plan;
 }
 
-double apply_paste(State& s, const PastePlan& plan, std::vector<std::uint8_t>& blocks) {
+double apply_paste(State& s, const PastePlan& plan, std::vector<std::uint8_t>& blocks, std::vector<std::uint32_t>* woken) {
+  if (woken) woken->clear();
   if (plan.cells.empty()) return 0.0;
   for (std::size_t n = 0; n < plan.cells.size(); ++n) {
     const std::size_t gi = plan.cells[n];
@@ -322,15 +325,15 @@ double apply_paste(State& s, const PastePlan& plan, std::vector<std::uint8_t>& b
   }
   s.added += plan.added;
   mark_blocks(s.grid, plan.at, plan.at + plan.size, blocks);
-  refresh_occupied(s, blocks_in(s.grid, plan.at, plan.at + plan.size));  // only the pasted box wakes
+  if (woken) *woken = blocks_in(s.grid, plan.at, plan.at + plan.size);  // only the pasted box wakes
   return plan.added;
 }
 
 double paste_clip(State& s, const Clip& clip, glm::ivec3 at, std::vector<std::uint8_t>& blocks, std::string* error,
-                  Progress* progress) {
+                  Progress* progress, std::vector<std::uint32_t>* woken) {
   const std::optional<PastePlan> plan = plan_paste(s, clip, at, error, progress);
   if (!plan) return 0.0;
-  return apply_paste(s, *plan, blocks);
+  return apply_paste(s, *plan, blocks, woken);
 }
 
 // ---- resample ----
@@ -435,7 +438,6 @@ std::optional<State> resample_impl(const State& s, double cell, Progress* progre
   out.initial_mass = s.initial_mass * v;
   out.added = s.added * v;
   out.removed = s.removed * v;
-  refresh_occupied(out);
   if (progress) progress->set(1.0f);
   return out;
 }
@@ -544,7 +546,6 @@ bool rotate_about_z(State& s, double degrees, double ax, double ay, std::string*
   }
   s.density = std::move(density);
   s.props = std::move(props);
-  refresh_occupied(s);
   return true;
 }
 

@@ -2,7 +2,7 @@
 // API: symmetry images of a tool, the Smooth tool's mass-conserving diffusion, copy / paste
 // of a box of cells, resampling to another cell size, and the turntable's rotation about a
 // vertical axis. Each returns (or adds to) the blocks it changed, for the undo history, and
-// leaves the state ready for the next step (refresh_occupied).
+// names the blocks it changed, for Engine::edited (only they wake at the next step).
 #pragma once
 #include <cstdint>
 #include <optional>
@@ -56,7 +56,7 @@ glm::dvec3 rotation_vector(const glm::dmat3& R, const glm::dvec3& near_rot);
 
 // Adds the blocks overlapping the cell box [lo, hi) to `blocks` (a flag per grid block).
 void mark_blocks(const GridSpec& g, glm::ivec3 lo, glm::ivec3 hi, std::vector<std::uint8_t>& blocks);
-// The blocks overlapping the cell box [lo, hi), ascending (what a local edit wakes: refresh_occupied(s, blocks)).
+// The blocks overlapping the cell box [lo, hi), ascending (what a local edit wakes: Engine::edited).
 std::vector<std::uint32_t> blocks_in(const GridSpec& g, glm::ivec3 lo, glm::ivec3 hi);
 
 // ---- Smooth ----
@@ -68,8 +68,10 @@ std::vector<std::uint32_t> blocks_in(const GridSpec& g, glm::ivec3 lo, glm::ivec
 // tool's coverage and τ found by bisection so that Σρ is unchanged (the last rounding
 // difference goes to the partly filled cells): bumps smaller than the blur melt into the
 // surface around them, mass is conserved to float rounding, ρ stays in [0, 1]. Properties are
-// the blurred clay's (mass-weighted). Returns Σ|Δρ|.
-double smooth_pass(State& s, const Tool& region, const Pose& pose, double strength, std::vector<std::uint8_t>& blocks);
+// the blurred clay's (mass-weighted). Returns Σ|Δρ|; `woken` receives the blocks of the
+// tool's box (what Engine::edited wakes).
+double smooth_pass(State& s, const Tool& region, const Pose& pose, double strength, std::vector<std::uint8_t>& blocks,
+                   std::vector<std::uint32_t>* woken = nullptr);
 
 // ---- copy / paste ----
 
@@ -90,8 +92,9 @@ Clip copy_box(const State& s, glm::ivec3 lo, glm::ivec3 hi);
 // is counted in State::added. Returns the mass added; an error text if the channels differ.
 // With `progress`: its fraction follows the clip's slices, and a cancel leaves `s` and `blocks`
 // exactly as they were (the new cells are computed first, then written): error "cancelled".
+// `woken` receives the blocks of the pasted box (what Engine::edited wakes).
 double paste_clip(State& s, const Clip& clip, glm::ivec3 at, std::vector<std::uint8_t>& blocks, std::string* error,
-                  Progress* progress = nullptr);
+                  Progress* progress = nullptr, std::vector<std::uint32_t>* woken = nullptr);
 
 // The two halves of paste_clip: the pasted cells' new values (nothing if cancelled), then writing them.
 struct PastePlan {
@@ -102,7 +105,7 @@ struct PastePlan {
   double added = 0.0;
 };
 std::optional<PastePlan> plan_paste(const State& s, const Clip& clip, glm::ivec3 at, std::string* error, Progress* progress);
-double apply_paste(State& s, const PastePlan& plan, std::vector<std::uint8_t>& blocks);
+double apply_paste(State& s, const PastePlan& plan, std::vector<std::uint8_t>& blocks, std::vector<std::uint32_t>* woken = nullptr);
 
 // ---- resample ----
 

@@ -8,7 +8,7 @@
 
 #include "app/pick.h"
 #include "vclay/scene.h"
-#include "vclay/step.h"
+#include "vclay/engine.h"
 
 namespace vclay::app {
 namespace {
@@ -55,12 +55,11 @@ NewPiece ball_on_base(int n, double cell) { return NewPiece{{n, n, int(std::ceil
 
 std::string default_scene_json() { return new_piece_json(NewPiece{}); }
 
-Sculpt::Sculpt(State state, Params params, std::vector<Tool> fixed_tools)
-    : state_(std::move(state)), params_(params) {
+Sculpt::Sculpt(State state, Params params, std::vector<Tool> fixed_tools, bool at_rest)
+    : engine_(std::move(state), params, fixed_tools) {
   // a document opened at rest (load_document_full) stays at rest if every one of its tools is
   // kept, each active and static: the same deform tools by the same indices
   const std::size_t given = fixed_tools.size();
-  const bool at_rest = state_.settled && !state_.work.stale;
   // Keep the tools that never move (bases, holders); a scene's moving tools belong to its run.
   for (Tool& t : fixed_tools) {
     bool moves = false;
@@ -74,11 +73,9 @@ Sculpt::Sculpt(State state, Params params, std::vector<Tool> fixed_tools)
       tools_.push_back(std::move(t));
     }
   }
-  std::vector<int> all(tools_.size());
-  for (std::size_t i = 0; i < all.size(); ++i) all[i] = int(i);
-  if (!(at_rest && tools_.size() == given && state_.settled_tools == all)) refresh_occupied(state_);
-  history_.reset(state_);
-  dirty_blocks_.assign(state_.grid.block_count(), 0);
+  if (at_rest && tools_.size() == given) engine_ = Engine(engine_.release(), params, tools_, Start::AtRest);
+  history_.reset(engine_.clay());
+  dirty_blocks_.assign(engine_.clay().grid.block_count(), 0);
 }
 
 std::size_t Sculpt::pin_count() const {
@@ -111,7 +108,7 @@ void Sculpt::delete_selected_pins() {
   ++edits_;  // the document's tools changed (an autosave must see it)
 }
 
-glm::dvec3 Sculpt::symmetry_centre() const { return 0.5 * glm::dvec3(state_.grid.size) * state_.grid.cell; }
+glm::dvec3 Sculpt::symmetry_centre() const { return 0.5 * glm::dvec3(engine_.clay().grid.size) * engine_.clay().grid.cell; }
 
 glm::dvec2 Sculpt::turntable_axis() const {
   for (const Tool& t : tools_)
@@ -140,13 +137,13 @@ std::optional<Sculpt::TurnDrag> Sculpt::pick_rim(const Ray& ray) const {
     if (t.name == "base") base = &t;
   if (!base) return std::nullopt;
   const Pose pose = base->path.front().pose;
-  const glm::dvec3 ext = glm::dvec3(state_.grid.size) * state_.grid.cell;
-  const double far = glm::length(ray.origin - 0.5 * ext) + 2.0 * glm::length(ext), dt = 0.25 * state_.grid.cell;
+  const glm::dvec3 ext = glm::dvec3(engine_.clay().grid.size) * engine_.clay().grid.cell;
+  const double far = glm::length(ray.origin - 0.5 * ext) + 2.0 * glm::length(ext), dt = 0.25 * engine_.clay().grid.cell;
   double t = 0.0;
   for (; t < far; t += dt)
     if (tool_sdf(*base, pose, ray.origin + t * ray.dir) <= 0.0) break;
   if (t >= far) return std::nullopt;
-  const std::optional<Hit> clay = pick_surface(state_, ray);
+  const std::optional<Hit> clay = pick_surface(engine_.clay(), ray);
   if (clay && clay->t <= t) return std::nullopt;
   if (const auto pin = pick_pin(ray); pin && pin->second <= t) return std::nullopt;  // a pin in front
   const glm::dvec3 at = ray.origin + t * ray.dir;
@@ -168,12 +165,12 @@ bool Sculpt::surface_tool(ToolKind k) const {
 Tool Sculpt::make_tool(const ToolSettings& s, const Pose& pose) const {
   Tool t;
   t.name = std::string("stroke-") + tool_name(s.kind);
-  const double r = std::max(0.5, s.size) * state_.grid.cell;
+  const double r = std::max(0.5, s.size) * engine_.clay().grid.cell;
   t.shape.kind = s.shape;
   t.shape.radius = r;
   t.shape.half = glm::dvec3(r);
   t.shape.half_length = s.shape == ShapeKind::Capsule || s.shape == ShapeKind::Cylinder ? r : 0.0;
-  t.path = {Key{state_.step, pose}};
+  t.path = {Key{engine_.clay().step, pose}};
   const double k = std::clamp(s.strength, 0.0, 1.0);
   switch (s.kind) {
     case ToolKind::Grab:
@@ -203,9 +200,9 @@ Tool Sculpt::make_tool(const ToolSettings& s, const Pose& pose) const {
 // (overlapping it by half a cell, so they hold the clay), Press rests on it, the surface
 // tools sit on it.
 std::optional<Pose> Sculpt::place(const ToolSettings& s, const Ray& ray, const glm::dvec3& view, glm::dvec3* anchor) const {
-  const std::optional<Hit> hit = pick_surface(state_, ray);
+  const std::optional<Hit> hit = pick_surface(engine_.clay(), ray);
   if (!hit) return std::nullopt;
-  const double h = state_.grid.cell, r = std::max(0.5, s.size) * h;
+  const double h = engine_.clay().grid.cell, r = std::max(0.5, s.size) * h;
   Pose p;
   switch (s.kind) {
     case ToolKind::Grab:
@@ -232,8 +229,8 @@ std::optional<Pose> Sculpt::place(const ToolSettings& s, const Ray& ray, const g
 
 std::optional<std::pair<std::size_t, double>> Sculpt::pick_pin(const Ray& ray) const {
   std::optional<std::pair<std::size_t, double>> best;
-  const glm::dvec3 ext = glm::dvec3(state_.grid.size) * state_.grid.cell;
-  const double far = glm::length(ray.origin - 0.5 * ext) + glm::length(ext), dt = 0.25 * state_.grid.cell;
+  const glm::dvec3 ext = glm::dvec3(engine_.clay().grid.size) * engine_.clay().grid.cell;
+  const double far = glm::length(ray.origin - 0.5 * ext) + glm::length(ext), dt = 0.25 * engine_.clay().grid.cell;
   for (std::size_t i = 0; i < tools_.size(); ++i) {
     if (!is_pin(tools_[i])) continue;
     const Pose pose = tools_[i].path.front().pose;
@@ -256,20 +253,20 @@ void Sculpt::begin_edit(const std::string& label, bool save_tools) {
 
 void Sculpt::commit() {
   if (!pending_) return;
-  if (dirty_blocks_.size() != state_.grid.block_count()) mark_all_blocks();
-  history_.commit(state_, dirty_blocks_, pending_label_, std::move(pending_tools_));
+  if (dirty_blocks_.size() != engine_.clay().grid.block_count()) mark_all_blocks();
+  history_.commit(engine_.clay(), dirty_blocks_, pending_label_, std::move(pending_tools_));
   pending_tools_.reset();
   std::fill(dirty_blocks_.begin(), dirty_blocks_.end(), 0);
   pending_ = false;
 }
 
-void Sculpt::mark_all_blocks() { dirty_blocks_.assign(state_.grid.block_count(), 1); }
+void Sculpt::mark_all_blocks() { dirty_blocks_.assign(engine_.clay().grid.block_count(), 1); }
 
 void Sculpt::begin_pin(const Command& c) {
   const bool add = c.mods & mods::Shift;
-  const std::optional<Hit> clay = pick_surface(state_, c.ray);
+  const std::optional<Hit> clay = pick_surface(engine_.clay(), c.ray);
   const auto pin = pick_pin(c.ray);
-  if (pin && (!clay || pin->second <= clay->t + 0.5 * state_.grid.cell)) {
+  if (pin && (!clay || pin->second <= clay->t + 0.5 * engine_.clay().grid.cell)) {
     // On a pin: select it (Shift: add to / remove from the selection) and drag the selection.
     if (add && selected(pin->first)) {
       select(pin->first, true);  // Shift-click on a selected pin deselects it: no drag
@@ -343,7 +340,7 @@ void Sculpt::apply(const Command& c) {
         const glm::dvec2 axis = turntable_axis();
         if (auto p = ray_plane(c.ray, glm::dvec3(axis.x, axis.y, turn_drag_->z), glm::dvec3(0, 0, 1))) {
           const glm::dvec2 d(p->x - axis.x, p->y - axis.y);
-          if (glm::length(d) > 1e-6 * state_.grid.cell) {
+          if (glm::length(d) > 1e-6 * engine_.clay().grid.cell) {
             const double a = std::atan2(d.y, d.x) * 180.0 / kPi;
             turn_drag_->angle += std::remainder(a - turn_drag_->last, 360.0);
             turn_drag_->last = a;
@@ -362,7 +359,7 @@ void Sculpt::apply(const Command& c) {
       } else {
         // Surface tools follow the surface: a fast motion is split into rays at most half a
         // tool radius apart on the surface, so the stroke passes over the surface between.
-        const double r = std::max(0.5, s.settings.size) * state_.grid.cell;
+        const double r = std::max(0.5, s.settings.size) * engine_.clay().grid.cell;
         const std::optional<Pose> end = place(s.settings, c.ray, s.view, nullptr);
         if (end) {
           const glm::dvec3 from = s.path.empty() ? s.target.pos : s.path.back();
@@ -407,14 +404,15 @@ void Sculpt::apply(const Command& c) {
       commit();
       std::vector<std::uint32_t> swapped;
       bool whole = false;
-      std::optional<std::string> what = c.type == Command::Undo ? history_.undo(state_, tools_, &swapped, &whole)
-                                                                : history_.redo(state_, tools_, &swapped, &whole);
+      State& clay = engine_.edit();
+      std::optional<std::string> what = c.type == Command::Undo ? history_.undo(clay, tools_, &swapped, &whole)
+                                                                : history_.redo(clay, tools_, &swapped, &whole);
+      // Only the blocks the undo swapped wake for the next step (the whole clay after a grid change).
+      if (whole) engine_.replace(engine_.release());
+      else engine_.edited(swapped);
       if (!what) return;
       message_ = (c.type == Command::Undo ? "undid " : "redid ") + *what;
-      // Only the blocks the undo swapped wake for the next step (the whole clay after a grid change).
-      if (whole) refresh_occupied(state_);
-      else refresh_occupied(state_, swapped);
-      dirty_blocks_.assign(state_.grid.block_count(), 0);
+      dirty_blocks_.assign(engine_.clay().grid.block_count(), 0);
       std::vector<std::size_t> keep;
       for (std::size_t i : selected_)
         if (i < tools_.size() && is_pin(tools_[i])) keep.push_back(i);
@@ -443,7 +441,7 @@ void Sculpt::end_stroke() {
 std::optional<Tool> Sculpt::stroke_tool() const {
   if (!stroke_ || stroke_->pin_drag()) return std::nullopt;
   Tool t = stroke_->tool;
-  t.path = {Key{state_.step, stroke_->pose}};
+  t.path = {Key{engine_.clay().step, stroke_->pose}};
   return t;
 }
 
@@ -461,14 +459,14 @@ void Sculpt::step() {
   std::vector<Tool> stroke_tools;
   if (stroke_) {
     Stroke& s = *stroke_;
-    const double h = state_.grid.cell, r = std::max(0.5, s.settings.size) * h;
+    const double h = engine_.clay().grid.cell, r = std::max(0.5, s.settings.size) * h;
     if (s.pin_drag()) {
       // The selected pins move together, by the drag on the view plane.
       const glm::dvec3 d_now = s.pose.pos - s.drag_start, d_next = s.target.pos - s.drag_start;
       for (auto& [i, start] : s.pins) {
         Tool& t = tools[i];
         const glm::dvec3 rot = t.path.front().pose.rot;
-        t.path = {Key{state_.step, {start + d_now, rot}}, Key{state_.step + 1, {start + d_next, rot}}};
+        t.path = {Key{engine_.clay().step, {start + d_now, rot}}, Key{engine_.clay().step + 1, {start + d_next, rot}}};
         tools_[i].path = {Key{0, {start + d_next, rot}}};
       }
       s.pose = s.target;
@@ -499,17 +497,22 @@ void Sculpt::step() {
         const double share = total > 0 ? glm::length(pts[i] - pts[i - 1]) / total : 1.0 / double(segs);
         t.rate *= share;
         const Pose a{pts[i - 1], i == 1 ? s.pose.rot : s.target.rot}, b{pts[i], s.target.rot};
-        t.path = {Key{state_.step, a}, Key{state_.step + 1, b}};
-        t.active_from = state_.step;
+        t.path = {Key{engine_.clay().step, a}, Key{engine_.clay().step + 1, b}};
+        t.active_from = engine_.clay().step;
         if (s.settings.kind == ToolKind::Smooth) {
           // Smooth moves clay itself, at points at most half a radius apart, then the engine settles it.
           const int n = std::max(1, int(std::ceil(glm::length(b.pos - a.pos) / (0.5 * r))));
           for (int k = (i == 1 ? 0 : 1); k <= n; ++k) {
             Pose p{glm::mix(a.pos, b.pos, double(k) / n), b.rot};
             Tool at = t;
-            at.path = {Key{state_.step, p}};
+            at.path = {Key{engine_.clay().step, p}};
             for (const Tool& im : with_images(at, s.settings.symmetry, symmetry_centre()))
-              smooth_pass(state_, im, im.path.front().pose, s.settings.strength / std::max(1.0, double(n) / 2.0), dirty_blocks_);
+            {
+              std::vector<std::uint32_t> woken;
+              smooth_pass(engine_.edit(), im, im.path.front().pose, s.settings.strength / std::max(1.0, double(n) / 2.0),
+                          dirty_blocks_, &woken);
+              engine_.edited(woken);
+            }
           }
           continue;
         }
@@ -522,9 +525,10 @@ void Sculpt::step() {
     --settle_left_;
   }
   for (Tool& t : stroke_tools) tools.push_back(std::move(t));
-  vclay::step(params_, tools, state_);
-  for (std::uint32_t b : state_.changed) dirty_blocks_[b] = 1;
-  if (!stroke_ && state_.last.at_rest) settle_left_ = 0;
+  engine_.set_tools(std::move(tools));
+  const StepReport& done = engine_.step();
+  for (std::uint32_t b : engine_.changed_blocks()) dirty_blocks_[b] = 1;
+  if (!stroke_ && done.at_rest) settle_left_ = 0;
   if (!busy()) commit();
 }
 
@@ -533,8 +537,7 @@ void Sculpt::step() {
 void Sculpt::replace_state(State s, const std::string& label, std::optional<std::vector<Tool>> tools) {
   if (stroke_) end_stroke();
   commit();
-  state_ = std::move(s);
-  refresh_occupied(state_);
+  engine_.replace(std::move(s));
   std::optional<std::vector<Tool>> before;
   if (tools) {
     before = tools_;
@@ -549,8 +552,8 @@ void Sculpt::replace_state(State s, const std::string& label, std::optional<std:
       }
     selected_.clear();
   }
-  history_.commit_whole(state_, label, std::move(before));
-  dirty_blocks_.assign(state_.grid.block_count(), 0);
+  history_.commit_whole(engine_.clay(), label, std::move(before));
+  dirty_blocks_.assign(engine_.clay().grid.block_count(), 0);
   settle_left_ = 0;
   hover_.reset();
   message_ = label;
@@ -571,14 +574,16 @@ void Sculpt::new_piece(const NewPiece& p) {
 bool Sculpt::paste(const Clip& clip, glm::ivec3 at, std::string* error, Progress* progress) {
   // The pasted cells are computed first (cancellable, nothing touched), then written as an edit.
   std::string err;
-  const std::optional<PastePlan> plan = plan_paste(state_, clip, at, &err, progress);
+  const std::optional<PastePlan> plan = plan_paste(engine_.clay(), clip, at, &err, progress);
   if (!plan) {
     if (error) *error = err;
     return false;
   }
   if (stroke_) end_stroke();
   begin_edit("paste", false);
-  const double added = apply_paste(state_, *plan, dirty_blocks_);
+  std::vector<std::uint32_t> woken;
+  const double added = apply_paste(engine_.edit(), *plan, dirty_blocks_, &woken);
+  engine_.edited(woken);
   settle_left_ = kSettleSteps;
   message_ = "pasted " + std::to_string(added) + " cells of clay";
   ++edits_;
@@ -590,16 +595,16 @@ bool Sculpt::resample_to(double cell, std::string* error, Progress* progress) {
     if (error) *error = "the cell size must be a positive number";
     return false;
   }
-  const glm::dvec3 ext = glm::dvec3(state_.grid.size) * state_.grid.cell / cell;
+  const glm::dvec3 ext = glm::dvec3(engine_.clay().grid.size) * engine_.clay().grid.cell / cell;
   if (ext.x * ext.y * ext.z > 512.0 * 512.0 * 512.0) {
     if (error) *error = "a cell of " + std::to_string(cell) + " gives more than 512³ cells";
     return false;
   }
   if (!progress) {
-    replace_state(resample(state_, cell), "resample");
+    replace_state(resample(engine_.clay(), cell), "resample");
     return true;
   }
-  std::optional<State> out = resample(state_, cell, *progress);
+  std::optional<State> out = resample(engine_.clay(), cell, *progress);
   if (!out) {
     if (error) *error = "cancelled";
     return false;
@@ -612,7 +617,8 @@ bool Sculpt::turn(double degrees, std::string* error) {
   if (stroke_) end_stroke();
   const glm::dvec2 axis = turntable_axis();
   begin_edit("turn", true);
-  if (!rotate_about_z(state_, degrees, axis.x, axis.y, error)) {
+  if (!rotate_about_z(engine_.edit(), degrees, axis.x, axis.y, error)) {
+    engine_.edited({});  // the clay is untouched
     pending_tools_.reset();
     commit();
     return false;
@@ -621,7 +627,7 @@ bool Sculpt::turn(double degrees, std::string* error) {
   // Pins and the base turn with the clay.
   for (Tool& t : tools_)
     if (is_pin(t) || t.name == "base") t.path.front().pose = turn_pose(t.path.front().pose, degrees, axis);
-  if (!exact_turn(state_.grid, degrees, axis.x, axis.y)) settle_left_ = kSettleSteps;  // spread what passed capacity
+  if (!exact_turn(engine_.clay().grid, degrees, axis.x, axis.y)) settle_left_ = kSettleSteps;  // spread what passed capacity
   else commit();
   message_ = "turned " + std::to_string(int(std::lround(degrees))) + "°";
   ++edits_;

@@ -17,6 +17,7 @@
 #include "app/edit_ops.h"
 #include "app/history.h"
 #include "vclay/params.h"
+#include "vclay/engine.h"
 #include "vclay/state.h"
 #include "vclay/tool.h"
 
@@ -74,7 +75,10 @@ std::string default_scene_json();
 // or before undo / redo; undo restores the clay exactly as it was before the edit.
 class Sculpt {
  public:
-  Sculpt(State state, Params params, std::vector<Tool> fixed_tools);
+  // Throws InvalidSetup when the params, tools or clay are invalid (vclay/engine.h). With
+  // `at_rest` (a document saved at rest, ClayFile::at_rest), the clay opens at rest if every
+  // one of the tools is kept as a fixed tool.
+  Sculpt(State state, Params params, std::vector<Tool> fixed_tools, bool at_rest = false);
 
   void apply(const Command& c);
   // One engine step with the fixed tools, the pins and the stroke's tool (with its symmetry
@@ -83,8 +87,10 @@ class Sculpt {
   // Something to do: a stroke is held, or the clay still moves after an edit (bounded settling).
   bool busy() const;
 
-  const State& state() const { return state_; }
-  const Params& params() const { return params_; }
+  const State& state() const { return engine_.clay(); }
+  const Params& params() const { return engine_.params(); }
+  // The engine the clay lives in: its last step's report, the blocks it changed, the rest.
+  const Engine& engine() const { return engine_; }
   // Bases and pins, as the engine gets them (pins are named "pin-N").
   const std::vector<Tool>& fixed_tools() const { return tools_; }
   static bool is_pin(const Tool& t) { return t.name.rfind("pin-", 0) == 0; }
@@ -109,7 +115,7 @@ class Sculpt {
   // the bases and pins when given.
   void replace_state(State s, const std::string& label, std::optional<std::vector<Tool>> tools = std::nullopt);
   void new_piece(const NewPiece& p);
-  Clip copy(glm::ivec3 lo, glm::ivec3 hi) const { return copy_box(state_, lo, hi); }
+  Clip copy(glm::ivec3 lo, glm::ivec3 hi) const { return copy_box(engine_.clay(), lo, hi); }
   // Pastes with the clip's first cell at `at` (app/edit_ops.h: added, capped at capacity).
   // With `progress` (a background job): Cancel makes it return false with error "cancelled",
   // the clay, the history and the unsaved flag exactly as before.
@@ -169,8 +175,7 @@ class Sculpt {
   void begin_edit(const std::string& label, bool save_tools);
   void mark_all_blocks();
 
-  State state_;
-  Params params_;
+  Engine engine_;
   std::vector<Tool> tools_;  // bases, then pins
   std::vector<std::size_t> selected_;  // indices into tools_ of selected pins
   int next_pin_ = 1;

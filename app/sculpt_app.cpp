@@ -228,6 +228,7 @@ class Simulation {
     DocumentExtras e;
     e.params = sculpt_.params();
     e.tools = sculpt_.fixed_tools();
+    e.at_rest = sculpt_.engine().at_rest();
     return e;
   }
   void apply(const Command& c) {
@@ -511,6 +512,7 @@ int run_sculpt(const SculptOptions& o) {
   State state;
   Params params;
   std::vector<Tool> tools;
+  bool at_rest = false;
   std::string doc_path;  // where Ctrl+S saves
   if (o.file.empty()) {
     Result<Scene> sc = parse_scene(default_scene_json(), "default scene");
@@ -528,6 +530,7 @@ int run_sculpt(const SculptOptions& o) {
     state = std::move(cf.state);
     params = cf.params;
     tools = std::move(cf.tools);
+    at_rest = cf.at_rest;
     if (!cf.is_scene) doc_path = o.file;
   }
   if (!o.save_to.empty()) doc_path = o.save_to;
@@ -664,7 +667,7 @@ int run_sculpt(const SculptOptions& o) {
   }
   Params base_params = params;
   std::vector<Tool> base_tools = tools;  // the fixed tools, for a recovered autosave
-  Simulation sim(Sculpt(std::move(state), params, std::move(tools)), rate);
+  Simulation sim(Sculpt(std::move(state), params, std::move(tools), at_rest), rate);
   // A replay with --latency-report runs live: events at their times on the wall clock.
   const bool realtime = replay && !o.latency_report.empty();
   sim.on_publish = [] { glfwPostEmptyEvent(); };  // thread-safe: wakes the window's wait
@@ -781,11 +784,11 @@ int run_sculpt(const SculptOptions& o) {
     ctl.camera.frame(lo, hi);
   };
   // Another piece in the window: the view follows its grid.
-  auto show_piece = [&](State st, const Params& prm, std::vector<Tool> tls, const std::string& title_path) {
+  auto show_piece = [&](State st, const Params& prm, std::vector<Tool> tls, const std::string& title_path, bool rest = false) {
     adopt_view(st);
     base_params = prm;
     base_tools = tls;
-    sim.reset(Sculpt(std::move(st), prm, std::move(tls)));
+    sim.reset(Sculpt(std::move(st), prm, std::move(tls), rest));
     const std::string t = "vclay sculpt — " + (title_path.empty() ? std::string("new piece") : title_path);
     glfwSetWindowTitle(window, t.c_str());
     if (autosaver) {
@@ -808,7 +811,7 @@ int run_sculpt(const SculptOptions& o) {
       }
       ClayFile& cf = **loaded;
       doc_path = cf.is_scene ? std::string() : path;
-      show_piece(std::move(cf.state), cf.params, std::move(cf.tools), path);
+      show_piece(std::move(cf.state), cf.params, std::move(cf.tools), path, cf.at_rest);
       message = "opened " + path;
       say("opened " + path);
       remember(path);

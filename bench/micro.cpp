@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "sim/stages.h"
-#include "vclay/step.h"
+#include "vclay/engine.h"
 #include "vclay/surface.h"
 
 namespace vclay {
@@ -30,7 +30,6 @@ State ball(int n) {
         const double d = std::sqrt((i + 0.5 - c) * (i + 0.5 - c) + (j + 0.5 - c) * (j + 0.5 - c) + (k + 0.5 - c) * (k + 0.5 - c));
         if (d <= r) s.density[g.index(i, j, k)] = 1.0f;
       }
-  refresh_occupied(s);
   return s;
 }
 
@@ -76,7 +75,8 @@ void BM_PseudoDistance(benchmark::State& state) {
   const std::vector<Tool> tools = grabbers_on(n, count);
   const SubStep sub = make_substep(tools, 0, 0, 1);
   Params p;
-  Workspace& w = workspace(s);
+  Workspace w;
+  wake_all(s, w);
   for (auto _ : state) {
     pseudo_distances(p, sub, s, w);
     displacement_field(p, sub, s, w);
@@ -95,14 +95,15 @@ void BM_Transport(benchmark::State& state) {
   tools[1].path.resize(1);  // the second holds still
   const SubStep sub = make_substep(tools, 0, 0, 1);
   Params p;
-  Workspace& w = workspace(s);
+  Workspace w;
+  wake_all(s, w);
   const std::vector<float> rho = s.density;
   const auto props = s.props;
   for (auto _ : state) {
     state.PauseTiming();
     s.density = rho;
     s.props = props;
-    refresh_occupied(s);
+    wake_all(s, w);
     pseudo_distances(p, sub, s, w);
     displacement_field(p, sub, s, w);
     state.ResumeTiming();
@@ -126,7 +127,8 @@ void BM_ConservePress(benchmark::State& state) {
   tools[0].path.resize(1);
   const SubStep sub = make_substep(tools, 0, 0, 1);
   Params p;
-  Workspace& w = workspace(s);
+  Workspace w;
+  wake_all(s, w);
   update_tool_fields(p, sub, s, w);
   const std::vector<float> rho = s.density;
   const auto props = s.props;
@@ -135,7 +137,7 @@ void BM_ConservePress(benchmark::State& state) {
     state.PauseTiming();
     s.density = rho;
     s.props = props;
-    refresh_occupied(s);
+    wake_all(s, w);
     std::fill(w.wake.begin(), w.wake.end(), 1);  // every block awake, as after a load
     state.ResumeTiming();
     const ConserveResult r2 = conserve_volume(p, s, w);
@@ -170,10 +172,10 @@ void BM_StepAtRest(benchmark::State& state) {
   const double c = 0.5 * n, r = 0.4 * n;
   std::vector<Tool> tools = {sphere_at({c, c, c + r + 8.0}, {c, c, c + r + 8.0}, 4.0, false)};
   tools[0].path.resize(1);
-  Params p;
-  for (int settle = 0; settle < 400 && !s.last.at_rest; ++settle) step(p, tools, s);
-  if (!s.last.at_rest) state.SkipWithError("the ball did not come to rest");
-  for (auto _ : state) step(p, tools, s);
+  Engine e(std::move(s), Params{}, tools);
+  for (int settle = 0; settle < 400 && !e.last().at_rest; ++settle) e.step();
+  if (!e.last().at_rest) state.SkipWithError("the ball did not come to rest");
+  for (auto _ : state) e.step();
 }
 BENCHMARK(BM_StepAtRest)->Arg(64)->Unit(benchmark::kMicrosecond)->UseRealTime();
 

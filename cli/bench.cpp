@@ -60,7 +60,7 @@ State sphere_and_torus(int n) {
         const double dt = std::hypot(std::hypot(q.x, q.y) - major, q.z) - minor;
         s.density[s.grid.index(i, j, k)] = float(std::clamp(0.5 - std::min(ds, dt), 0.0, 1.0));
       }
-  refresh_occupied(s);
+
   return s;
 }
 
@@ -80,7 +80,7 @@ std::vector<std::uint32_t> press(State& s, glm::dvec3 c, double r) {
         rho = next;
         changed[std::size_t(i / kBlock + nb.x * (j / kBlock + nb.y * (k / kBlock)))] = 1;
       }
-  refresh_occupied(s);
+
   std::vector<std::uint32_t> list;
   for (std::size_t b = 0; b < changed.size(); ++b)
     if (changed[b]) list.push_back(std::uint32_t(b));

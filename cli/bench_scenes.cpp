@@ -17,13 +17,15 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <thread>
 #include <nlohmann/json.hpp>
 #include <tbb/global_control.h>
 #include <variant>
 
 #include "bench_scenes.h"
 #include "vclay/scene.h"
-#include "vclay/step.h"
+#include "vclay/engine.h"
+#include "reference/reference.h"
 #include "vclay/surface.h"
 
 extern char** environ;
@@ -57,18 +59,24 @@ int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
     return kExitBadInput;
   }
   const Scene sc = std::get<Scene>(loaded);
-  State s = build_state(sc);
   // start from settled clay, as a sculptor does: the tools held at their first pose until
   // the clay is at rest (not timed)
   std::vector<Tool> held = sc.tools;
   for (Tool& t : held) t.path.resize(1);
+  Engine engine(build_state(sc), sc.params, held);
   int settle = 0;
-  while (settle < o.settle_limit && !s.last.at_rest) {
-    step(sc.params, held, s);
+  while (settle < o.settle_limit && !engine.last().at_rest) {
+    engine.step();
     ++settle;
   }
-  s.step = 0;
-  s.reference = o.child_reference;
+  const bool settled = engine.last().at_rest || settle == 0;
+  engine.edit().step = 0;
+  engine.edited({});  // only the step count changed
+  engine.set_tools(sc.tools);
+  // the reference engine (tests/reference: plain full-grid loops) steps a copy of the clay
+  State ref;
+  if (o.child_reference) ref = engine.release();
+  const State& s = o.child_reference ? ref : engine.clay();
   Mesher mesher;
   mesher.update(s);
   std::vector<double> frame, materials, pseudo, transport, conserve, tension, surface, substeps, iterations, awake, givers, drawers, excess;
@@ -82,26 +90,35 @@ int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
       break;
     }
     const auto t0 = Clock::now();
-    step(sc.params, sc.tools, s);
+    StepReport r;
+    if (o.child_reference) {
+      const reference::Report rr = reference::step(sc.params, sc.tools, ref);
+      r.substeps = rr.substeps;
+      r.conserve_iterations = rr.conserve_iterations;
+      r.excess_left = rr.excess_left;
+    } else {
+      r = engine.step();
+    }
     const auto t1 = Clock::now();
-    const SurfaceMesh& m = mesher.update(s, s.changed);  // only the blocks the step changed
+    // only the blocks the step changed (the reference does not say: every block is hashed)
+    if (o.child_reference) mesher.update(s);
+    else mesher.update(s, engine.changed_blocks());
     const auto t2 = Clock::now();
-    (void)m;
     if (f < o.warmup) continue;
     frame.push_back(std::chrono::duration<double, std::milli>(t2 - t0).count());
     measured_ms += frame.back();
     surface.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
-    materials.push_back(s.last.ms.materials);
-    pseudo.push_back(s.last.ms.pseudo_distance);
-    transport.push_back(s.last.ms.transport);
-    conserve.push_back(s.last.ms.conserve);
-    tension.push_back(s.last.ms.tension);
-    substeps.push_back(s.last.substeps);
-    iterations.push_back(s.last.conserve_iterations);
-    awake.push_back(s.last.active_blocks);
-    givers.push_back(double(s.last.conserve_givers));
-    drawers.push_back(double(s.last.conserve_drawers));
-    excess.push_back(s.last.excess_left);
+    materials.push_back(r.ms.materials);
+    pseudo.push_back(r.ms.pseudo_distance + r.ms.displacement);
+    transport.push_back(r.ms.transport);
+    conserve.push_back(r.ms.conserve + r.ms.tool_fields);
+    tension.push_back(r.ms.tension);
+    substeps.push_back(r.substeps);
+    iterations.push_back(r.conserve_iterations);
+    awake.push_back(r.active_blocks);
+    givers.push_back(double(r.conserve_givers));
+    drawers.push_back(double(r.conserve_drawers));
+    excess.push_back(r.excess_left);
   }
   const double med = median(frame);
   out = {{"fps", 1000.0 / med},
@@ -116,7 +133,7 @@ int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
          {"scene_steps", sc.steps},
          {"cut_by_budget", cut},
          {"settle_steps", settle},
-         {"settled", s.last.at_rest || settle == 0},
+         {"settled", settled},
          {"grid", {s.grid.size.x, s.grid.size.y, s.grid.size.z}},
          {"ms",
           {{"materials", median(materials)},
@@ -138,6 +155,38 @@ int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
          {"excess_left", median(excess)},
          {"peak_mb", peak_mb()}};
   return kExitOk;
+}
+
+// The first line of a command's output ("" when it fails).
+std::string first_line_of(const std::string& command) {
+  std::string out;
+  if (FILE* p = popen(command.c_str(), "r")) {
+    char buf[256];
+    if (std::fgets(buf, sizeof buf, p)) out = buf;
+    pclose(p);
+  }
+  while (!out.empty() && (out.back() == '\n' || out.back() == '\r')) out.pop_back();
+  return out;
+}
+
+// The machine a run was made on: what a committed result must say to be compared.
+json machine_json(const SceneBenchOptions& o) {
+  std::string cpu;
+  std::ifstream info("/proc/cpuinfo");
+  for (std::string line; std::getline(info, line);)
+    if (line.rfind("model name", 0) == 0) {
+      cpu = line.substr(line.find(':') + 2);
+      break;
+    }
+  // the source tree the scenes came from: its commit, and whether it had changes
+  const std::string src = (std::filesystem::path(o.dir) / "..").string();
+  const std::string commit = first_line_of("git -C '" + src + "' rev-parse --short HEAD 2>/dev/null");
+  const bool dirty = !first_line_of("git -C '" + src + "' status --porcelain --untracked-files=no 2>/dev/null").empty();
+  return {{"cpu", cpu},
+          {"cores", std::thread::hardware_concurrency()},
+          {"threads", o.threads > 0 ? o.threads : int(std::thread::hardware_concurrency())},
+          {"compiler", std::string("g++ ") + __VERSION__},
+          {"commit", commit + (dirty ? "-dirty" : "")}};
 }
 
 // The scenes of the directory, in name order.
@@ -212,7 +261,7 @@ int bench_scenes(const SceneBenchOptions& o) {
     print_error(o.dir + ": no scenes (*.json) there");
     return kExitBadInput;
   }
-  json all = {{"threads", o.threads}, {"frames", o.frames}, {"warmup", o.warmup}, {"budget_s", o.budget_s}, {"reference", o.reference},
+  json all = {{"machine", machine_json(o)}, {"threads", o.threads}, {"frames", o.frames}, {"warmup", o.warmup}, {"budget_s", o.budget_s}, {"reference", o.reference},
               {"scenes", json::object()}};
   for (const std::string& name : names) {
     json r;

@@ -70,7 +70,7 @@ ojson describe(const Document& d, const std::string& path) {
   j["import_scale"] = d.extras.import_scale ? ojson(*d.extras.import_scale) : ojson(nullptr);
   // saved at rest, and the clay and setup still match the digest stored with it: the
   // document opens at rest (docs/scene-format.md, `vclay_at_rest`)
-  j["at_rest"] = s.settled;
+  j["at_rest"] = d.at_rest;
   return j;
 }
 

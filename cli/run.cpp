@@ -17,7 +17,7 @@
 #include "vclay/measure.h"
 #include "vclay/mesh_export.h"
 #include "vclay/scene.h"
-#include "vclay/step.h"
+#include "vclay/engine.h"
 #include "vclay/surface.h"
 
 namespace vclay::cli {
@@ -39,13 +39,17 @@ using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 // One line of the --stats file: what the state holds after a step.
-nlohmann::ordered_json step_stats(const State& s, const std::vector<Tool>& tools) {
+nlohmann::ordered_json step_stats(const Engine& e) {
+  const State& s = e.clay();
+  const std::vector<Tool>& tools = e.tools();
+  const StepReport& last = e.last();
   const std::vector<double> pm = property_mass(s);
   nlohmann::ordered_json props = nlohmann::ordered_json::object();
   for (const Channel& c : s.channels)
     props[c.name] = c.components == 1 ? nlohmann::ordered_json(pm[c.first])
                                       : nlohmann::ordered_json(std::vector<double>(pm.begin() + c.first, pm.begin() + c.first + c.components));
-  const StageTimes& ms = s.last.ms;
+  const StageTimes& ms = last.ms;
+  const Health& h = last.health;
   return {{"step", s.step},
           {"mass", total_mass(s)},
           {"added", s.added},
@@ -54,14 +58,24 @@ nlohmann::ordered_json step_stats(const State& s, const std::vector<Tool>& tools
           {"max_density", max_density_outside_tools(s, tools)},
           {"tool_mass", tool_mass(s, tools)},
           {"fog_mass", fog_mass(s)},
-          {"excess", s.last.excess_left},
-          {"substeps", s.last.substeps},
-          {"conserve_iterations", s.last.conserve_iterations},
-          {"conserve_givers", s.last.conserve_givers},
-          {"conserve_drawers", s.last.conserve_drawers},
-          {"active_blocks", s.last.active_blocks},
-          {"ms", {{"materials", ms.materials}, {"deform", ms.pseudo_distance + ms.transport}, {"conserve", ms.conserve},
-                  {"tension", ms.tension}, {"total", ms.total}}}};
+          {"excess", last.excess_left},
+          {"substeps", last.substeps},
+          {"substeps_capped", last.substeps_capped},
+          {"conserve_iterations", last.conserve_iterations},
+          {"conserve_givers", last.conserve_givers},
+          {"conserve_drawers", last.conserve_drawers},
+          {"active_blocks", last.active_blocks},
+          {"health", {{"nonfinite", h.nonfinite}, {"negative", h.negative}, {"over_capacity", h.over_capacity},
+                      {"repaired_mass", h.repaired_mass}}},
+          {"ms", {{"materials", ms.materials},
+                  {"deform", ms.pseudo_distance + ms.displacement + ms.transport},
+                  {"pseudo_distance", ms.pseudo_distance},
+                  {"displacement", ms.displacement},
+                  {"transport", ms.transport},
+                  {"tool_fields", ms.tool_fields},
+                  {"conserve", ms.conserve},
+                  {"tension", ms.tension},
+                  {"total", ms.total}}}};
 }
 
 // DIR/PREFIX_NNNNNN.EXT
@@ -124,10 +138,18 @@ int run(const RunOptions& o) {
   }
 
   const Clock::time_point start = Clock::now();
-  State state = build_state(scene);
+  std::optional<Engine> made;
+  try {
+    made.emplace(build_state(scene), scene.params, scene.tools);
+  } catch (const InvalidSetup& e) {
+    print_error(o.scene + ": " + e.what());
+    return kExitBadInput;
+  }
+  Engine& engine = *made;
+  const State& state = engine.clay();
   auto save = [&](const std::string& path) {
     // the scene's params and tools go with the clay, so the piece reopens where it was
-    std::string error = save_document(state, path, DocumentExtras{scene.params, scene.tools, {}});
+    std::string error = save_document(state, path, DocumentExtras{scene.params, scene.tools, {}, engine.at_rest()});
     if (!error.empty()) print_error(error);
     return error.empty();
   };
@@ -147,9 +169,9 @@ int run(const RunOptions& o) {
   double step_ms = 0.0;
   for (int n = 0; n < steps; ++n) {
     const Clock::time_point t0 = Clock::now();
-    step(scene.params, scene.tools, state);
+    engine.step();
     step_ms += ms_since(t0);
-    if (stats.is_open()) stats << step_stats(state, scene.tools).dump() << '\n';
+    if (stats.is_open()) stats << step_stats(engine).dump() << '\n';
     if (snapshot_due() && !save(snapshot_path(o.out, state.step))) return kExitFailure;
     if (mesh_due() && !write_surface(snapshot_path(o.out, state.step, "mesh", "ply"), MeshFormat::Ply)) return kExitFailure;
     progress.update(n + 1, step_ms);

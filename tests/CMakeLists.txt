@@ -3,9 +3,9 @@ include(GoogleTest)
 
 # One test program; each test_*.cpp mirrors a source file or a behaviour of MODEL.md §6.
 file(GLOB VCLAY_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
-add_executable(vclay_tests ${VCLAY_TEST_SOURCES} support.cpp)
+add_executable(vclay_tests ${VCLAY_TEST_SOURCES} support.cpp alloc_count.cpp reference/test_reference_engine.cpp)
 target_include_directories(vclay_tests PRIVATE ${PROJECT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(vclay_tests PRIVATE vclay_io vclay_export GTest::gtest_main nlohmann_json::nlohmann_json OpenVDB::openvdb)
+target_link_libraries(vclay_tests PRIVATE vclay_io vclay_export vclay_reference GTest::gtest_main nlohmann_json::nlohmann_json OpenVDB::openvdb)
 target_compile_definitions(vclay_tests PRIVATE
   VCLAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   VCLAY_BINARY="$<TARGET_FILE:vclay>")

@@ -28,4 +28,17 @@ inline SubStep grabbers_of(const std::vector<Tool>& tools) {
   return sub;
 }
 
+// A row of cells along x, holding `rho`, with colour red = `red`.
+inline State row(std::vector<float> rho, std::vector<float> red = {}) {
+  GridSpec g;
+  g.size = {int(rho.size()), 1, 1};
+  State s = make_state(g);
+  s.density = rho;
+  for (std::size_t i = 0; i < red.size(); ++i) s.props[kColour][i] = red[i];
+  return s;
+}
+
+// Ready the scratch of a stage test on `s`, as an engine's first step has it.
+inline void ready(const State& s, Workspace& w) { wake_all(s, w); }
+
 }  // namespace vclay::test

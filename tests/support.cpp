@@ -20,21 +20,22 @@ Scene scene_file(const std::string& name) {
 }
 
 State run_scene(const Scene& sc, RunRecord& rec, int steps, int every) {
-  State s = build_state(sc);
+  Engine e(build_state(sc), sc.params, sc.tools);
+  const State& s = e.clay();
   const int n = steps < 0 ? sc.steps : steps;
   const std::vector<double> prop0 = property_mass(s);
   bool paints = false;
   for (const Tool& t : sc.tools) paints |= t.action == Action::Paint || t.action == Action::Add || t.action == Action::Remove;
   for (int i = 0; i < n; ++i) {
-    step(sc.params, sc.tools, s);
+    const StepReport& last = e.step();
     const double expected = s.initial_mass + s.added - s.removed;
     const double mass = total_mass(s);
     if (expected <= 0.0) continue;
     rec.worst_mass_error = std::max(rec.worst_mass_error, std::abs(mass - expected) / expected);
     rec.worst_fog = std::max(rec.worst_fog, fog_mass(s) / mass);
     // layer 2 converged: it stopped before its budget ran out and left (almost) no excess
-    bool converged = s.last.at_rest || (s.last.conserve_iterations < sc.params.volume_iterations * s.last.substeps &&
-                                        s.last.excess_left <= sc.params.volume_tolerance * mass);
+    bool converged = last.at_rest || (last.conserve_iterations < sc.params.volume_iterations * last.substeps &&
+                                      last.excess_left <= sc.params.volume_tolerance * mass);
     if (converged) {
       rec.worst_max_density = std::max(rec.worst_max_density, max_density_outside_tools(s, sc.tools));
       rec.worst_tool_mass = std::max(rec.worst_tool_mass, tool_mass(s, sc.tools) / mass);
@@ -48,7 +49,7 @@ State run_scene(const Scene& sc, RunRecord& rec, int steps, int every) {
     }
   }
   rec.steps = n;
-  return s;
+  return e.release();
 }
 
 glm::dvec3 slice_centroid(const State& s, int i) {

@@ -6,7 +6,7 @@
 
 #include "vclay/measure.h"
 #include "vclay/scene.h"
-#include "vclay/step.h"
+#include "vclay/engine.h"
 
 namespace vclay::test {
 

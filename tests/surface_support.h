@@ -23,7 +23,6 @@ State field_state(glm::ivec3 size, double cell, Fn&& fn) {
         s.props[kColour + 1][c] = float(j) / float(size.y);
         s.props[kFluidity][c] = float(k) / float(size.z);
       }
-  refresh_occupied(s);
   return s;
 }
 

@@ -19,7 +19,7 @@
 #include "temp_dir.h"
 #include "vclay/document.h"
 #include "vclay/scene.h"
-#include "vclay/step.h"
+#include "vclay/engine.h"
 
 namespace vclay {
 namespace {
@@ -98,7 +98,7 @@ TEST(DocumentRoundTrip, BitExact) {
   }
   EXPECT_EQ(mismatches, 0u);
   EXPECT_EQ(t.density[t.grid.index(9, 6, 4)], 1e-40f);
-  EXPECT_EQ(t.occupied.list, [&] { State u = s; refresh_occupied(u); return u.occupied.list; }());
+  for (std::size_t b = 0; b < s.grid.block_count(); ++b) EXPECT_EQ(block_holds_clay(t, b), block_holds_clay(s, b)) << "block " << b;
   EXPECT_GT(clay_cells(s), 50u);
 }
 
@@ -265,47 +265,51 @@ TEST(DocumentRest, SavedAtRestOpensAtRest) {
                                 "ball.json");
   ASSERT_TRUE(std::holds_alternative<Scene>(r)) << std::get<InputError>(r).text();
   const Scene& scene = std::get<Scene>(r);
-  State s = build_state(scene);
-  for (int n = 0; n < 400 && !s.last.at_rest; ++n) step(scene.params, scene.tools, s);
-  ASSERT_TRUE(s.last.at_rest) << "the ball did not come to rest";
+  Engine settled(build_state(scene), scene.params, scene.tools);
+  for (int n = 0; n < 400 && !settled.last().at_rest; ++n) settled.step();
+  ASSERT_TRUE(settled.last().at_rest) << "the ball did not come to rest";
+  const State& s = settled.clay();
   test::TempDir dir;
-  ASSERT_EQ(save_document(s, dir / "rest.vdb", DocumentExtras{scene.params, scene.tools, {}}), "");
+  ASSERT_EQ(save_document(s, dir / "rest.vdb", DocumentExtras{scene.params, scene.tools, {}, settled.at_rest()}), "");
 
   Result<Document> loaded = load_document_full(dir / "rest.vdb");
   ASSERT_TRUE(std::holds_alternative<Document>(loaded)) << std::get<InputError>(loaded).text();
-  State at_rest = std::move(std::get<Document>(loaded).state);  // moved: a copy's scratch would be stale
-  EXPECT_TRUE(at_rest.settled);
-  EXPECT_FALSE(at_rest.work.stale);
-  step(scene.params, scene.tools, at_rest);
-  EXPECT_TRUE(at_rest.last.at_rest);
+  Document& doc = std::get<Document>(loaded);
+  EXPECT_TRUE(doc.at_rest);
+  Engine at_rest(std::move(doc.state), *doc.extras.params, doc.extras.tools, Start::AtRest);
+  EXPECT_TRUE(at_rest.at_rest());
+  at_rest.step();
+  EXPECT_TRUE(at_rest.last().at_rest);
 
   // a press: the rest-opened clay wakes the finger's and the base's blocks, the plain load
   // (load_document: no setup, so no rest) every block holding clay
   Result<State> plain = load_document(dir / "rest.vdb");
   ASSERT_TRUE(std::holds_alternative<State>(plain));
-  State whole = std::move(std::get<State>(plain));
-  EXPECT_FALSE(whole.settled);
-  EXPECT_TRUE(whole.work.stale);
+  State whole_clay = std::move(std::get<State>(plain));
+  whole_clay.step = at_rest.clay().step;
   std::vector<Tool> tools = scene.tools;
   Tool finger;
   finger.name = "finger";
   finger.shape.radius = 3.0;
   finger.grab = false;
-  finger.path = {Key{at_rest.step, Pose{{32, 32, 53}, {}}}, Key{at_rest.step + 20, Pose{{32, 32, 45}, {}}}};
+  finger.path = {Key{at_rest.clay().step, Pose{{32, 32, 53}, {}}}, Key{at_rest.clay().step + 20, Pose{{32, 32, 45}, {}}}};
   tools.push_back(finger);
-  whole.step = at_rest.step;
-  step(scene.params, tools, at_rest);
-  step(scene.params, tools, whole);
-  EXPECT_FALSE(at_rest.last.at_rest);
+  Engine whole(std::move(whole_clay), scene.params, tools);
+  EXPECT_FALSE(whole.at_rest());
+  at_rest.set_tools(tools);
+  at_rest.step();
+  whole.step();
+  EXPECT_FALSE(at_rest.last().at_rest);
   // the blocks left asleep had nothing to do: the same clay, bit for bit
-  EXPECT_EQ(at_rest.density, whole.density);
-  EXPECT_EQ(at_rest.props, whole.props);
-  const int occupied = int(whole.occupied.list.size());
-  EXPECT_GE(whole.last.active_blocks, occupied);
+  EXPECT_EQ(at_rest.clay().density, whole.clay().density);
+  EXPECT_EQ(at_rest.clay().props, whole.clay().props);
+  int occupied = 0;
+  for (std::uint8_t f : whole.occupied_blocks()) occupied += f;
+  EXPECT_GE(whole.last().active_blocks, occupied);
   // (measured 212 against 428: the finger's and the stand's regions, against the whole ball's)
-  EXPECT_LT(at_rest.last.active_blocks, whole.last.active_blocks * 3 / 5) << "of " << occupied << " blocks holding clay";
-  std::printf("press after opening: %d blocks awake at rest, %d woken whole (%d hold clay)\n", at_rest.last.active_blocks,
-              whole.last.active_blocks, occupied);
+  EXPECT_LT(at_rest.last().active_blocks, whole.last().active_blocks * 3 / 5) << "of " << occupied << " blocks holding clay";
+  std::printf("press after opening: %d blocks awake at rest, %d woken whole (%d hold clay)\n", at_rest.last().active_blocks,
+              whole.last().active_blocks, occupied);
 
   // another program changes one cell and writes the file back, metadata and all
   {
@@ -323,18 +327,17 @@ TEST(DocumentRest, SavedAtRestOpensAtRest) {
   }
   Result<Document> edited = load_document_full(dir / "edited.vdb");
   ASSERT_TRUE(std::holds_alternative<Document>(edited)) << std::get<InputError>(edited).text();
-  EXPECT_FALSE(std::get<Document>(edited).state.settled);
-  EXPECT_TRUE(std::get<Document>(edited).state.work.stale);
+  EXPECT_FALSE(std::get<Document>(edited).at_rest);
   EXPECT_EQ(std::get<Document>(edited).state.density[s.grid.index(32, 32, 27)], 0.5f);
 
   // a document saved while the clay moves has no marker
-  State moving = build_state(scene);
-  step(scene.params, scene.tools, moving);
-  ASSERT_FALSE(moving.settled);
-  ASSERT_EQ(save_document(moving, dir / "moving.vdb", DocumentExtras{scene.params, scene.tools, {}}), "");
+  Engine moving(build_state(scene), scene.params, scene.tools);
+  moving.step();
+  ASSERT_FALSE(moving.at_rest());
+  ASSERT_EQ(save_document(moving.clay(), dir / "moving.vdb", DocumentExtras{scene.params, scene.tools, {}, moving.at_rest()}), "");
   Result<Document> m = load_document_full(dir / "moving.vdb");
   ASSERT_TRUE(std::holds_alternative<Document>(m));
-  EXPECT_FALSE(std::get<Document>(m).state.settled);
+  EXPECT_FALSE(std::get<Document>(m).at_rest);
 }
 
 // OpenVDB's Python module reads the saved file: grids, active voxels, values, transform,

@@ -22,9 +22,9 @@ State scene_state(const std::string& name, int steps) {
   auto it = cache.find(key);
   if (it == cache.end()) {
     Scene sc = scene_file(name);
-    State s = build_state(sc);
-    for (int n = 0; n < steps; ++n) step(sc.params, sc.tools, s);
-    it = cache.emplace(key, std::move(s)).first;
+    Engine e(build_state(sc), sc.params, sc.tools);
+    for (int n = 0; n < steps; ++n) e.step();
+    it = cache.emplace(key, e.release()).first;
   }
   return it->second;
 }
@@ -193,7 +193,6 @@ TEST(SurfaceIncremental, EqualsFullExtractionAfterLocalEdits) {
             else if (kind == 1) s.density[q] = 0.0f;
             else if (kind == 2) s.props[kColour][q] = 0.1f;
           }
-      refresh_occupied(s);
       const SurfaceMesh& inc = mesher.update(s);
       SurfaceMesh full = extract_surface(s, {method});
       EXPECT_EQ(inc, full) << "edit " << edit;
@@ -213,10 +212,11 @@ TEST(SurfaceIncremental, EqualsFullExtractionAfterLocalEdits) {
 
 TEST(SurfaceIncremental, FollowsAScene) {
   Scene sc = test::scene_file("press");
-  State s = build_state(sc);
+  Engine e(build_state(sc), sc.params, sc.tools);
+  const State& s = e.clay();
   Mesher mesher;
   for (int n = 0; n < 24; ++n) {
-    step(sc.params, sc.tools, s);
+    e.step();
     if (n % 4 != 3) continue;
     EXPECT_EQ(mesher.update(s), extract_surface(s)) << "step " << s.step;
   }

@@ -23,11 +23,18 @@ struct DocumentExtras {
   std::optional<Params> params;        // the scene's parameters; set ⇔ the file has `vclay_scene`
   std::vector<Tool> tools;             // the scene's tools (only with params)
   std::optional<float> import_scale;   // `vclay_import_scale`: world units per mesh unit
+  // The clay is at rest under these params and tools (Engine::at_rest()): saved with params,
+  // as `vclay_at_rest`, so the document reopens at rest.
+  bool at_rest = false;
 };
 
 struct Document {
   State state;
   DocumentExtras extras;
+  // Saved at rest, and its clay and setup still match the digest: an Engine made from it
+  // with Start::AtRest skips its first static step and wakes nothing until a tool or an edit
+  // does (the same clay, bit for bit, as waking it whole).
+  bool at_rest = false;
 };
 
 // Writes atomically (a temporary file beside `path`, then rename). Returns an error message
@@ -39,10 +46,8 @@ std::string save_document(const State& s, const std::string& path, const Documen
 // of every cell with ρ > 0 bit-exactly, the properties of empty cells at their channel's
 // default, step and mass accounting as saved.
 Result<State> load_document(const std::string& path);
-// The same, with the parameters, tools and import scale it holds (bit-exact as saved). A
-// document saved at rest whose clay and setup still match its digest opens at rest
-// (state.settled: the next step with the same static deform tools is skipped, and nothing
-// wakes until a tool or an edit does); load_document never does.
+// The same, with the parameters, tools and import scale it holds (bit-exact as saved), and
+// whether it opens at rest (Document::at_rest).
 Result<Document> load_document_full(const std::string& path);
 
 // The names of the grids a channel is stored in: its name for 1 or 3 components (a float or

@@ -13,6 +13,9 @@
 namespace vclay {
 
 inline constexpr int kBlock = 8;  // block edge (cells)
+// The most cells per grid axis that scenes, documents, imports and the engine accept: it
+// bounds a grid's memory (512³ cells, 128 M) and keeps cell indices within 32 bits.
+inline constexpr int kMaxGridAxis = 512;
 
 struct GridSpec {
   glm::ivec3 size{0};  // cells per axis (nx, ny, nz), each ≥ 1
@@ -40,17 +43,5 @@ struct GridSpec {
 // The cell range [lo, hi) of block b (block index x-fastest).
 struct BlockRange { glm::ivec3 lo, hi; };
 BlockRange block_range(const GridSpec& g, std::size_t b);
-
-// The 26 neighbour offsets, with their length ℓ (1, √2, √3) and the isotropic stencil weight
-// s (14, 3, 1 for face, edge and corner neighbours).
-struct Neighbour { int di, dj, dk; double length; double stencil; };
-const Neighbour* neighbours26();  // 26 entries, fixed order
-
-// A set of blocks, kept as a flag per block plus a sorted list (the order stages visit them in).
-struct BlockSet {
-  std::vector<std::uint8_t> flag;  // block_count entries, 1 = in the set
-  std::vector<std::uint32_t> list; // indices of flagged blocks, ascending
-  void rebuild_list();
-};
 
 }  // namespace vclay

@@ -17,6 +17,8 @@ struct Params {
   double dilation_tolerance = 1e-3;  // density: under-full cells with a smaller deficit are left as they are
   double dilation_margin = 0.02;  // density: a neighbour is "outer" when its blurred density is lower by more
   int max_substeps = 256;         // sub-steps: the most one step is split into
+
+  bool operator==(const Params&) const = default;
 };
 
 // The first problem with `p`, as "name: expected …", or nothing when every value is valid.

@@ -6,6 +6,7 @@
 #include <glm/common.hpp>
 
 #include "core/region.h"
+#include "core/stencil.h"
 
 namespace vclay {
 
@@ -37,10 +38,5 @@ const Table kTable;
 }  // namespace
 
 const Neighbour* neighbours26() { return kTable.n; }
-
-void BlockSet::rebuild_list() {
-  list.clear();
-  each_flagged(flag, [&](std::size_t b) { list.push_back(std::uint32_t(b)); });
-}
 
 }  // namespace vclay

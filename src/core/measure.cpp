@@ -7,6 +7,7 @@
 #include <tbb/parallel_for.h>
 
 #include "core/region.h"
+#include "core/stencil.h"
 
 namespace vclay {
 

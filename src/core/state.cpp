@@ -28,7 +28,6 @@ State make_state(const GridSpec& grid, const std::vector<Channel>& extra) {
     first += c.components;
     for (int k = 0; k < c.components; ++k) s.props.emplace_back(grid.cells(), c.default_value[k]);
   }
-  s.occupied.flag.assign(grid.block_count(), 0);
   return s;
 }
 
@@ -52,40 +51,18 @@ void blend_shape(State& s, const Tool& shape, const std::vector<PropertyValue>& 
         s.density[c] = float(rho);
       }
   });
-  refresh_occupied(s);
 }
 
-void refresh_occupied(State& s) {
+bool block_holds_clay(const State& s, std::size_t b) {
   const GridSpec& g = s.grid;
-  s.occupied.flag.assign(g.block_count(), 0);
-  tbb::parallel_for(std::size_t(0), g.block_count(), [&](std::size_t b) {
-    BlockRange r = block_range(g, b);
-    for (int k = r.lo.z; k < r.hi.z; ++k)
-      for (int j = r.lo.y; j < r.hi.y; ++j)
-        for (int i = r.lo.x; i < r.hi.x; ++i)
-          if (s.density[g.index(i, j, k)] > 0.0f) { s.occupied.flag[b] = 1; return; }
-  });
-  s.occupied.rebuild_list();
-  s.work.stale = true;
-  s.work.woken.clear();
-  s.settled = false;
-}
-
-void refresh_occupied(State& s, const std::vector<std::uint32_t>& blocks) {
-  const GridSpec& g = s.grid;
-  if (s.occupied.flag.size() != g.block_count()) return refresh_occupied(s);
-  for (std::uint32_t b : blocks) {
-    if (b >= g.block_count()) continue;
-    const BlockRange r = block_range(g, b);
-    std::uint8_t any = 0;
-    for (int k = r.lo.z; k < r.hi.z && !any; ++k)
-      for (int j = r.lo.y; j < r.hi.y && !any; ++j)
-        for (int i = r.lo.x; i < r.hi.x && !any; ++i) any = s.density[g.index(i, j, k)] > 0.0f;
-    s.occupied.flag[b] = any;
-    s.work.woken.push_back(b);
-  }
-  s.occupied.rebuild_list();
-  s.settled = false;
+  const BlockRange r = block_range(g, b);
+  for (int k = r.lo.z; k < r.hi.z; ++k)
+    for (int j = r.lo.y; j < r.hi.y; ++j) {
+      const float* row = s.density.data() + g.index(0, j, k);
+      for (int i = r.lo.x; i < r.hi.x; ++i)
+        if (row[i] > 0.0f) return true;
+    }
+  return false;
 }
 
 void reset_accounting(State& s) {

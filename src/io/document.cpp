@@ -32,7 +32,6 @@ using openvdb::FloatGrid;
 using openvdb::Vec3SGrid;
 using openvdb::math::Transform;
 
-constexpr int kMaxAxis = 512;        // cells per axis a document may declare
 constexpr int kMaxComponents = 64;   // components an extra channel may declare
 
 void initialize_openvdb() {
@@ -143,8 +142,12 @@ openvdb::MetaMap document_metadata(const State& s, const DocumentExtras& extras)
     const std::string setup = scene_setup_json(scene);
     meta.insertMeta("vclay_scene", openvdb::StringMetadata(setup));
     // at rest under this setup: the loader may skip waking the clay (load_document_full)
-    if (s.settled) {
-      const nlohmann::json rest = {{"digest", hex(content_digest(s, setup))}, {"tools", s.settled_tools}};
+    if (extras.at_rest) {
+      // the deform tools of the rest (their indices; the digest covers the whole setup)
+      std::vector<int> deform;
+      for (std::size_t t = 0; t < extras.tools.size(); ++t)
+        if (extras.tools[t].active_at(s.step) && extras.tools[t].is_deform()) deform.push_back(int(t));
+      const nlohmann::json rest = {{"digest", hex(content_digest(s, setup))}, {"tools", deform}};
       meta.insertMeta("vclay_at_rest", openvdb::StringMetadata(rest.dump()));
     }
   }
@@ -260,14 +263,20 @@ DocumentExtras read_extras(const openvdb::MetaMap& meta, const State& s, const s
   return x;
 }
 
+// "(i, j, k)" of a cell index.
+std::string cell_name(const GridSpec& g, std::size_t c) {
+  const std::size_t nx = std::size_t(g.size.x), ny = std::size_t(g.size.y);
+  return "(" + std::to_string(c % nx) + ", " + std::to_string((c / nx) % ny) + ", " + std::to_string(c / (nx * ny)) + ")";
+}
+
 State read_document(openvdb::io::File& file) {
   const openvdb::MetaMap::Ptr meta = file.getMetadata();
   GridSpec g;
   const openvdb::Vec3i size = metadata<openvdb::Vec3IMetadata>(*meta, "vclay_grid_size");
   for (int a = 0; a < 3; ++a) {
-    if (size[a] < 1 || size[a] > kMaxAxis)
+    if (size[a] < 1 || size[a] > kMaxGridAxis)
       throw Problem{"absurd grid size " + std::to_string(size[0]) + "×" + std::to_string(size[1]) + "×" +
-                    std::to_string(size[2]) + " (1 to " + std::to_string(kMaxAxis) + " cells per axis)"};
+                    std::to_string(size[2]) + " (1 to " + std::to_string(kMaxGridAxis) + " cells per axis)"};
     g.size[a] = size[a];
   }
   // the cell edge: exact in vclay_cell_exact, rounded to float in vclay_cell (for other readers)
@@ -285,13 +294,20 @@ State read_document(openvdb::io::File& file) {
 
   FloatGrid::Ptr density = read_grid<FloatGrid>(file, "density", *t);
   read_active(*density, g, [&](std::size_t cell, float v) {
-    if (v < 0.0f) throw Problem{"grid 'density' holds a negative density"};
     // a cell holds 1; a step may leave a little more for a while, never twice as much
-    if (v > 2.0f) throw Problem{"grid 'density' holds a density above 2 (" + std::to_string(v) + "; a cell holds 1)"};
+    if (!(v >= 0.0f && v <= 2.0f))
+      throw Problem{"grid 'density' holds " + std::to_string(v) + " at cell " + cell_name(g, cell) +
+                    ": expected a density in [0, 2] (a cell holds 1)"};
     s.density[cell] = v;
   });
   for (Channel& c : s.channels) read_channel(file, *t, s, c);
-  refresh_occupied(s);
+  // fluidity is the share of water: 1 would make a cell that transmits nothing and stops
+  // no tool's motion (the pseudo-distance's premise), so [0, 1)
+  const std::vector<float>& f = s.props[kFluidity];
+  for (std::size_t cell = 0; cell < f.size(); ++cell)
+    if (!(f[cell] >= 0.0f && f[cell] < 1.0f))
+      throw Problem{"grid 'fluidity' holds " + std::to_string(f[cell]) + " at cell " + cell_name(g, cell) +
+                    (s.density[cell] > 0.0f ? "" : " (its background)") + ": expected a fluidity in [0, 1)"};
   return s;
 }
 
@@ -299,23 +315,17 @@ State read_document(openvdb::io::File& file) {
 // opens at rest: the next step with the same static deform tools is skipped, and nothing
 // wakes until a tool or an edit does. A marker that does not parse or does not match is
 // ignored (the clay then wakes whole, as for any document): it is an optimisation only.
-void restore_rest(const openvdb::MetaMap& meta, State& s) {
+bool opens_at_rest(const openvdb::MetaMap& meta, const State& s) {
   const auto rest_meta = meta.getMetadata<openvdb::StringMetadata>("vclay_at_rest");
   const auto setup_meta = meta.getMetadata<openvdb::StringMetadata>("vclay_scene");
-  if (!rest_meta || !setup_meta) return;
+  if (!rest_meta || !setup_meta) return false;
   const nlohmann::json rest = nlohmann::json::parse(rest_meta->value(), nullptr, false);
   if (!rest.is_object() || !rest.contains("digest") || !rest["digest"].is_string() || !rest.contains("tools") ||
       !rest["tools"].is_array())
-    return;
-  std::vector<int> tools;
-  for (const nlohmann::json& t : rest["tools"]) {
-    if (!t.is_number_integer() || t.get<long long>() < 0 || t.get<long long>() > 1000000) return;
-    tools.push_back(t.get<int>());
-  }
-  if (rest["digest"].get<std::string>() != hex(content_digest(s, setup_meta->value()))) return;
-  s.settled = true;
-  s.settled_tools = std::move(tools);
-  s.work.stale = false;
+    return false;
+  for (const nlohmann::json& t : rest["tools"])
+    if (!t.is_number_integer() || t.get<long long>() < 0 || t.get<long long>() > 1000000) return false;
+  return rest["digest"].get<std::string>() == hex(content_digest(s, setup_meta->value()));
 }
 
 }  // namespace
@@ -342,12 +352,8 @@ std::string save_document(const State& s, const std::string& path, const Documen
 Result<State> load_document(const std::string& path) {
   Result<Document> d = load_document_full(path);
   if (const InputError* e = std::get_if<InputError>(&d)) return *e;
-  State s = std::move(std::get<Document>(d).state);
   // without the stored setup the caller steps it with its own: the rest need not hold
-  s.settled = false;
-  s.settled_tools.clear();
-  s.work.stale = true;
-  return s;
+  return std::move(std::get<Document>(d).state);
 }
 
 Result<Document> load_document_full(const std::string& path) {
@@ -366,7 +372,7 @@ Result<Document> load_document_full(const std::string& path) {
   try {
     Document d{read_document(file), {}};
     d.extras = read_extras(*file.getMetadata(), d.state, path);
-    restore_rest(*file.getMetadata(), d.state);
+    d.at_rest = opens_at_rest(*file.getMetadata(), d.state);
     return d;
   } catch (const Problem& p) {
     return InputError{path, "", p.message};

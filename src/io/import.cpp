@@ -33,6 +33,8 @@
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/MeshToVolume.h>
 
+#include "core/stencil.h"
+
 namespace vclay {
 
 double ImportedMesh::longest_side() const {
@@ -42,7 +44,6 @@ double ImportedMesh::longest_side() const {
 
 namespace {
 
-constexpr int kMaxAxis = 512;            // cells per axis of a grid (what documents accept)
 constexpr double kMaxPlacedCells = 1024; // cells a placed mesh may span on an axis (voxelising cost)
 constexpr float kBand = 3.0f;            // narrow band each side of the surface (cells)
 
@@ -457,8 +458,8 @@ Result<FittedGrid> fit_grid(const ImportedMesh& mesh, const ImportFit& fit) {
   FittedGrid f;
   double h = 1.0, scale = 1.0;
   if (fit.grid) {
-    if (*fit.grid < 2 * kImportMargin + 1 || *fit.grid > kMaxAxis)
-      return error("--grid", "expected a grid of " + std::to_string(2 * kImportMargin + 1) + " to " + std::to_string(kMaxAxis) +
+    if (*fit.grid < 2 * kImportMargin + 1 || *fit.grid > kMaxGridAxis)
+      return error("--grid", "expected a grid of " + std::to_string(2 * kImportMargin + 1) + " to " + std::to_string(kMaxGridAxis) +
                                  " cells, got " + std::to_string(*fit.grid));
     scale = double(*fit.grid - 2 * kImportMargin) / longest;
   }
@@ -476,11 +477,11 @@ Result<FittedGrid> fit_grid(const ImportedMesh& mesh, const ImportFit& fit) {
     cells[a] = std::ceil(span * (1.0 - 1e-12)) + 2 * kImportMargin;  // exact spans stay exact
     cells[a] = std::max(cells[a], double(2 * kImportMargin + 1));
   }
-  if (cells.x > kMaxAxis || cells.y > kMaxAxis || cells.z > kMaxAxis) {
+  if (cells.x > kMaxGridAxis || cells.y > kMaxGridAxis || cells.z > kMaxGridAxis) {
     const double bytes = cells.x * cells.y * cells.z * 20.0;  // density + 4 property floats per cell
     const std::string option = fit.cell ? "--cell" : fit.size ? "--size" : "--grid";
     return error(option, "the grid would be " + num(cells.x) + "×" + num(cells.y) + "×" + num(cells.z) + " cells (about " +
-                             num(bytes / double(1 << 30)) + " GiB): at most " + std::to_string(kMaxAxis) +
+                             num(bytes / double(1 << 30)) + " GiB): at most " + std::to_string(kMaxGridAxis) +
                              " cells per axis, to bound memory (use a larger --cell or a smaller --size)");
   }
   f.grid.size = glm::ivec3(cells);
@@ -736,7 +737,6 @@ Result<State> mesh_to_clay(const ImportedMesh& mesh, const GridSpec& g, const Pl
     }
   }
   if (reporter.at(1.0)) return cancelled;
-  refresh_occupied(s);
   reset_accounting(s);
   if (!(s.initial_mass > 0.0))
     return InputError{mesh.path, "", std::string("the mesh gives no clay: it encloses no volume inside the grid") +

@@ -35,8 +35,7 @@ namespace {
 using nlohmann::json;
 using Names = std::vector<std::string_view>;
 
-constexpr int kMaxAxis = 512;                 // cells per grid axis: bounds a scene's memory
-static_assert(std::size_t(kMaxAxis) * kMaxAxis * kMaxAxis <= (std::size_t(1) << 27),
+static_assert(std::size_t(kMaxGridAxis) * kMaxGridAxis * kMaxGridAxis <= (std::size_t(1) << 27),
               "a scene grid holds at most 2^27 cells");
 constexpr int kMaxExtraComponents = 16;       // extra property floats per cell, all channels together
 constexpr double kMaxMagnitude = 1e9;         // of any number: keeps every derived quantity finite
@@ -103,6 +102,13 @@ double non_negative(const json& v, const std::string& where) {
 double fraction(const json& v, const std::string& where) {
   double x = number(v, where);
   if (x < 0.0 || x > 1.0) expected(where, "a number in [0, 1]", v);
+  return x;
+}
+// Fluidity is the share of water; 1 (all water) would transmit no tool's motion at all and
+// break the pseudo-distance's premise that every step costs at least its length.
+double fluidity_value(const json& v, const std::string& where) {
+  double x = number(v, where);
+  if (!(x >= 0.0 && float(x) < 1.0f)) expected(where, "a fluidity in [0, 1)", v);
   return x;
 }
 float single(const json& v, const std::string& where) { return float(number(v, where)); }  // stored as a float
@@ -268,9 +274,9 @@ GridSpec read_grid(const Fields& root) {
   std::vector<int> size = fixed_array(f.required("size", "an array of 3 integers"), f.at("size"), 3, "integers",
                                       [](const json& v, const std::string& where) { return integer(v, where, 1); });
   for (int a = 0; a < 3; ++a) {
-    if (size[a] > kMaxAxis)
+    if (size[a] > kMaxGridAxis)
       fail(index_path(f.at("size"), a), "grid too large: " + std::to_string(size[a]) + " cells on an axis (at most " +
-                                            std::to_string(kMaxAxis) + " per axis, to bound memory)");
+                                            std::to_string(kMaxGridAxis) + " per axis, to bound memory)");
     g.size[a] = size[a];
   }
   if (const json* v = f.optional("cell")) g.cell = positive(*v, f.at("cell"));
@@ -420,7 +426,7 @@ const Names kPropertyFields = {"colour", "fluidity", "channels"};
 // `all`, every component is listed, those not named at their channel's default.
 std::vector<PropertyValue> read_properties(const Fields& f, const std::vector<Channel>& layout, bool all) {
   std::vector<std::optional<float>> named(layout.back().first + layout.back().components);
-  if (const json* v = f.optional("fluidity")) named[kFluidity] = float(fraction(*v, f.at("fluidity")));
+  if (const json* v = f.optional("fluidity")) named[kFluidity] = float(fluidity_value(*v, f.at("fluidity")));
   if (const json* v = f.optional("colour")) {
     glm::dvec3 c = vec3(*v, f.at("colour"), fraction);
     for (int k = 0; k < 3; ++k) named[kColour + k] = float(c[k]);
@@ -551,7 +557,6 @@ State document_field(const Fields& f, const State& doc, const ClayContext& ctx) 
                              " components) is not declared by the scene with as many components");
     for (int k = 0; k < c.components; ++k) s.props[to->first + k] = doc.props[c.first + k];
   }
-  refresh_occupied(s);
   return s;
 }
 
@@ -807,7 +812,6 @@ void blend_field(State& s, const State& field, const std::vector<PropertyValue>&
     }
     s.density[c] = float(rho);
   }
-  refresh_occupied(s);
 }
 
 }  // namespace
@@ -815,7 +819,6 @@ void blend_field(State& s, const State& field, const std::vector<PropertyValue>&
 State build_state(const Scene& scene) {
   if (scene.clay.size() == 1 && scene.clay[0].document && scene.clay[0].values.empty()) {
     State s = *scene.clay[0].field;  // the document goes on where it was
-    refresh_occupied(s);
     return s;
   }
   State s = make_state(scene.grid, scene.extra_channels);

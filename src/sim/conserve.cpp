@@ -151,7 +151,7 @@ void blur_density(const Params& p, State& s, Workspace& w) {
   const std::size_t nblk = g.block_count();
   std::vector<std::uint8_t> quiet[4];
   quiet[0].resize(nblk);
-  for (std::size_t b = 0; b < nblk; ++b) quiet[0][b] = !s.occupied.flag[b];
+  for (std::size_t b = 0; b < nblk; ++b) quiet[0][b] = !w.occupied.flag[b];
   const std::size_t bstride[3] = {1, std::size_t(nbk.x), std::size_t(nbk.x) * std::size_t(nbk.y)};
   for (int a = 0; a < 3; ++a) {
     quiet[a + 1] = quiet[a];
@@ -219,7 +219,6 @@ void blur_density(const Params& p, State& s, Workspace& w) {
 // Grow the blocks marked in w.block_changed by one and make those of them that are active
 // the active set.
 void narrow_active(const GridSpec& g, Workspace& w) {
-  if (w.reference) return;  // the reference gathers over the whole grid
   std::vector<std::uint8_t> f(w.active.flag.size(), 0);
   for (std::uint32_t b : w.active.list) f[b] = w.block_changed[b];
   dilate_blocks(g, f);

@@ -79,9 +79,9 @@ bool apply_material_tools(const Params& p, const SubStep& sub, State& s, Workspa
     for (auto c : slice_changed) tool_changed |= c != 0;
     if (tool_changed) flag_blocks(g, box, w.changed_now);
     changed |= tool_changed;
-    if (t.action == Action::Add) flag_blocks(g, box, s.occupied.flag);
+    if (t.action == Action::Add) flag_blocks(g, box, w.occupied.flag);
   }
-  s.occupied.rebuild_list();
+  w.occupied.rebuild_list();
   return changed;
 }
 

@@ -99,7 +99,7 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
   auto bucket_of = [](float d) { return d < 1e15f ? std::size_t(d) : std::size_t(1e15); };
   auto push = [&](float d, std::uint32_t c) {
     std::size_t b = bucket_of(d);
-    if (!w.reference && b - cur < kWindow) { ring[b % kWindow].push_back(c); ++queued; }
+    if (b - cur < kWindow) { ring[b % kWindow].push_back(c); ++queued; }
     else far.push({d, c});
   };
 
@@ -149,22 +149,10 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
       // when its bucket comes (a bucket's distances are final by then), so a second entry
       // would only repeat its relaxations
       const std::size_t bn = bucket_of(nd);
-      if (db != kInf && !w.reference && bucket_of(db) == bn && bn - cur < kWindow) return;
+      if (db != kInf && bucket_of(db) == bn && bn - cur < kWindow) return;
       push(nd, std::uint32_t(b));
     }
   };
-  if (w.reference) {  // the reference: Dijkstra with a binary heap
-    while (!far.empty()) {
-      Entry e = far.top();
-      far.pop();
-      if (e.d > dist[e.cell]) continue;
-      int i = int(e.cell % g.size.x), j = int((e.cell / g.size.x) % g.size.y), k = int(e.cell / (std::size_t(g.size.x) * g.size.y));
-      for (int q = 0; q < 26; ++q) {
-        int ni = i + nb[q].di, nj = j + nb[q].dj, nk = k + nb[q].dk;
-        if (g.inside(ni, nj, nk)) relax(e.d, g.index(ni, nj, nk), q);
-      }
-    }
-  }
   while (queued > 0 || !far.empty()) {
     if (queued == 0) cur = bucket_of(far.top().d);  // jump over empty buckets
     while (!far.empty() && bucket_of(far.top().d) - cur < kWindow) {
@@ -235,7 +223,7 @@ void pseudo_distances(const Params& p, const SubStep& sub, State& s, Workspace& 
   // a neighbour does (transport's inflow reaches it through the awake blocks' dilation).
   for (std::size_t t = 0; t < n; ++t)
     for (std::uint32_t b : w.touched[t])
-      if (s.occupied.flag[b]) w.wake[b] = 1;
+      if (w.occupied.flag[b]) w.wake[b] = 1;
 }
 
 }  // namespace vclay

@@ -6,6 +6,15 @@
 
 namespace vclay {
 
+// substep.cpp — how many sub-steps step n needs so that no tool point or clay a grabbing
+// tool displaces moves more than max_motion in one (MODEL.md §3.0); at most max_substeps,
+// *capped when that is fewer than needed. Reads tool poses, occupied blocks.
+int substep_count(const Params& p, const std::vector<Tool>& tools, const State& s, const Workspace& w, int n, bool* capped);
+
+// substep.cpp — the blocks around the sub-step's tools (start and end poses) that wake:
+// writes w.tool_region, w.placed_before.
+void set_tool_region(const State& s, const SubStep& sub, Workspace& w);
+
 // material_tools.cpp — add, remove, paint (MODEL.md §2). Reads tool end poses; writes ρ, ν,
 // State::added/removed. Returns whether any cell changed.
 bool apply_material_tools(const Params& p, const SubStep& sub, State& s, Workspace& w);

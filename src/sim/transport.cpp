@@ -48,7 +48,7 @@ inline bool face_active(const GridSpec& g, const Workspace& w, const int ijk[3],
 // of b has clay on either side, so every flux is 0 and b is left as it is.
 inline bool empty_with_faces(const State& s, const Workspace& w, std::size_t b) {
   const glm::ivec3 n = w.nblocks;
-  const auto& occ = s.occupied.flag;
+  const auto& occ = w.occupied.flag;
   if (occ[b]) return false;
   const int x = int(b % std::size_t(n.x)), y = int((b / std::size_t(n.x)) % std::size_t(n.y)), z = int(b / (std::size_t(n.x) * n.y));
   const std::size_t sy = std::size_t(n.x), sz = std::size_t(n.x) * std::size_t(n.y);
@@ -69,7 +69,7 @@ bool transport(const Params& p, State& s, Workspace& w) {
   // pass 1: each cell's limiter, so that it never gives more than it holds
   for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
     bool spill = false;
-    if (!s.occupied.flag[b]) {  // no clay: no cell gives anything
+    if (!w.occupied.flag[b]) {  // no clay: no cell gives anything
       for (int k = r.lo.z; k < r.hi.z; ++k)
         for (int j = r.lo.y; j < r.hi.y; ++j) std::fill_n(&w.norm[g.index(r.lo.x, j, k)], r.hi.x - r.lo.x, 1.0f);
       w.spill[b] = false;

@@ -20,6 +20,7 @@
 #include <glm/vec3.hpp>
 
 #include "core/region.h"
+#include "core/stencil.h"
 #include "vclay/params.h"
 #include "vclay/state.h"
 #include "vclay/tool.h"
@@ -128,6 +129,8 @@ struct SubStep {
 // n + sub/count to its pose at n + (sub + 1)/count, sorted into deform tools (and among them
 // the grabbing ones) and material tools.
 SubStep make_substep(const std::vector<Tool>& tools, int n, int sub, int count);
+// The same into `out`, reusing its memory (step() allocates nothing after warm-up).
+void make_substep(const std::vector<Tool>& tools, int n, int sub, int count, SubStep& out);
 
 struct Workspace {
   // Which blocks the current pass visits (the awake blocks): those that changed in the last
@@ -136,7 +139,13 @@ struct Workspace {
   // and no clay moves between it and an active block (so mass is exact); a pass that held
   // back such a flow marks its block in `spill`, and the neighbours of spilled blocks wake.
   BlockSet active;
-  bool reference = false;                 // State::reference: every block is always active
+  // Which blocks hold any cell with ρ > 0: kept by every pass that writes ρ (commit_block,
+  // the material tools) and by edits (Engine::edited).
+  BlockSet occupied;
+  // The clay changed outside step() where the engine cannot tell: every block holding clay
+  // wakes at the next step. `woken`: blocks an edit named (Engine::edited), waking likewise.
+  bool stale = true;
+  std::vector<std::uint32_t> woken;
   std::vector<std::uint8_t> surrounded;   // active blocks whose 26 neighbour blocks are all active
   // per active block, which of the 27 blocks around it (itself included) are active: bit
   // (dx+1) + 3·(dy+1) + 9·(dz+1)
@@ -157,6 +166,7 @@ struct Workspace {
     bool operator==(const Placement& o) const;
   };
   std::vector<Placement> placed_before;   // the deform tools of the previous sub-step, end poses
+  std::vector<Placement> placed_now;      // the same for this sub-step (set_tool_region)
 
   // deform-tool fields at the sub-step's end pose (layer 2)
   LazyInfFloats phi;             // smallest signed distance to a deform tool (cells), +inf far away
@@ -259,7 +269,13 @@ struct Workspace {
   void prepare_layer1(const State& s);
 };
 
-Workspace& workspace(State& s);
+// Size the scratch for `s`, find the blocks holding clay and wake them all (what a stage test
+// or a microbenchmark that drives the stages directly starts from).
+void wake_all(const State& s, Workspace& w);
+
+// Ready the scratch for a step of `s`: sized to its grid (a new grid drops everything), and
+// the blocks that edits woke (stale, woken) marked as changed in the previous step.
+void wake_for_step(const State& s, Workspace& w);
 
 // The largest coverage of cell c by any deform tool, clamp(½ − Φ, 0, 1) (coverage falls as
 // the distance grows, so the closest tool covers most); layer 2's capacity is 1 − cover.
@@ -384,15 +400,6 @@ template <class Fn, class Blocked>
     return;
   }
   const Neighbour* nb = neighbours26();
-  if (w.reference) {  // the reference: every neighbour's block looked up
-    for (int q = 0; q < 26; ++q) {
-      int ni = i + nb[q].di, nj = j + nb[q].dj, nk = k + nb[q].dk;
-      if (!g.inside(ni, nj, nk)) continue;
-      if (active_at(g, w, ni, nj, nk)) fn(q, g.index(ni, nj, nk));
-      else blocked(q, g.index(ni, nj, nk));
-    }
-    return;
-  }
   // a cell on its block's faces: the neighbour's block from the local coordinates
   const std::uint32_t around = w.around[std::size_t(i / kBlock) + std::size_t(w.nblocks.x) * (std::size_t(j / kBlock) + std::size_t(w.nblocks.y) * (k / kBlock))];
   const long c = long(g.index(i, j, k)), sy = g.size.x, sz = long(g.size.x) * g.size.y;

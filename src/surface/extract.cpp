@@ -100,7 +100,6 @@ struct Scratch {
 enum : std::uint8_t { kOutside = 0, kInside = 1, kMixed = 2 };
 
 std::uint8_t block_class(const State& s, std::size_t b) {
-  if (!s.occupied.flag[b]) return kOutside;
   const GridSpec& g = s.grid;
   const BlockRange r = block_range(g, b);
   int in = 0, all = 0;
@@ -265,6 +264,13 @@ void extract_block(const State& s, const CaseTable& table, std::size_t b, BlockM
         }
       }
     }
+}
+
+// Per block, whether it holds clay (ρ > 0 in some cell).
+std::vector<std::uint8_t> occupied_blocks(const State& s) {
+  std::vector<std::uint8_t> occ(s.grid.block_count(), 0);
+  tbb::parallel_for(std::size_t(0), occ.size(), [&](std::size_t b) { occ[b] = block_holds_clay(s, b); });
+  return occ;
 }
 
 // Hashes of the blocks flagged in `need` (the others are left as they are) over their density,
@@ -501,8 +507,8 @@ const SurfaceMesh& Mesher::update(const State& s) {
   if (fresh) m.start(s.grid);
   // hash the blocks that hold clay now or held it at the last update
   const std::size_t nb = m.blocks.size();
-  std::vector<std::uint8_t> need(nb, 0), changed(nb, 0);
-  for (std::size_t b = 0; b < nb; ++b) need[b] = s.occupied.flag[b] || m.hashes[b] != 0;
+  std::vector<std::uint8_t> need = occupied_blocks(s), changed(nb, 0);
+  for (std::size_t b = 0; b < nb; ++b) need[b] |= m.hashes[b] != 0;
   std::vector<std::uint64_t> before = m.hashes;
   hash_blocks(s, need, m.hashes);
   for (std::size_t b = 0; b < nb; ++b) changed[b] = m.hashes[b] != before[b];
@@ -518,7 +524,7 @@ const SurfaceMesh& Mesher::update(const State& s, const std::vector<std::uint32_
   for (std::uint32_t b : changed_blocks)
     if (b < changed.size()) changed[b] = 1;
   // keep the hashes current for a later update(s)
-  hash_blocks(s, fresh ? s.occupied.flag : changed, m.hashes);
+  hash_blocks(s, fresh ? occupied_blocks(s) : changed, m.hashes);
   m.rebuild(s, changed, fresh);
   return m.mesh;
 }

@@ -1,0 +1,842 @@
+// tests/reference/reference.cpp — the reference step (see reference.h).
+//
+// Written from MODEL.md §3 and docs/model.md, in the optimised engine's order:
+//   sub-steps → per sub-step: material tools → layer 1 (if a grabbing tool moves) →
+//   the deform tools' fields at the end pose → layer 3 → layer 2 (pour + dilation).
+// Every pass reads the state as it was before the pass and writes a copy (a gather: each cell
+// computes its own new content from what its neighbours give it), then the state takes the
+// copy. Everything is whole-grid, single-threaded and dense. What is stored keeps the engine's
+// precision (ρ, ν, Φ, pseudo-distances, displacements, each plan's amounts and normalisers in
+// float; weights and sums in double), so that where the engine's rules apply unchanged the two
+// agree bit for bit (they do on the example scenes but `hole`, see test_reference_engine.cpp).
+#include "reference.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <deque>
+#include <limits>
+#include <queue>
+#include <vector>
+
+#include <glm/geometric.hpp>
+
+namespace vclay::reference {
+
+namespace {
+
+constexpr float kInfinity = std::numeric_limits<float>::infinity();
+
+// ---- the grid ----
+
+// One of the 26 neighbour offsets: ℓ = 1, √2, √3 and the isotropic stencil s = 14, 3, 1.
+struct Offset {
+  int di, dj, dk;
+  double length;
+  double stencil;
+};
+
+const std::vector<Offset>& offsets26() {
+  static const std::vector<Offset> table = [] {
+    std::vector<Offset> t;
+    for (int dk = -1; dk <= 1; ++dk)
+      for (int dj = -1; dj <= 1; ++dj)
+        for (int di = -1; di <= 1; ++di) {
+          const int order = std::abs(di) + std::abs(dj) + std::abs(dk);
+          if (order == 0) continue;
+          t.push_back({di, dj, dk, std::sqrt(double(order)), order == 1 ? 14.0 : order == 2 ? 3.0 : 1.0});
+        }
+    return t;
+  }();
+  return table;
+}
+
+struct Cells {
+  int nx = 0, ny = 0, nz = 0;
+  double h = 1.0;
+  std::size_t count = 0;
+  explicit Cells(const GridSpec& g) : nx(g.size.x), ny(g.size.y), nz(g.size.z), h(g.cell), count(g.cells()) {}
+  std::size_t at(int i, int j, int k) const { return std::size_t(i) + std::size_t(nx) * (std::size_t(j) + std::size_t(ny) * std::size_t(k)); }
+  bool inside(int i, int j, int k) const { return i >= 0 && j >= 0 && k >= 0 && i < nx && j < ny && k < nz; }
+  glm::dvec3 centre(int i, int j, int k) const { return h * glm::dvec3(i + 0.5, j + 0.5, k + 0.5); }
+  void coords(std::size_t c, int& i, int& j, int& k) const {
+    i = int(c % std::size_t(nx));
+    j = int((c / std::size_t(nx)) % std::size_t(ny));
+    k = int(c / (std::size_t(nx) * std::size_t(ny)));
+  }
+};
+
+// fn(offset, neighbour index) for every neighbour of (i,j,k) inside the grid
+template <class Fn>
+void each_neighbour(const Cells& g, int i, int j, int k, Fn&& fn) {
+  for (const Offset& o : offsets26()) {
+    const int a = i + o.di, b = j + o.dj, c = k + o.dk;
+    if (g.inside(a, b, c)) fn(o, g.at(a, b, c));
+  }
+}
+
+// fn(i, j, k, index) for every cell, index ascending
+template <class Fn>
+void each_cell(const Cells& g, Fn&& fn) {
+  std::size_t c = 0;
+  for (int k = 0; k < g.nz; ++k)
+    for (int j = 0; j < g.ny; ++j)
+      for (int i = 0; i < g.nx; ++i, ++c) fn(i, j, k, c);
+}
+
+// ---- the next state of a gather pass ----
+
+// A copy of the clay that a gather pass writes; cells it does not write keep their content.
+struct Next {
+  std::vector<float> density;
+  std::vector<std::vector<float>> props;
+  // start from the clay as it is (the buffers are reused from pass to pass)
+  Next& from(const State& s) {
+    density = s.density;
+    props.resize(s.props.size());
+    for (std::size_t v = 0; v < props.size(); ++v) props[v] = s.props[v];
+    return *this;
+  }
+
+  // Cell c keeps ρ − out and receives `in` with property mass `nu` (eq. 4 by property mass:
+  // ν = (kept·ν_c + Σ f·ν_n) / (kept + in)). A cell with no flow is left as it is.
+  void put(const State& s, std::size_t c, double out, double in, const std::vector<double>& nu) {
+    if (in == 0.0 && out == 0.0) return;
+    const double kept = double(s.density[c]) - out;
+    const double rho = kept + in;
+    density[c] = float(std::max(rho, 0.0));
+    for (std::size_t v = 0; v < props.size(); ++v)
+      props[v][c] = rho > 0.0 ? float((kept * double(s.props[v][c]) + nu[v]) / rho) : s.props[v][c];
+  }
+
+  // The state takes the copy; returns whether any value changed.
+  bool commit(State& s) {
+    bool changed = density != s.density;
+    for (std::size_t v = 0; v < props.size() && !changed; ++v) changed = props[v] != s.props[v];
+    s.density.swap(density);
+    for (std::size_t v = 0; v < props.size(); ++v) s.props[v].swap(props[v]);
+    return changed;
+  }
+};
+
+// The cells that are flagged or have a flagged 26-neighbour: only they can take part in a
+// gather whose givers are the flagged cells (the others keep their content).
+std::vector<char> near_flagged(const Cells& g, const std::vector<char>& flagged) {
+  std::vector<char> near(g.count, 0);
+  each_cell(g, [&](int i, int j, int k, std::size_t c) {
+    if (!flagged[c]) return;
+    near[c] = 1;
+    each_neighbour(g, i, j, k, [&](const Offset&, std::size_t n) { near[n] = 1; });
+  });
+  return near;
+}
+
+// ---- tools during a sub-step ----
+
+struct Frame {
+  const Tool* tool = nullptr;
+  Pose start, end;
+  RigidMotion motion;
+  bool moving = false;
+};
+
+struct Sub {
+  double fraction = 1.0;
+  std::vector<Frame> deform;    // deform tools, grabbing or pressing
+  std::vector<Frame> grabbers;  // grabbing deform tools (layer 1)
+  std::vector<Frame> material;  // add, remove, paint
+  bool grabber_moves = false;
+};
+
+Sub make_sub(const std::vector<Tool>& tools, int n, int sub, int count) {
+  Sub ss;
+  ss.fraction = 1.0 / count;
+  const double t0 = n + double(sub) / count, t1 = n + double(sub + 1) / count;
+  for (const Tool& t : tools) {
+    if (!t.active_at(n)) continue;
+    Frame f;
+    f.tool = &t;
+    f.start = pose_at(t, t0);
+    f.end = pose_at(t, t1);
+    f.motion = motion_between(f.start, f.end);
+    f.moving = !f.motion.identity();
+    if (t.action == Action::Deform) {
+      ss.deform.push_back(f);
+      if (t.grab) {
+        ss.grabbers.push_back(f);
+        ss.grabber_moves |= f.moving;
+      }
+    } else {
+      ss.material.push_back(f);
+    }
+  }
+  return ss;
+}
+
+// ---- sub-step count (MODEL.md §3.0, docs/model.md "Step") ----
+
+// The largest |ω × x + v₀| over the corners of a world box, in cells: the screw velocity is
+// convex in x, so its maximum over the box is at a corner.
+double largest_motion(const RigidMotion& m, const glm::dvec3& lo, const glm::dvec3& hi, double h) {
+  double best = 0.0;
+  for (int corner = 0; corner < 8; ++corner) {
+    const glm::dvec3 x{(corner & 1) ? hi.x : lo.x, (corner & 2) ? hi.y : lo.y, (corner & 4) ? hi.z : lo.z};
+    best = std::max(best, glm::length(m.velocity(x)) / h);
+  }
+  return best;
+}
+
+int substep_count(const Params& p, const std::vector<Tool>& tools, const State& s, int n) {
+  const Cells g(s.grid);
+  // the clay's bounding box, rounded out to the 8³ blocks holding any cell with ρ > 0
+  glm::ivec3 lo(std::numeric_limits<int>::max()), hi(0);
+  bool clay = false;
+  each_cell(g, [&](int i, int j, int k, std::size_t c) {
+    if (!(s.density[c] > 0.0f)) return;
+    clay = true;
+    const glm::ivec3 b = glm::ivec3(i, j, k) / kBlock * kBlock;
+    lo = glm::min(lo, b);
+    hi = glm::max(hi, glm::min(b + kBlock, glm::ivec3(g.nx, g.ny, g.nz)));
+  });
+  const glm::dvec3 clo = glm::dvec3(lo) * g.h, chi = glm::dvec3(hi) * g.h;
+  double worst = 0.0;
+  for (const Tool& t : tools) {
+    if (!t.active_at(n)) continue;
+    const Pose a = pose_at(t, n), b = pose_at(t, n + 1);
+    const RigidMotion m = motion_between(a, b);
+    if (m.identity()) continue;
+    // the tool's points lie within a ball of radius |half extent| around its position
+    glm::dvec3 half{0.0};
+    switch (t.shape.kind) {
+      case ShapeKind::Sphere: half = glm::dvec3(t.shape.radius); break;
+      case ShapeKind::Box: half = t.shape.half; break;
+      case ShapeKind::Capsule: half = {t.shape.half_length + t.shape.radius, t.shape.radius, t.shape.radius}; break;
+      case ShapeKind::Cylinder: half = {t.shape.half_length, t.shape.radius, t.shape.radius}; break;
+    }
+    const double r = glm::length(half);
+    worst = std::max(worst, largest_motion(m, a.pos - r, a.pos + r, g.h));
+    if (clay && t.action == Action::Deform && t.grab) worst = std::max(worst, largest_motion(m, clo, chi, g.h));
+  }
+  const int count = int(std::ceil(worst / p.max_motion - 1e-9));
+  return std::clamp(count, 1, p.max_substeps);
+}
+
+// ---- material tools (MODEL.md §2) ----
+
+void material_tools(const Sub& ss, State& s) {
+  const Cells g(s.grid);
+  for (const Frame& f : ss.material) {
+    const Tool& t = *f.tool;
+    double moved = 0.0;
+    each_cell(g, [&](int i, int j, int k, std::size_t c) {
+      const double cov = coverage(t, f.end, g.centre(i, j, k), g.h);
+      if (cov <= 0.0) return;
+      const double rho = s.density[c];
+      if (t.action == Action::Add) {
+        const double a = t.rate * cov * ss.fraction;
+        if (a <= 0.0) return;
+        const double grown = rho + a;
+        for (const PropertyValue& v : t.properties) {
+          float& nu = s.props[std::size_t(v.component)][c];
+          nu = float((rho * double(nu) + a * double(v.value)) / grown);
+        }
+        const float stored = float(grown);
+        moved += double(stored) - rho;
+        s.density[c] = stored;
+      } else if (t.action == Action::Remove) {
+        const double r = std::min(rho, t.rate * cov * ss.fraction);
+        if (r <= 0.0) return;
+        const float stored = float(rho - r);
+        moved += rho - double(stored);
+        s.density[c] = stored;
+      } else if (t.action == Action::Paint) {
+        // compounding, so that splitting a step never changes what it paints
+        const double a = 1.0 - std::pow(1.0 - std::min(1.0, t.rate * cov), ss.fraction);
+        if (a <= 0.0) return;
+        for (const PropertyValue& v : t.properties) {
+          float& nu = s.props[std::size_t(v.component)][c];
+          nu = float(double(nu) + a * double(v.value - nu));  // (the difference in float, as the engine)
+        }
+      }
+    });
+    if (t.action == Action::Add) s.added += moved;
+    if (t.action == Action::Remove) s.removed += moved;
+  }
+}
+
+// ---- layer 1 (MODEL.md §3, eq. 3, 5, 6, 7) ----
+
+struct HeapEntry {
+  float d;
+  std::uint32_t cell;
+};
+struct Later {  // the smallest distance first, ties by cell index
+  bool operator()(const HeapEntry& a, const HeapEntry& b) const { return a.d > b.d || (a.d == b.d && a.cell > b.cell); }
+};
+
+// Pseudo-distance of tool `t` (eq. 3 with fluidity, eq. 5): Dijkstra over the 26-neighbourhood
+// from the tool's cells (d = 0). A step into a non-empty, not fully liquid cell b costs
+// ℓ / ((1 − f_b)·min(ρ_b, 1)); a step into a cell of another tool costs ℓ and stops there.
+// Returns the distances; `between[j]` gets d_tj (floored at one cell, ∞ if unreachable).
+std::vector<float> pseudo_distance(const Params& p, const State& s, const std::vector<std::vector<char>>& own,
+                                   const std::vector<char>& any_tool, std::size_t t, std::vector<float>& between) {
+  const Cells g(s.grid);
+  std::vector<float> d(g.count, kInfinity);
+  std::priority_queue<HeapEntry, std::vector<HeapEntry>, Later> heap;
+  for (std::size_t c = 0; c < g.count; ++c)
+    if (own[t][c]) {
+      d[c] = 0.0f;
+      heap.push({0.0f, std::uint32_t(c)});
+    }
+  const std::vector<float>& fluid = s.props[kFluidity];
+  while (!heap.empty()) {
+    const HeapEntry e = heap.top();
+    heap.pop();
+    if (e.d > d[e.cell]) continue;  // a stale entry
+    int i, j, k;
+    g.coords(e.cell, i, j, k);
+    each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t b) {
+      const float via = e.d + float(o.length);  // the cheapest a step can be
+      if (!(via < d[b])) return;
+      if (any_tool[b]) {  // a tool's cell: reached at cost ℓ, never passed through
+        d[b] = via;
+        return;
+      }
+      const float rho = s.density[b];
+      if (double(rho) < p.rho_empty) return;  // the clay's border
+      const float dry = 1.0f - fluid[b];
+      if (dry <= 0.0f) return;                // fully liquid: transmits nothing
+      const float nd = (dry == 1.0f && rho >= 1.0f) ? via
+                                                    : e.d + float(o.length / (double(dry) * std::min(double(rho), 1.0)));
+      if (nd < d[b]) {
+        d[b] = nd;
+        heap.push({nd, std::uint32_t(b)});
+      }
+    });
+  }
+  between.assign(own.size(), kInfinity);
+  for (std::size_t j = 0; j < own.size(); ++j) {
+    if (j == t) continue;
+    for (std::size_t c = 0; c < g.count; ++c)
+      if (own[j][c] && !own[t][c]) between[j] = std::min(between[j], d[c]);
+    if (between[j] < 1.0f) between[j] = 1.0f;  // touching or overlapping tools
+  }
+  return d;
+}
+
+// Layer 1: pseudo-distances, weights, displacement, donor-cell transport. Returns whether the
+// clay changed; fed[c] = 1 where a cell's inflow exceeded its outflow.
+bool layer1(const Params& p, const Sub& ss, State& s, std::vector<char>& fed, Next& next) {
+  const Cells g(s.grid);
+  const std::size_t nt = ss.grabbers.size();
+  // each grabbing tool's cells: cov ≥ ½ at its start pose
+  std::vector<std::vector<char>> own(nt, std::vector<char>(g.count, 0));
+  std::vector<char> any_tool(g.count, 0);
+  for (std::size_t t = 0; t < nt; ++t)
+    each_cell(g, [&](int i, int j, int k, std::size_t c) {
+      if (coverage(*ss.grabbers[t].tool, ss.grabbers[t].start, g.centre(i, j, k), g.h) >= 0.5) own[t][c] = any_tool[c] = 1;
+    });
+  std::vector<std::vector<float>> dist(nt), between(nt);
+  for (std::size_t t = 0; t < nt; ++t) dist[t] = pseudo_distance(p, s, own, any_tool, t, between[t]);
+  std::vector<double> e(nt, double(kInfinity));  // e_i = min_{j≠i} d_ij
+  for (std::size_t i = 0; i < nt; ++i)
+    for (std::size_t j = 0; j < nt; ++j)
+      if (i != j) e[i] = std::min(e[i], double(between[i][j]));
+
+  // displacement δ (cells) of every clay cell a tool reaches (eq. 6, 7, (1 − f))
+  std::vector<float> disp[3];
+  for (auto& v : disp) v.assign(g.count, 0.0f);
+  std::vector<double> k(nt);
+  each_cell(g, [&](int i, int j, int kk, std::size_t c) {
+    if (double(s.density[c]) < p.rho_empty) return;
+    double ksum = 0.0;
+    if (any_tool[c]) {  // a tool's own cell follows its tools alone
+      for (std::size_t t = 0; t < nt; ++t) {
+        k[t] = own[t][c] ? 1.0 : 0.0;
+        ksum += k[t];
+      }
+    } else {
+      for (std::size_t t = 0; t < nt; ++t) {
+        const float d = dist[t][c];
+        k[t] = 0.0;
+        if (d == kInfinity) continue;
+        double m = kInfinity;  // m_i = min_{j≠i} d_j
+        for (std::size_t u = 0; u < nt; ++u)
+          if (u != t) m = std::min(m, double(dist[u][c]));
+        if (e[t] == double(kInfinity)) k[t] = 0.5;
+        else if (m == double(kInfinity)) k[t] = 1.0;
+        else k[t] = std::clamp(0.5 * (1.0 - (double(d) - m) / e[t]), 0.0, 1.0);
+        ksum += k[t];
+      }
+    }
+    if (ksum <= 0.0) return;
+    const glm::dvec3 x = g.centre(i, j, kk);
+    glm::dvec3 delta{0.0};
+    for (std::size_t t = 0; t < nt; ++t)
+      if (k[t] > 0.0) delta += k[t] * ss.grabbers[t].motion.velocity(x);  // eq. 7, the screw
+    const double dry = 1.0 - double(s.props[kFluidity][c]);
+    const glm::vec3 v = glm::vec3(delta * (dry / (ksum * g.h)));
+    disp[0][c] = v.x;
+    disp[1][c] = v.y;
+    disp[2][c] = v.z;
+  });
+
+  // donor-cell transport through the six faces
+  const double empty = p.rho_empty;
+  const long stride[3] = {1, long(g.nx), long(g.nx) * long(g.ny)};
+  const int extent[3] = {g.nx, g.ny, g.nz};
+  // outward displacement (cells) through the face of c toward its neighbour n along `axis`,
+  // `sign` = +1 for the upper face
+  auto face_out = [&](std::size_t c, std::size_t n, int axis, double sign) {
+    const bool fc = double(s.density[c]) >= empty, fn = double(s.density[n]) >= empty;
+    double u;
+    if (fc && fn) u = 0.5 * (double(disp[axis][c]) + double(disp[axis][n]));
+    else if (fc) u = disp[axis][c];
+    else if (fn) u = disp[axis][n];
+    else return 0.0;
+    const double out = sign * u;
+    // the front advances in whole cells: an empty cell takes clay only from a cell ρ ≥ ½
+    const std::size_t donor = out > 0.0 ? c : n, receiver = out > 0.0 ? n : c;
+    if (double(s.density[receiver]) < empty && s.density[donor] < 0.5f) return 0.0;
+    return out;
+  };
+  auto each_face = [&](int i, int j, int kk, std::size_t c, auto&& fn) {
+    const int x[3] = {i, j, kk};
+    for (int axis = 0; axis < 3; ++axis)
+      for (int side : {1, -1}) {
+        const int m = x[axis] + side;
+        if (m < 0 || m >= extent[axis]) continue;  // the wall: nothing crosses it
+        fn(std::size_t(long(c) + side * stride[axis]), axis, double(side));
+      }
+  };
+  // the limiter: no cell gives more than it holds
+  std::vector<float> limiter(g.count, 1.0f);
+  each_cell(g, [&](int i, int j, int kk, std::size_t c) {
+    if (!(s.density[c] > 0.0f)) return;
+    double out = 0.0;
+    each_face(i, j, kk, c, [&](std::size_t n, int axis, double sign) { out += std::max(0.0, face_out(c, n, axis, sign)); });
+    if (out > 1.0) limiter[c] = float(1.0 / out);
+  });
+  next.from(s);
+  fed.assign(g.count, 0);
+  const int P = s.components();
+  std::vector<double> nu(static_cast<std::size_t>(P));
+  each_cell(g, [&](int i, int j, int kk, std::size_t c) {
+    const double rho = s.density[c];
+    double out = 0.0, in = 0.0;
+    std::fill(nu.begin(), nu.end(), 0.0);
+    each_face(i, j, kk, c, [&](std::size_t n, int axis, double sign) {
+      const double u = face_out(c, n, axis, sign);
+      if (u > 0.0) {
+        out += rho * double(limiter[c]) * u;
+      } else if (u < 0.0) {
+        const double f = double(s.density[n]) * double(limiter[n]) * -u;
+        if (f <= 0.0) return;
+        in += f;
+        for (int v = 0; v < P; ++v) nu[std::size_t(v)] += f * double(s.props[std::size_t(v)][n]);
+      }
+    });
+    fed[c] = in > out;
+    next.put(s, c, out, in, nu);
+  });
+  return next.commit(s);
+}
+
+// ---- the deform tools' fields at the sub-step's end pose ----
+
+struct ToolFields {
+  std::vector<float> phi;    // smallest signed distance to a deform tool (cells), +∞ with none
+  std::vector<float> cover;  // the largest coverage, clamp(½ − Φ, 0, 1): capacity is 1 − cover
+};
+
+ToolFields tool_fields(const Sub& ss, const State& s) {
+  const Cells g(s.grid);
+  ToolFields tf;
+  tf.phi.assign(g.count, kInfinity);
+  tf.cover.assign(g.count, 0.0f);
+  each_cell(g, [&](int i, int j, int k, std::size_t c) {
+    for (const Frame& f : ss.deform)
+      tf.phi[c] = std::min(tf.phi[c], float(tool_sdf(*f.tool, f.end, g.centre(i, j, k)) / g.h));
+    tf.cover[c] = float(std::clamp(0.5 - double(tf.phi[c]), 0.0, 1.0));
+  });
+  return tf;
+}
+
+// ---- layer 3: surface tension (MODEL.md §3, docs/model.md "Layer 3") ----
+
+enum class Fog : std::uint8_t { Keep, Spread, SpreadAll, Join };
+
+bool tension(const Params& p, const ToolFields& tf, const std::vector<char>& fed, bool exempt_fed, State& s, Next& next) {
+  if (p.tension <= 0.0) return false;
+  const Cells g(s.grid);
+  std::vector<Fog> mode(g.count, Fog::Keep);
+  std::vector<float> amount(g.count, 0.0f), norm(g.count, 0.0f);
+  std::vector<std::size_t> joins(g.count, 0);
+  // plan: what each fog cell (0 < ρ < ½) gives, and to whom
+  each_cell(g, [&](int i, int j, int k, std::size_t c) {
+    const float rc = s.density[c];
+    if (!(rc > 0.0f && rc < 0.5f)) return;
+    double room_weights = 0.0, all_weights = 0.0;
+    bool touches_surface = false;
+    float best_rho = rc;
+    std::size_t best = c;
+    bool has_best = false;
+    each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t n) {
+      const float rn = s.density[n];
+      touches_surface |= rn >= 0.5f;
+      if (tf.cover[n] > 0.0f) return;  // a tool's cell takes nothing: layer 2 would pour it back
+      if (rn > rc && rn < 1.0f) room_weights += o.stencil * (double(rn) - double(rc));
+      if (rn > rc) all_weights += o.stencil * (double(rn) - double(rc));
+      // the densest neighbour, ties by (ρ, index): two equal cells never trade forever
+      if (rn > 0.0f && (rn > best_rho || (rn == best_rho && n > best))) {
+        best_rho = rn;
+        best = n;
+        has_best = true;
+      }
+    });
+    if (exempt_fed && fed[c] && touches_surface) return;  // the advancing front is not fog
+    double give = p.tension * double(rc);
+    if (double(rc) - give < p.rho_empty) give = rc;  // no remainder below ρ_empty
+    if (room_weights > 0.0) {
+      mode[c] = Fog::Spread;
+      norm[c] = float(room_weights);
+    } else if (touches_surface) {
+      return;  // the fringe of full clay: nothing has room for it
+    } else if (all_weights > 0.0) {
+      mode[c] = Fog::SpreadAll;
+      norm[c] = float(all_weights);
+    } else if (has_best) {
+      mode[c] = Fog::Join;
+      joins[c] = best;
+    } else {
+      return;
+    }
+    amount[c] = float(give);
+  });
+  // gather
+  std::vector<char> gives(g.count, 0);
+  for (std::size_t c = 0; c < g.count; ++c) gives[c] = mode[c] != Fog::Keep;
+  const std::vector<char> near = near_flagged(g, gives);
+  next.from(s);
+  const int P = s.components();
+  std::vector<double> nu(static_cast<std::size_t>(P));
+  each_cell(g, [&](int i, int j, int k, std::size_t c) {
+    if (!near[c]) return;  // no giver in or around it
+    const float rc = s.density[c];
+    double in = 0.0;
+    std::fill(nu.begin(), nu.end(), 0.0);
+    if (tf.cover[c] == 0.0f)
+      each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t n) {
+        const Fog m = mode[n];
+        if (m == Fog::Keep) return;
+        double f;
+        if (m == Fog::Join) {
+          if (joins[n] != c) return;
+          f = amount[n];
+        } else {
+          const float rn = s.density[n];
+          if (!(rc > rn) || (m == Fog::Spread && !(rc < 1.0f))) return;
+          f = double(amount[n]) * (o.stencil * (double(rc) - double(rn))) / double(norm[n]);
+        }
+        in += f;
+        for (int v = 0; v < P; ++v) nu[std::size_t(v)] += f * double(s.props[std::size_t(v)][n]);
+      });
+    const double out = mode[c] == Fog::Keep ? 0.0 : double(amount[c]);
+    next.put(s, c, out, in, nu);
+  });
+  return next.commit(s);
+}
+
+// ---- layer 2: volume conservation (MODEL.md §3, docs/model.md "Layer 2") ----
+
+enum Pour : std::uint8_t { kNone, kAway, kRoomInside, kRoom, kToward, kFree };
+
+struct Conserve {
+  const Params& p;
+  const ToolFields& tf;
+  State& s;
+  Next& next;
+  Cells g;
+  std::vector<float> room_dist, blur;
+  // the pour's plan: a first share (amount / norm) and the rest (amount2 / norm2)
+  std::vector<std::uint8_t> mode1, mode2;
+  std::vector<float> amount, norm, amount2, norm2;
+
+  Conserve(const Params& p_, const ToolFields& tf_, State& s_, Next& next_) : p(p_), tf(tf_), s(s_), next(next_), g(s_.grid) {}
+
+  double room(std::size_t n) const { return tf.cover[n] > 0.0f ? 0.0 : std::max(0.0, 1.0 - double(s.density[n])); }
+
+  // The weight with which donor c pours into its neighbour n (offset o) in mode m.
+  double pour_weight(std::uint8_t m, std::size_t c, std::size_t n, const Offset& o) const {
+    switch (m) {
+      case kAway: return o.stencil * std::max(0.0, double(tf.phi[n]) - double(tf.phi[c])) / o.length;
+      case kRoomInside: return s.density[n] >= 0.5f ? o.stencil * room(n) : 0.0;
+      case kRoom: return o.stencil * room(n) * std::max(double(s.density[n]), 1e-3);
+      case kToward: return o.stencil * std::max(0.0, double(room_dist[c]) - double(room_dist[n])) / o.length;
+      case kFree: return tf.cover[n] < 1.0f ? o.stencil : 0.0;
+      default: return 0.0;
+    }
+  }
+
+  // 6-connected breadth-first distance (cells) from the cells with room, through cells with
+  // capacity left; +∞ where no way leads.
+  void compute_room_distance() {
+    room_dist.assign(g.count, kInfinity);
+    std::deque<std::size_t> queue;
+    for (std::size_t c = 0; c < g.count; ++c)
+      if (room(c) > p.excess_tolerance) {
+        room_dist[c] = 0.0f;
+        queue.push_back(c);
+      }
+    const long stride[3] = {1, long(g.nx), long(g.nx) * long(g.ny)};
+    const int extent[3] = {g.nx, g.ny, g.nz};
+    while (!queue.empty()) {
+      const std::size_t c = queue.front();
+      queue.pop_front();
+      int x[3];
+      g.coords(c, x[0], x[1], x[2]);
+      for (int axis = 0; axis < 3; ++axis)
+        for (int side : {1, -1}) {
+          const int m = x[axis] + side;
+          if (m < 0 || m >= extent[axis]) continue;
+          const std::size_t n = std::size_t(long(c) + side * stride[axis]);
+          if (room_dist[n] != kInfinity || !(tf.cover[n] < 1.0f)) continue;
+          room_dist[n] = room_dist[c] + 1.0f;
+          queue.push_back(n);
+        }
+    }
+  }
+
+  // ρ̃: ρ blurred by a separable Gaussian of σ = dilation_sigma, taps within ⌈2σ⌉ cells, cut
+  // at the grid's faces (not renormalised), each pass stored as floats.
+  void compute_blur() {
+    const double sigma = p.dilation_sigma;
+    const int R = int(std::ceil(2.0 * sigma));
+    std::vector<double> ker(std::size_t(2 * R + 1));
+    double total = 0.0;
+    for (int r = -R; r <= R; ++r) total += ker[std::size_t(r + R)] = std::exp(-0.5 * r * r / (sigma * sigma));
+    for (double& v : ker) v /= total;
+    const long stride[3] = {1, long(g.nx), long(g.nx) * long(g.ny)};
+    const int extent[3] = {g.nx, g.ny, g.nz};
+    std::vector<float> src = s.density, dst(g.count);
+    for (int axis = 0; axis < 3; ++axis) {
+      each_cell(g, [&](int i, int j, int k, std::size_t c) {
+        const int x[3] = {i, j, k};
+        const int lo = std::max(-R, -x[axis]), hi = std::min(R, extent[axis] - 1 - x[axis]);
+        double acc = 0.0;
+        for (int o = lo; o <= hi; ++o) acc += ker[std::size_t(o + R)] * double(src[std::size_t(long(c) + o * stride[axis])]);
+        dst[c] = float(acc);
+      });
+      src.swap(dst);
+    }
+    blur = std::move(src);
+  }
+
+  // Plan of the pour: every cell's excess, how it pours; the largest and the total excess.
+  void plan_pour(double& max_excess, double& total) {
+    mode1.assign(g.count, kNone);
+    mode2.assign(g.count, kNone);
+    amount.assign(g.count, 0.0f);
+    norm.assign(g.count, 0.0f);
+    amount2.assign(g.count, 0.0f);
+    norm2.assign(g.count, 0.0f);
+    max_excess = total = 0.0;
+    each_cell(g, [&](int i, int j, int k, std::size_t c) {
+      const double e = double(s.density[c]) - (1.0 - double(tf.cover[c]));
+      if (e <= 0.0) return;
+      max_excess = std::max(max_excess, e);
+      total += e;
+      // excess in a tool's cells pours away from the tools; other excess first fills the
+      // room around it (inside the surface, else the densest outside cells first)
+      double wsum = 0.0, room_sum = 0.0;
+      bool any_room = false;
+      auto weigh = [&](std::uint8_t m) {
+        wsum = room_sum = 0.0;
+        each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t n) {
+          const double w = pour_weight(m, c, n, o);
+          wsum += w;
+          if (w > 0.0) room_sum += room(n);
+          if (m == kRoomInside) any_room |= room(n) > 0.0;
+        });
+        return wsum > 0.0;
+      };
+      std::uint8_t first = kNone;
+      if (tf.cover[c] > 0.0f && weigh(kAway)) first = kAway;
+      else if (weigh(kRoomInside)) first = kRoomInside;
+      else if (any_room && weigh(kRoom)) first = kRoom;
+      double primary = first == kAway ? e : std::min(e, room_sum);
+      if (first != kNone && primary > 0.0) {
+        mode1[c] = first;
+        norm[c] = float(wsum);
+        amount[c] = float(primary);
+      } else {
+        primary = 0.0;
+      }
+      // what the room cannot take heads for the nearest room, or with none diffuses
+      const double rest = e - primary;
+      if (rest <= 0.0) return;
+      for (std::uint8_t m : {std::uint8_t(kToward), std::uint8_t(kFree)}) {
+        double sum = 0.0;
+        each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t n) { sum += pour_weight(m, c, n, o); });
+        if (sum <= 0.0) continue;
+        mode2[c] = m;
+        norm2[c] = float(sum);
+        amount2[c] = float(rest);
+        break;
+      }
+    });
+  }
+
+  // Gather of the pour. Returns whether the clay changed.
+  bool pour() {
+    std::vector<char> gives(g.count, 0);
+    for (std::size_t c = 0; c < g.count; ++c) gives[c] = mode1[c] != kNone || mode2[c] != kNone;
+    const std::vector<char> near = near_flagged(g, gives);
+    next.from(s);
+    const int P = s.components();
+    std::vector<double> nu(static_cast<std::size_t>(P));
+    each_cell(g, [&](int i, int j, int k, std::size_t c) {
+      if (!near[c]) return;  // no donor in or around it
+      double in = 0.0;
+      std::fill(nu.begin(), nu.end(), 0.0);
+      each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t n) {
+        if (mode1[n] == kNone && mode2[n] == kNone) return;
+        double f = 0.0;
+        if (mode1[n] != kNone) {
+          const double w = pour_weight(mode1[n], n, c, o);
+          if (w > 0.0) f += double(amount[n]) * w / double(norm[n]);
+        }
+        if (mode2[n] != kNone) {
+          const double w = pour_weight(mode2[n], n, c, o);
+          if (w > 0.0) f += double(amount2[n]) * w / double(norm2[n]);
+        }
+        if (f <= 0.0) return;
+        in += f;
+        for (int v = 0; v < P; ++v) nu[std::size_t(v)] += f * double(s.props[std::size_t(v)][n]);
+      });
+      double out = 0.0;
+      if (mode1[c] != kNone) out += double(amount[c]);
+      if (mode2[c] != kNone) out += double(amount2[c]);
+      next.put(s, c, out, in, nu);
+    });
+    return next.commit(s);
+  }
+
+  // The weight with which a drawer c draws void from neighbour n: n must hold clay outside
+  // every tool and have a blurred density lower than c's by more than the margin.
+  double draw_weight(std::size_t c, std::size_t n, const Offset& o) const {
+    if (tf.cover[n] > 0.0f || double(s.density[n]) < p.rho_empty) return 0.0;
+    const double drop = double(blur[c]) - double(blur[n]);
+    if (drop <= p.dilation_margin) return 0.0;
+    return o.stencil * drop / o.length;
+  }
+
+  // One dilation iteration: under-full cells inside the surface draw their deficit from their
+  // outer neighbours, never more than a neighbour holds. Returns whether the clay changed.
+  bool draw() {
+    std::vector<char> drawer(g.count, 0);
+    std::vector<float> want(g.count, 0.0f), wnorm(g.count, 0.0f), limit(g.count, 1.0f);
+    bool any = false;
+    each_cell(g, [&](int i, int j, int k, std::size_t c) {
+      const double rho = s.density[c];
+      if (tf.cover[c] > 0.0f || rho < 0.5 || 1.0 - rho <= p.dilation_tolerance) return;
+      double sum = 0.0;
+      each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t n) { sum += draw_weight(c, n, o); });
+      if (sum <= 0.0) return;
+      drawer[c] = 1;
+      wnorm[c] = float(sum);
+      want[c] = float(1.0 - rho);
+      any = true;
+    });
+    if (!any) return false;
+    // what the drawers around cell n ask of it
+    auto asked_of = [&](int i, int j, int k, std::size_t n) {
+      double req = 0.0;
+      each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t c) {
+        if (!drawer[c] || s.density[c] < 0.5f) return;
+        const double w = draw_weight(c, n, o);
+        if (w > 0.0) req += double(want[c]) * w / double(wnorm[c]);
+      });
+      return req;
+    };
+    const std::vector<char> near = near_flagged(g, drawer);  // only these are asked anything
+    each_cell(g, [&](int i, int j, int k, std::size_t n) {
+      if (!near[n] || double(s.density[n]) < p.rho_empty) return;
+      const double req = asked_of(i, j, k, n);
+      if (req > double(s.density[n])) limit[n] = float(double(s.density[n]) / req);
+    });
+    next.from(s);
+    const int P = s.components();
+    std::vector<double> nu(static_cast<std::size_t>(P));
+    each_cell(g, [&](int i, int j, int k, std::size_t c) {
+      if (!near[c]) return;  // no drawer in or around it
+      double in = 0.0;
+      std::fill(nu.begin(), nu.end(), 0.0);
+      if (drawer[c])
+        each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t n) {
+          const double w = draw_weight(c, n, o);
+          if (w <= 0.0) return;
+          const double f = double(want[c]) * w / double(wnorm[c]) * double(limit[n]);
+          in += f;
+          for (int v = 0; v < P; ++v) nu[std::size_t(v)] += f * double(s.props[std::size_t(v)][n]);
+        });
+      double out = 0.0;
+      if (double(s.density[c]) >= p.rho_empty && tf.cover[c] == 0.0f) out = asked_of(i, j, k, c) * double(limit[c]);
+      next.put(s, c, out, in, nu);
+    });
+    return next.commit(s);
+  }
+
+  // Layer 2 of one sub-step: iterations of pour then draw until every cell's excess and the
+  // total are within tolerance and nothing changes, or the budget is spent.
+  void run(int& iterations, double& excess_left) {
+    const double mass = s.initial_mass + s.added - s.removed;
+    bool have_blur = false;
+    compute_room_distance();  // once per sub-step, from the clay layer 2 starts with
+    for (int it = 0; it < p.volume_iterations; ++it) {
+      double max_excess = 0.0, total = 0.0;
+      plan_pour(max_excess, total);
+      const bool settled = max_excess <= p.excess_tolerance && total <= p.volume_tolerance * std::max(mass, 1.0);
+      bool changed = false;
+      if (!settled) changed |= pour();
+      if (p.dilation) {
+        if (!have_blur) {  // once per sub-step, after the first pour
+          compute_blur();
+          have_blur = true;
+        }
+        changed |= draw();
+      }
+      if (!changed) break;
+      ++iterations;
+    }
+    double max_excess = 0.0, total = 0.0;
+    plan_pour(max_excess, total);
+    excess_left = total;
+  }
+};
+
+}  // namespace
+
+Report step(const Params& p, const std::vector<Tool>& tools, State& s) {
+  Report rep;
+  const int n = s.step;
+  rep.substeps = substep_count(p, tools, s, n);
+  std::vector<char> fed;
+  Next next;  // the gathers' scratch
+  for (int sub = 0; sub < rep.substeps; ++sub) {
+    const Sub ss = make_sub(tools, n, sub, rep.substeps);
+    material_tools(ss, s);
+    bool moved = false;
+    if (ss.grabber_moves) moved = layer1(p, ss, s, fed, next);
+    const ToolFields tf = tool_fields(ss, s);
+    tension(p, tf, fed, moved, s, next);
+    Conserve layer2(p, tf, s, next);
+    int iterations = 0;
+    layer2.run(iterations, rep.excess_left);
+    rep.conserve_iterations += iterations;
+  }
+  ++s.step;
+  return rep;
+}
+
+}  // namespace vclay::reference

@@ -1,0 +1,147 @@
+// Layer 2, volume conservation (src/sim/conserve.cpp), on tiny grids with exact values.
+#include <gtest/gtest.h>
+#include <random>
+
+#include "sim_support.h"
+#include "support.h"
+
+namespace vclay::test {
+namespace {
+
+TEST(Conserve, ExcessPoursWithTheIsotropicStencil) {
+  GridSpec g;
+  g.size = {3, 3, 3};
+  State s = make_state(g);
+  s.density[g.index(1, 1, 1)] = 1.5f;
+  Workspace w;
+  ready(s, w);
+  Params p;
+  p.dilation = false;
+  p.volume_iterations = 1;
+  conserve_volume(p, s, w);
+  // 0.5 of excess over 6·14 + 12·3 + 8·1 = 128 weight units
+  EXPECT_FLOAT_EQ(s.density[g.index(1, 1, 1)], 1.0f);
+  EXPECT_FLOAT_EQ(s.density[g.index(2, 1, 1)], float(0.5 * 14 / 128));
+  EXPECT_FLOAT_EQ(s.density[g.index(2, 2, 1)], float(0.5 * 3 / 128));
+  EXPECT_FLOAT_EQ(s.density[g.index(2, 2, 2)], float(0.5 * 1 / 128));
+}
+
+TEST(Conserve, LayerTwoCountsItsGiversAndDrawers) {
+  Params p;
+  {  // one over-full cell in an empty grid: one giver, one iteration, then nothing left
+    GridSpec g;
+    g.size = {3, 3, 3};
+    State s = make_state(g);
+    s.density[g.index(1, 1, 1)] = 1.5f;
+    p.dilation = false;
+    Workspace w;
+    ready(s, w);
+    ConserveResult r = conserve_volume(p, s, w);
+    EXPECT_EQ(r.iterations, 1);
+    EXPECT_EQ(r.givers, 1);
+    EXPECT_EQ(r.drawers, 0);
+  }
+  {  // a full cube with one under-full cell under its bottom face: it alone draws, from the
+     // face's cells below it (one iteration, so the face's cells do not draw in turn)
+    GridSpec g;
+    g.size = {10, 10, 10};
+    State s = make_state(g);
+    for (int k = 2; k < 8; ++k)
+      for (int j = 2; j < 8; ++j)
+        for (int i = 2; i < 8; ++i) s.density[g.index(i, j, k)] = 1.0f;
+    s.density[g.index(4, 4, 3)] = 0.7f;
+    p.dilation = true;
+    p.volume_iterations = 1;
+    Workspace w;
+    ready(s, w);
+    ConserveResult r = conserve_volume(p, s, w);
+    EXPECT_EQ(r.iterations, 1);
+    EXPECT_EQ(r.givers, 0);
+    EXPECT_EQ(r.drawers, 1);
+    EXPECT_GT(s.density[g.index(4, 4, 3)], 0.7f);
+  }
+}
+
+// The room distance's bit-mask search gives the breadth-first distance of a plain queue:
+// random clay with holes (cells with room), a pressing tool whose core cells (no capacity)
+// the search may not enter, about two thirds of the blocks awake, and a grid whose last
+// blocks are partial.
+TEST(Conserve, RoomDistanceEqualsBreadthFirstSearch) {
+  GridSpec g;
+  g.size = {30, 27, 21};
+  State s = make_state(g);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  for (std::size_t c = 0; c < g.cells(); ++c) s.density[c] = u(rng) < 0.04f ? 0.3f : 1.0f;
+  std::vector<Tool> tools(1);
+  tools[0].shape.kind = ShapeKind::Sphere;
+  tools[0].shape.radius = 4.0;
+  tools[0].grab = false;
+  tools[0].path = {key(0, {14, 13, 10})};
+  SubStep sub;
+  ToolFrame f;
+  f.tool = &tools[0];
+  f.start = f.end = pose_at(tools[0], 0);
+  sub.deform.push_back(f);
+  Params p;
+  Workspace w;
+  ready(s, w);
+  update_tool_fields(p, sub, s, w);
+  w.active.flag.assign(g.block_count(), 0);
+  for (std::size_t b = 0; b < g.block_count(); ++b) w.active.flag[b] = u(rng) < 0.67f;
+  rebuild_active(g, w);
+  room_distance(p, s, w);
+  // the oracle: a queue, level by level from every cell with room, 6-connected, within the
+  // awake blocks, never into cells without capacity
+  std::vector<float> want(g.cells(), kInf);
+  std::vector<std::size_t> queue;
+  auto awake = [&](int i, int j, int k) { return active_at(g, w, i, j, k) != 0; };
+  std::size_t checked = 0, deep = 0, walled = 0;
+  for (int k = 0; k < g.size.z; ++k)
+    for (int j = 0; j < g.size.y; ++j)
+      for (int i = 0; i < g.size.x; ++i) {
+        const std::size_t c = g.index(i, j, k);
+        if (awake(i, j, k) && cover_of(w, c) <= 0.0f && 1.0 - double(s.density[c]) > p.excess_tolerance) {
+          want[c] = 0.0f;
+          queue.push_back(c);
+        }
+      }
+  for (std::size_t head = 0; head < queue.size(); ++head) {
+    const std::size_t c = queue[head];
+    const int x[3] = {int(c % std::size_t(g.size.x)), int((c / std::size_t(g.size.x)) % std::size_t(g.size.y)),
+                      int(c / (std::size_t(g.size.x) * g.size.y))};
+    for (int q = 0; q < 6; ++q) {
+      int y[3] = {x[0], x[1], x[2]};
+      y[q / 2] += (q & 1) ? -1 : 1;
+      if (!g.inside(y[0], y[1], y[2]) || !awake(y[0], y[1], y[2])) continue;
+      const std::size_t n = g.index(y[0], y[1], y[2]);
+      if (want[n] != kInf || cover_of(w, n) >= 1.0f) continue;
+      want[n] = want[c] + 1.0f;
+      queue.push_back(n);
+    }
+  }
+  for (int k = 0; k < g.size.z; ++k)
+    for (int j = 0; j < g.size.y; ++j)
+      for (int i = 0; i < g.size.x; ++i) {
+        if (!awake(i, j, k)) continue;
+        const std::size_t c = g.index(i, j, k);
+        ASSERT_EQ(w.room_dist[c], want[c]) << "cell " << i << "," << j << "," << k;
+        ++checked;
+        deep += want[c] >= 3.0f && want[c] != kInf;
+        walled += want[c] == kInf;
+      }
+  // the field is worth the comparison: long ways round the holes, cells no way reaches
+  EXPECT_GT(checked, g.cells() / 2);
+  EXPECT_GT(deep, 100u);
+  EXPECT_GT(walled, 20u);
+}
+
+struct Difference {
+  double max_abs = 0.0;  // largest |ρ − ρ_ref| of any cell
+  double l1 = 0.0;       // Σ|ρ − ρ_ref| / mass
+  double mass_error = 0.0, mass_error_ref = 0.0;  // relative mass drift of each engine
+  double ms = 0.0, ms_ref = 0.0;                   // time in step() of each engine
+};
+
+}  // namespace
+}  // namespace vclay::test
