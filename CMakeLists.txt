@@ -96,6 +96,7 @@ add_library(vclay_app_core
   app/pick.cpp
   app/clay_file.cpp
   app/sculpt.cpp
+  app/simulation.cpp
   app/history.cpp
   app/edit_ops.cpp
   app/settings.cpp

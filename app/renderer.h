@@ -9,19 +9,13 @@
 #include <glm/vec4.hpp>
 
 #include "app/camera.h"
+#include "app/ghost.h"
 #include "vclay/surface.h"
 #include "vclay/tool.h"
 
 namespace vclay::app {
 
 enum class Look { Studio, Matcap };
-
-// A translucent shape drawn over the clay: a tool, a base, the cursor's tool.
-struct Ghost {
-  Shape shape;
-  Pose pose;
-  glm::vec4 colour{0.85f, 0.87f, 0.90f, 0.28f};
-};
 
 struct ViewOptions {
   Look look = Look::Studio;

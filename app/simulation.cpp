@@ -1,0 +1,283 @@
+#include "app/simulation.h"
+
+#include <algorithm>
+
+#include "vclay/measure.h"
+
+namespace vclay::app {
+
+bool same_ghosts(const std::vector<Ghost>& a, const std::vector<Ghost>& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const Shape &x = a[i].shape, &y = b[i].shape;
+    if (x.kind != y.kind || x.radius != y.radius || x.half_length != y.half_length || x.half != y.half ||
+        a[i].pose.pos != b[i].pose.pos || a[i].pose.rot != b[i].pose.rot || a[i].colour != b[i].colour)
+      return false;
+  }
+  return true;
+}
+
+void Simulation::stop() {
+  if (!thread_.joinable()) return;
+  {
+    std::lock_guard lock(queue_mutex_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  thread_.join();
+}
+
+void Simulation::submit(const Command& c, std::uint64_t seq) {
+  if (!thread_.joinable()) {
+    std::lock_guard lock(mutex_);
+    apply(c);
+    applied_seq_ = std::max(applied_seq_, seq);
+    publish(false);
+    return;
+  }
+  {
+    std::lock_guard lock(queue_mutex_);
+    queue_.emplace_back(c, seq);
+  }
+  cv_.notify_all();
+}
+
+std::pair<State, std::uint64_t> Simulation::copy_state() {
+  std::lock_guard lock(mutex_);
+  drain();
+  return {sculpt_.state(), changes_};
+}
+
+DocumentExtras Simulation::extras() {
+  std::lock_guard lock(mutex_);
+  return extras_locked();
+}
+
+std::optional<Document> Simulation::snapshot_if_changed(std::uint64_t& last) {
+  std::lock_guard lock(mutex_);
+  if (changes_ == last || !(sculpt_.dirty() || extra_dirty_)) return std::nullopt;
+  last = changes_;
+  return Document{sculpt_.state(), extras_locked()};
+}
+
+std::uint64_t Simulation::changes() {
+  std::lock_guard lock(mutex_);
+  return changes_;
+}
+
+void Simulation::mark_saved_if(std::uint64_t changes) {
+  std::lock_guard lock(mutex_);
+  if (changes == changes_) {
+    sculpt_.mark_saved();
+    extra_dirty_ = false;
+  }
+  publish(false);
+}
+
+void Simulation::mark_dirty() {
+  std::lock_guard lock(mutex_);
+  extra_dirty_ = true;
+  ++changes_;
+  publish(false);
+}
+
+void Simulation::reset(Sculpt sculpt) {
+  const bool live = thread_.joinable();
+  stop();
+  {
+    std::lock_guard lock(mutex_);
+    sculpt_ = std::move(sculpt);
+    mesher_ = Mesher();
+    mesh_stale_ = true;
+    extra_dirty_ = false;
+    ++changes_;
+    std::lock_guard q(queue_mutex_);
+    queue_.clear();
+    stop_ = false;
+    publish(true);
+  }
+  if (live) start_thread();
+}
+
+void Simulation::advance_to(double t) {
+  while ((ticks_ + 1) / rate_ <= t + 1e-9) {
+    ++ticks_;
+    std::lock_guard lock(mutex_);
+    tick();
+  }
+}
+
+double Simulation::settle(int limit) {
+  for (int i = 0; i < limit; ++i) {
+    std::lock_guard lock(mutex_);
+    if (!sculpt_.busy()) break;
+    ++ticks_;
+    tick();
+  }
+  return ticks_ / rate_;
+}
+
+Published Simulation::published() {
+  std::lock_guard lock(pub_mutex_);
+  return pub_;
+}
+
+void Simulation::record_timing(bool on) {
+  std::lock_guard lock(mutex_);
+  timing_ = on;
+}
+
+std::pair<std::vector<double>, std::vector<double>> Simulation::timings() {
+  std::lock_guard lock(mutex_);
+  return {step_ms_, mesh_ms_};
+}
+
+DocumentExtras Simulation::extras_locked() const {
+  DocumentExtras e;
+  e.params = sculpt_.params();
+  e.tools = sculpt_.fixed_tools();
+  return e;
+}
+
+void Simulation::apply(const Command& c) {
+  const std::uint64_t before = sculpt_.edits();
+  sculpt_.apply(c);
+  if (sculpt_.edits() != before) {
+    mesh_stale_ = true;
+    ++changes_;
+  }
+}
+
+void Simulation::drain() {
+  std::deque<std::pair<Command, std::uint64_t>> cmds;
+  {
+    std::lock_guard lock(queue_mutex_);
+    cmds.swap(queue_);
+  }
+  for (const auto& [c, seq] : cmds) {
+    apply(c);
+    applied_seq_ = std::max(applied_seq_, seq);
+  }
+}
+
+void Simulation::tick() {
+  if (sculpt_.busy()) {
+    const auto t0 = Clock::now();
+    sculpt_.step();
+    if (timing_) step_ms_.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    mesh_stale_ = true;
+    ++changes_;
+    const auto now = Clock::now();
+    steps_in_second_++;
+    if (now - second_start_ > std::chrono::seconds(1)) {
+      sps_ = steps_in_second_ / std::chrono::duration<double>(now - second_start_).count();
+      steps_in_second_ = 0;
+      second_start_ = now;
+    }
+  }
+  publish(false);
+}
+
+void Simulation::publish(bool force) {
+  Published p;
+  const State& s = sculpt_.state();
+  if (mesh_stale_ || force) {
+    const auto t0 = Clock::now();
+    p.mesh = std::make_shared<SurfaceMesh>(mesher_.update(s));
+    if (timing_) mesh_ms_.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    mesh_stale_ = false;
+    p.mass = total_mass(s);
+    p.seq = applied_seq_;
+    std::lock_guard lock(pub_mutex_);
+    p.version = pub_.version + 1;
+  } else {
+    std::lock_guard lock(pub_mutex_);
+    p.mesh = pub_.mesh;
+    p.version = pub_.version;
+    p.mass = pub_.mass;
+    p.seq = pub_.seq;
+  }
+  // A rim drag turns the base and the pins with the clay's preview.
+  const std::optional<double> turning = sculpt_.turn_preview();
+  p.turn = turning.value_or(0.0);
+  p.turn_axis = sculpt_.turntable_axis();
+  for (std::size_t i = 0; i < sculpt_.fixed_tools().size(); ++i) {
+    const Tool& t = sculpt_.fixed_tools()[i];
+    Ghost g{t.shape, pose_at(t, s.step)};
+    const bool base = t.name == "base";
+    if (turning && (base || Sculpt::is_pin(t))) g.pose = turn_pose(g.pose, *turning, p.turn_axis);
+    p.pins += Sculpt::is_pin(t);
+    p.pins_selected += sculpt_.selected(i);
+    if (sculpt_.selected(i)) g.colour = glm::vec4(1.0f, 0.75f, 0.25f, 0.45f);  // selected pins
+    else if (Sculpt::is_pin(t)) g.colour = glm::vec4(0.95f, 0.6f, 0.3f, 0.3f);
+    else if (base && turning) g.colour = glm::vec4(0.75f, 0.85f, 1.0f, 0.4f);  // the turntable in hand
+    p.ghosts.push_back(g);
+  }
+  {
+    const std::vector<Tool> images = sculpt_.stroke_images();  // symmetry images, after the tool itself
+    for (std::size_t i = 1; i < images.size(); ++i) {
+      Ghost g{images[i].shape, images[i].path.front().pose};
+      g.colour = glm::vec4(0.55f, 0.75f, 1.0f, 0.2f);
+      p.ghosts.push_back(g);
+    }
+  }
+  auto tinted = [&](const Tool& t, float a) {
+    Ghost g{t.shape, t.path.front().pose};
+    g.colour = glm::vec4(0.55f, 0.75f, 1.0f, a);
+    p.ghosts.push_back(g);
+  };
+  if (auto t = sculpt_.stroke_tool()) tinted(*t, 0.35f);
+  else if (auto h = sculpt_.hover_tool()) tinted(*h, 0.18f);
+  p.step = s.step;
+  p.cell = s.grid.cell;
+  p.size = s.grid.size;
+  p.busy = sculpt_.busy();
+  p.dirty = sculpt_.dirty() || extra_dirty_;
+  p.undo = sculpt_.undo_depth();
+  p.redo = sculpt_.redo_depth();
+  bool news;
+  {
+    std::lock_guard lock(pub_mutex_);
+    // Something the window shows changed (during a stroke, commands between steps change nothing).
+    news = p.version != pub_.version || !same_ghosts(p.ghosts, pub_.ghosts) || p.step != pub_.step || p.busy != pub_.busy ||
+           p.dirty != pub_.dirty || p.undo != pub_.undo || p.redo != pub_.redo || p.turn != pub_.turn ||
+           p.pins != pub_.pins || p.pins_selected != pub_.pins_selected || p.size != pub_.size || p.cell != pub_.cell;
+    p.count = pub_.count + (news ? 1 : 0);
+    pub_ = std::move(p);
+  }
+  if (news && on_publish) on_publish();
+}
+
+void Simulation::loop() {
+  const double period = 1.0 / rate_;
+  auto next = Clock::now();
+  for (;;) {
+    bool busy;
+    {
+      std::lock_guard l(mutex_);
+      busy = sculpt_.busy();
+    }
+    {
+      std::unique_lock lock(queue_mutex_);
+      if (!busy && queue_.empty()) {
+        cv_.wait(lock, [&] { return stop_ || !queue_.empty(); });  // idle at rest
+        next = Clock::now();
+      } else {
+        cv_.wait_until(lock, next, [&] { return stop_; });
+      }
+      if (stop_) return;
+    }
+    std::lock_guard lock(mutex_);
+    drain();
+    if (Clock::now() >= next) {
+      tick();
+      next += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(period));
+      if (Clock::now() > next + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(period)))
+        next = Clock::now();  // behind: do not try to catch up
+    } else {
+      publish(false);
+    }
+  }
+}
+
+}  // namespace vclay::app

@@ -1,0 +1,150 @@
+// app/simulation.h — the sculpting session's simulation: a Sculpt (app/sculpt.h), its mesher,
+// and (live) a thread stepping it at a fixed rate while there is something to do, idle
+// otherwise; synchronous for replays, where ticks follow the events' times. The window submits
+// commands and reads what the simulation publishes after each tick (Published), never taking
+// the simulation's lock to draw. No window here: tests drive it alone (tests/test_app_simulation.cpp).
+#pragma once
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include "app/ghost.h"
+#include "app/sculpt.h"
+#include "vclay/document.h"
+#include "vclay/surface.h"
+
+namespace vclay::app {
+
+using Clock = std::chrono::steady_clock;
+
+// What the simulation shows the window after a tick.
+struct Published {
+  std::shared_ptr<const SurfaceMesh> mesh;
+  std::uint64_t version = 0;
+  std::vector<Ghost> ghosts;
+  double mass = 0.0;
+  int step = 0;
+  bool busy = false, dirty = false;
+  std::size_t undo = 0, redo = 0;
+  std::uint64_t seq = 0;  // the last command (by sequence number) the mesh reflects
+  double turn = 0.0;      // a rim drag in progress: the turn it would make (degrees about +z)
+  glm::dvec2 turn_axis{0.0};
+  std::uint64_t count = 0;  // bumped by every publication (surface, ghosts, status): the window draws again
+  std::size_t pins = 0, pins_selected = 0;  // for the panel, which never takes the simulation's lock
+  double cell = 1.0;
+  glm::ivec3 size{0};
+};
+
+bool same_ghosts(const std::vector<Ghost>& a, const std::vector<Ghost>& b);
+
+// The simulation: a Sculpt, its mesher, and (live) a thread stepping at a fixed rate while
+// there is something to do, idle otherwise. Synchronous for replays: ticks follow event times.
+class Simulation {
+ public:
+  Simulation(Sculpt sculpt, double rate) : sculpt_(std::move(sculpt)), rate_(rate) { publish(true); }
+  ~Simulation() { stop(); }
+  Simulation(const Simulation&) = delete;
+  Simulation& operator=(const Simulation&) = delete;
+
+  void start_thread() { thread_ = std::thread([this] { loop(); }); }
+  void stop();
+
+  // Live: queued for the next tick. Synchronous: applied now. `seq` numbers the command for
+  // the latency measurement (Published::seq).
+  void submit(const Command& c, std::uint64_t seq = 0);
+
+  // A copy of the clay with every command submitted so far applied, and the change count it has.
+  std::pair<State, std::uint64_t> copy_state();
+  // What a saved document keeps besides the clay: the parameters and the fixed tools (the
+  // base, the pins), so that the piece reopens as it was.
+  DocumentExtras extras();
+  // For the autosave thread: a copy of the document (the clay, its parameters and fixed tools,
+  // as a save writes them) when it changed since `last` and is not saved.
+  std::optional<Document> snapshot_if_changed(std::uint64_t& last);
+  std::uint64_t changes();
+  // A save of the clay as it was at `changes` finished: saved unless it changed since.
+  void mark_saved_if(std::uint64_t changes);
+  // Unsaved work that did not come from a stroke (a recovered autosave).
+  void mark_dirty();
+  // Another piece (open, new, recover): the thread, if running, restarts on it.
+  void reset(Sculpt sculpt);
+
+  // Synchronous: runs the ticks due by time t (seconds since the start).
+  void advance_to(double t);
+  // Synchronous: runs ticks until the clay rests (at most `limit`); returns the time reached.
+  double settle(int limit);
+
+  Published published();
+  // The latency harness: how long each step and each surface update took (milliseconds).
+  void record_timing(bool on);
+  std::pair<std::vector<double>, std::vector<double>> timings();
+  double steps_per_second() const { return sps_.load(); }
+
+  // Runs an edit `f` on the sculpt between ticks; the surface is rebuilt after it.
+  template <class F>
+  auto edit(F&& f) {
+    std::lock_guard lock(mutex_);
+    drain();
+    const std::uint64_t before = sculpt_.edits();
+    auto r = f(sculpt_);
+    if (sculpt_.edits() != before) {  // (a cancelled edit changed nothing)
+      mesh_stale_ = true;
+      ++changes_;
+    }
+    publish(false);
+    cv_.notify_all();
+    return r;
+  }
+
+  // Runs `f` on the sculpt between ticks.
+  template <class F>
+  auto with_sculpt(F&& f) {
+    std::lock_guard lock(mutex_);
+    return f(sculpt_);
+  }
+
+  // Called after each publication (on the simulation's thread): wakes the window.
+  std::function<void()> on_publish;
+
+ private:
+  DocumentExtras extras_locked() const;
+  void apply(const Command& c);
+  // Applies the queued commands (the caller holds mutex_; lock order: mutex_, then queue_mutex_).
+  void drain();
+  void tick();
+  void publish(bool force);
+  void loop();
+
+  Sculpt sculpt_;
+  Mesher mesher_;
+  bool timing_ = false;
+  std::vector<double> step_ms_, mesh_ms_;  // (mutex_)
+  double rate_;
+  long ticks_ = 0;
+  bool mesh_stale_ = true;
+  std::mutex mutex_;        // the sculpt and the mesher
+  std::mutex queue_mutex_;  // the commands
+  std::condition_variable cv_;
+  std::deque<std::pair<Command, std::uint64_t>> queue_;
+  std::uint64_t applied_seq_ = 0;  // the last command applied (mutex_)
+  std::uint64_t changes_ = 0;      // bumped by every step and edit (mutex_)
+  bool extra_dirty_ = false;       // unsaved work not from a stroke (mutex_)
+  bool stop_ = false;
+  std::thread thread_;
+  std::mutex pub_mutex_;
+  Published pub_;
+  std::atomic<double> sps_{0.0};
+  int steps_in_second_ = 0;
+  Clock::time_point second_start_ = Clock::now();
+};
+
+}  // namespace vclay::app

@@ -1,0 +1,106 @@
+// The sculpting application's simulation (app/simulation.h) without a window: commands applied
+// synchronously (as a replay runs) and on its own thread (as the window runs it), the
+// publication the window draws from, and the thread's idle wait.
+#include <chrono>
+#include <cmath>
+#include <thread>
+#include <gtest/gtest.h>
+
+#include "app/simulation.h"
+#include "vclay/measure.h"
+#include "vclay/scene.h"
+
+namespace vclay {
+namespace {
+
+using app::Command;
+using app::Published;
+using app::Sculpt;
+using app::Simulation;
+using namespace std::chrono_literals;
+
+// 32×32×30: the base's top at z = 6, a ball of radius 7 centred at (16, 16, 13).
+Sculpt small_sculpt() {
+  Result<Scene> sc = parse_scene(app::new_piece_json({{32, 32, 30}, 1.0, true}), "small");
+  EXPECT_TRUE(std::holds_alternative<Scene>(sc));
+  const Scene& scene = std::get<Scene>(sc);
+  return Sculpt(build_state(scene), scene.params, scene.tools);
+}
+
+Command cmd(Command::Type t, double x = 16, double y = 16) {
+  Command c;
+  c.type = t;
+  c.ray = {{x, y, 60.0}, {0, 0, -1}};
+  c.view = c.ray.dir;
+  return c;
+}
+
+// Polls the publication until `done` holds or `limit` passes; the last publication seen.
+template <class F>
+Published wait_for(Simulation& sim, std::chrono::milliseconds limit, F done) {
+  const auto until = std::chrono::steady_clock::now() + limit;
+  Published p = sim.published();
+  while (!done(p) && std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(5ms);
+    p = sim.published();
+  }
+  return p;
+}
+
+TEST(AppSimulation, SynchronousStrokeTicksWithTheClockAndSettles) {
+  Simulation sim(small_sculpt(), 30.0);
+  const Published start = sim.published();
+  ASSERT_TRUE(start.mesh);
+  EXPECT_GT(start.mesh->vertex_count(), 0u);
+  EXPECT_FALSE(start.busy);
+  EXPECT_EQ(start.step, 0);
+  EXPECT_EQ(start.size, glm::ivec3(32, 32, 30));
+
+  sim.submit(cmd(Command::Begin), 1);  // applied at once: no thread
+  EXPECT_TRUE(sim.published().busy);
+  sim.advance_to(0.2);                 // the ticks due by 0.2 s at 30 per second
+  EXPECT_EQ(sim.published().step, 6);
+  sim.submit(cmd(Command::Move, 20, 16), 2);
+  sim.advance_to(0.4);
+  sim.submit(cmd(Command::End), 3);
+  const double t = sim.settle(1000);
+  const Published end = sim.published();
+  EXPECT_FALSE(end.busy);
+  EXPECT_EQ(end.seq, 3u);
+  EXPECT_GT(end.step, 12);
+  EXPECT_NEAR(t, end.step / 30.0, 1e-9);
+  EXPECT_GT(end.version, start.version);
+  EXPECT_NEAR(end.mass, start.mass, 1e-5 * start.mass);
+  EXPECT_EQ(end.undo, 1u);
+  EXPECT_TRUE(end.dirty);
+  // The saved copy and the save's bookkeeping.
+  auto [copy, changes] = sim.copy_state();
+  EXPECT_EQ(copy.step, end.step);
+  sim.mark_saved_if(changes);
+  EXPECT_FALSE(sim.published().dirty);
+}
+
+TEST(AppSimulation, ThreadStepsAStrokeThenIdles) {
+  Simulation sim(small_sculpt(), 200.0);
+  int wakes = 0;
+  sim.on_publish = [&wakes] { ++wakes; };
+  sim.start_thread();
+  std::this_thread::sleep_for(100ms);
+  EXPECT_EQ(sim.published().step, 0);  // nothing to do: no step
+  sim.submit(cmd(Command::Begin), 1);
+  wait_for(sim, 20s, [](const Published& p) { return p.step >= 3; });
+  sim.submit(cmd(Command::Move, 20, 16), 2);
+  sim.submit(cmd(Command::End), 3);
+  const Published end = wait_for(sim, 60s, [](const Published& p) { return !p.busy && p.seq == 3; });
+  EXPECT_FALSE(end.busy);
+  EXPECT_EQ(end.seq, 3u);
+  EXPECT_GE(end.step, 3);
+  std::this_thread::sleep_for(100ms);
+  EXPECT_EQ(sim.published().step, end.step);  // at rest: no more steps
+  sim.stop();
+  EXPECT_GT(wakes, 0);
+}
+
+
+}  // namespace
+}  // namespace vclay
