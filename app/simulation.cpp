@@ -93,7 +93,7 @@ void Simulation::reset(Sculpt sculpt) {
     ++changes_;
     std::lock_guard q(queue_mutex_);
     queue_.clear();
-    stop_ = false;
+    stop_ = work_ = false;
     publish(true);
   }
   if (live) start_thread();
@@ -248,6 +248,14 @@ void Simulation::publish(bool force) {
   if (news && on_publish) on_publish();
 }
 
+void Simulation::wake_locked() {
+  if (sculpt_.busy()) {
+    std::lock_guard lock(queue_mutex_);
+    work_ = true;
+  }
+  cv_.notify_all();
+}
+
 void Simulation::loop() {
   const double period = 1.0 / rate_;
   auto next = Clock::now();
@@ -259,12 +267,15 @@ void Simulation::loop() {
     }
     {
       std::unique_lock lock(queue_mutex_);
-      if (!busy && queue_.empty()) {
-        cv_.wait(lock, [&] { return stop_ || !queue_.empty(); });  // idle at rest
+      if (!busy && queue_.empty() && !work_) {
+        // idle at rest, until a command, or an edit that left the clay settling (work_: the
+        // busy state read above may predate it, and the sculpt is not read under this lock)
+        cv_.wait(lock, [&] { return stop_ || !queue_.empty() || work_; });
         next = Clock::now();
       } else {
         cv_.wait_until(lock, next, [&] { return stop_; });
       }
+      work_ = false;
       if (stop_) return;
     }
     std::lock_guard lock(mutex_);

@@ -101,7 +101,7 @@ class Simulation {
       ++changes_;
     }
     publish(false);
-    cv_.notify_all();
+    wake_locked();  // an edit may leave the clay settling (a paste): the idle thread steps it
     return r;
   }
 
@@ -123,6 +123,8 @@ class Simulation {
   void tick();
   void publish(bool force);
   void loop();
+  // Wakes the thread's idle wait when the sculpt has work (the caller holds mutex_).
+  void wake_locked();
 
   Sculpt sculpt_;
   Mesher mesher_;
@@ -138,7 +140,8 @@ class Simulation {
   std::uint64_t applied_seq_ = 0;  // the last command applied (mutex_)
   std::uint64_t changes_ = 0;      // bumped by every step and edit (mutex_)
   bool extra_dirty_ = false;       // unsaved work not from a stroke (mutex_)
-  bool stop_ = false;
+  bool stop_ = false;              // (queue_mutex_)
+  bool work_ = false;              // the sculpt became busy outside a command: a tick is due (queue_mutex_)
   std::thread thread_;
   std::mutex pub_mutex_;
   Published pub_;

@@ -101,6 +101,30 @@ TEST(AppSimulation, ThreadStepsAStrokeThenIdles) {
   EXPECT_GT(wakes, 0);
 }
 
+// An edit made between ticks that leaves the clay settling (a paste: Sculpt::busy) while the
+// thread is idle at rest: the thread wakes and steps the clay to rest with no further input
+// (it used to wait for a command, so the paste's settling stalled until the cursor moved).
+TEST(AppSimulation, PasteSettlesWithoutFurtherInput) {
+  Simulation sim(small_sculpt(), 100.0);
+  sim.start_thread();
+  // The thread idle: a hover over the clay, applied and published (its ghost beside the base's).
+  const std::size_t ghosts = sim.published().ghosts.size();
+  sim.submit(cmd(Command::Hover));
+  ASSERT_GT(wait_for(sim, 20s, [&](const Published& p) { return p.ghosts.size() > ghosts; }).ghosts.size(), ghosts);
+  std::this_thread::sleep_for(100ms);
+  const Published before = sim.published();
+  ASSERT_FALSE(before.busy);
+  ASSERT_EQ(before.step, 0);
+  // The ball's upper half pasted 4 cells higher (as the panel's Paste does, through edit).
+  std::string err;
+  const bool pasted = sim.edit([&](Sculpt& sc) { return sc.paste(sc.copy({9, 9, 14}, {23, 23, 21}), {9, 9, 18}, &err); });
+  ASSERT_TRUE(pasted) << err;
+  EXPECT_TRUE(sim.published().busy);
+  const Published end = wait_for(sim, 20s, [](const Published& p) { return !p.busy; });
+  EXPECT_GT(end.step, 0) << "no step after the paste";
+  EXPECT_FALSE(end.busy) << "still settling 20 s after the paste, at step " << end.step;
+  EXPECT_GT(end.mass, before.mass);
+}
 
 }  // namespace
 }  // namespace vclay
