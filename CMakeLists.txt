@@ -97,6 +97,7 @@ add_library(vclay_app_core
   app/clay_file.cpp
   app/sculpt.cpp
   app/simulation.cpp
+  app/replay.cpp
   app/history.cpp
   app/edit_ops.cpp
   app/settings.cpp
@@ -122,6 +123,10 @@ if(IMGUI_FOUND AND EPOXY_FOUND AND EGL_FOUND AND glfw3_FOUND AND STB_INCLUDE_DIR
   add_library(vclay_app
     app/renderer.cpp
     app/offscreen.cpp
+    app/window.cpp
+    app/panel.cpp
+    app/file_actions.cpp
+    app/piece_view.cpp
     app/sculpt_app.cpp
     app/file_dialog.cpp
   )

@@ -1,0 +1,26 @@
+// app/piece_view.h — what the window shows of the piece besides its surface: the renderer's
+// view options (the floor follows the grid) and the camera's framing of the clay.
+#pragma once
+#include "app/camera.h"
+#include "app/renderer.h"
+#include "app/simulation.h"
+#include "vclay/state.h"
+
+namespace vclay::app {
+
+struct PieceView {
+  ViewOptions view;
+  GridSpec grid;            // the shown piece's grid (the status bar, the export's size)
+  glm::dvec3 extent{0.0};   // the grid's box, from the origin
+
+  // The floor follows a grid of `size` cells of `cell` (another piece, a resample or its undo).
+  void follow(glm::ivec3 size, double cell);
+  // Another piece: the floor follows its grid and the camera frames its clay.
+  void adopt(const State& st, Camera& camera);
+  // Frames the published surface (the grid's box when it has none).
+  void frame_all(const Published& p, Camera& camera) const;
+  // A rim drag's preview: the clay drawn turned about the turntable's axis.
+  void turn_preview(const Published& p);
+};
+
+}  // namespace vclay::app
