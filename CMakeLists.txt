@@ -96,6 +96,8 @@ add_library(vclay_app_core
   app/pick.cpp
   app/clay_file.cpp
   app/sculpt.cpp
+  app/events.cpp
+  app/controller.cpp
   app/simulation.cpp
   app/replay.cpp
   app/history.cpp

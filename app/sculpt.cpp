@@ -1,9 +1,9 @@
 #include "app/sculpt.h"
 
 #include <algorithm>
-#include <climits>
 #include <cmath>
-#include <fstream>
+#include <cstdlib>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "app/pick.h"
@@ -18,7 +18,6 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kTwistPerStep = 6.0;  // degrees a Twist tool turns at most per step
 
 const char* kToolNames[] = {"grab", "press", "paint", "add", "carve", "twist", "pin", "wet", "dry", "smooth"};
-const char* kShapeNames[] = {"sphere", "box", "capsule", "cylinder"};
 
 }  // namespace
 
@@ -306,91 +305,10 @@ void Sculpt::begin_pin(const Command& c) {
 
 void Sculpt::apply(const Command& c) {
   switch (c.type) {
-    case Command::Hover: {
-      if (stroke_ || turn_drag_) return;
-      hover_.reset();
-      break;
-    }
-    case Command::Begin: {
-      if (stroke_) end_stroke();
-      turn_drag_.reset();
-      hover_.reset();
-      if (auto rim = pick_rim(c.ray)) {  // on the turntable's rim: the drag turns it
-        turn_drag_ = rim;
-        return;
-      }
-      if (c.settings.kind == ToolKind::Pin) {
-        begin_pin(c);
-        return;
-      }
-      glm::dvec3 anchor;
-      const std::optional<Pose> pose = place(c.settings, c.ray, c.view, &anchor);
-      if (!pose) return;
-      begin_edit(std::string(tool_name(c.settings.kind)) + " stroke", false);
-      Stroke s;
-      s.settings = c.settings;
-      s.pose = s.target = *pose;
-      s.anchor = anchor;
-      s.view = c.view;
-      s.last_ray = c.ray;
-      s.tool = make_tool(c.settings, *pose);
-      stroke_ = std::move(s);
-      return;
-    }
-    case Command::Move: {
-      if (turn_drag_) {
-        // The cursor's angle about the axis on the plane through the first contact.
-        const glm::dvec2 axis = turntable_axis();
-        if (auto p = ray_plane(c.ray, glm::dvec3(axis.x, axis.y, turn_drag_->z), glm::dvec3(0, 0, 1))) {
-          const glm::dvec2 d(p->x - axis.x, p->y - axis.y);
-          if (glm::length(d) > 1e-6 * state_.grid.cell) {
-            const double a = std::atan2(d.y, d.x) * 180.0 / kPi;
-            turn_drag_->angle += std::remainder(a - turn_drag_->last, 360.0);
-            turn_drag_->last = a;
-          }
-        }
-        return;
-      }
-      if (!stroke_) return;
-      Stroke& s = *stroke_;
-      if (s.pin_drag() || !surface_tool(s.settings.kind)) {
-        // Follow the cursor on the plane facing the view through the first contact.
-        if (auto p = ray_plane(c.ray, s.anchor, s.view)) {
-          s.anchor = *p;
-          s.target.pos = s.anchor + s.view * s.push;
-        }
-      } else {
-        // Surface tools follow the surface: a fast motion is split into rays at most half a
-        // tool radius apart on the surface, so the stroke passes over the surface between.
-        const double r = std::max(0.5, s.settings.size) * state_.grid.cell;
-        const std::optional<Pose> end = place(s.settings, c.ray, s.view, nullptr);
-        if (end) {
-          const glm::dvec3 from = s.path.empty() ? s.target.pos : s.path.back();
-          const int n = std::clamp(int(std::ceil(glm::length(end->pos - from) / (0.5 * r))), 1, 64);
-          for (int i = 1; i < n; ++i) {
-            const double f = double(i) / n;
-            Ray ray{glm::mix(s.last_ray.origin, c.ray.origin, f), glm::normalize(glm::mix(s.last_ray.dir, c.ray.dir, f))};
-            if (auto p = place(s.settings, ray, s.view, nullptr)) s.path.push_back(p->pos);
-          }
-          s.path.push_back(end->pos);
-          s.target.pos = end->pos;
-          s.anchor = end->pos;
-        }
-      }
-      s.last_ray = c.ray;
-      return;
-    }
-    case Command::End: {
-      if (turn_drag_) {
-        const double a = snap_turn(turn_drag_->angle);
-        turn_drag_.reset();
-        std::string err;
-        if (a != 0.0 && !turn(a, &err)) message_ = err;
-        return;
-      }
-      end_stroke();
-      return;
-    }
+    case Command::Hover: apply_hover(c); return;
+    case Command::Begin: apply_begin(c); return;
+    case Command::Move: apply_move(c); return;
+    case Command::End: apply_end(); return;
     case Command::Twist:
       if (stroke_ && stroke_->settings.kind == ToolKind::Twist) stroke_->twist += c.angle;
       return;
@@ -425,9 +343,105 @@ void Sculpt::apply(const Command& c) {
       return;
     }
   }
-  // Hover: where the tool would go.
+}
+
+// Where the tool would go (nothing while a stroke or a rim drag is held).
+void Sculpt::apply_hover(const Command& c) {
+  if (stroke_ || turn_drag_) return;
+  hover_.reset();
   glm::dvec3 anchor;
   if (auto pose = place(c.settings, c.ray, c.view, &anchor)) hover_ = make_tool(c.settings, *pose);
+}
+
+// A press: on the turntable's rim a rim drag, with the Pin tool a pin placed or picked, else
+// a stroke whose tool starts where the ray meets the clay (nothing when it misses).
+void Sculpt::apply_begin(const Command& c) {
+  if (stroke_) end_stroke();
+  turn_drag_.reset();
+  hover_.reset();
+  if (auto rim = pick_rim(c.ray)) {  // on the turntable's rim: the drag turns it
+    turn_drag_ = rim;
+    return;
+  }
+  if (c.settings.kind == ToolKind::Pin) {
+    begin_pin(c);
+    return;
+  }
+  glm::dvec3 anchor;
+  const std::optional<Pose> pose = place(c.settings, c.ray, c.view, &anchor);
+  if (!pose) return;
+  begin_edit(std::string(tool_name(c.settings.kind)) + " stroke", false);
+  Stroke s;
+  s.settings = c.settings;
+  s.pose = s.target = *pose;
+  s.anchor = anchor;
+  s.view = c.view;
+  s.last_ray = c.ray;
+  s.tool = make_tool(c.settings, *pose);
+  stroke_ = std::move(s);
+}
+
+// The cursor moved: a rim drag reads its angle, a stroke's tool follows the cursor.
+void Sculpt::apply_move(const Command& c) {
+  if (turn_drag_) {
+    drag_turn(c.ray);
+    return;
+  }
+  if (!stroke_) return;
+  Stroke& s = *stroke_;
+  if (s.pin_drag() || !surface_tool(s.settings.kind)) {
+    // Follow the cursor on the plane facing the view through the first contact.
+    if (auto p = ray_plane(c.ray, s.anchor, s.view)) {
+      s.anchor = *p;
+      s.target.pos = s.anchor + s.view * s.push;
+    }
+  } else {
+    follow_surface(s, c.ray);
+  }
+  s.last_ray = c.ray;
+}
+
+// The cursor's angle about the turntable's axis on the plane through the first contact.
+void Sculpt::drag_turn(const Ray& ray) {
+  const glm::dvec2 axis = turntable_axis();
+  if (auto p = ray_plane(ray, glm::dvec3(axis.x, axis.y, turn_drag_->z), glm::dvec3(0, 0, 1))) {
+    const glm::dvec2 d(p->x - axis.x, p->y - axis.y);
+    if (glm::length(d) > 1e-6 * state_.grid.cell) {
+      const double a = std::atan2(d.y, d.x) * 180.0 / kPi;
+      turn_drag_->angle += std::remainder(a - turn_drag_->last, 360.0);
+      turn_drag_->last = a;
+    }
+  }
+}
+
+// Surface tools follow the surface: a fast motion is split into rays at most half a tool
+// radius apart on the surface, so the stroke passes over the surface between.
+void Sculpt::follow_surface(Stroke& s, const Ray& ray) {
+  const double r = std::max(0.5, s.settings.size) * state_.grid.cell;
+  const std::optional<Pose> end = place(s.settings, ray, s.view, nullptr);
+  if (!end) return;
+  const glm::dvec3 from = s.path.empty() ? s.target.pos : s.path.back();
+  const int n = std::clamp(int(std::ceil(glm::length(end->pos - from) / (0.5 * r))), 1, 64);
+  for (int i = 1; i < n; ++i) {
+    const double f = double(i) / n;
+    Ray between{glm::mix(s.last_ray.origin, ray.origin, f), glm::normalize(glm::mix(s.last_ray.dir, ray.dir, f))};
+    if (auto p = place(s.settings, between, s.view, nullptr)) s.path.push_back(p->pos);
+  }
+  s.path.push_back(end->pos);
+  s.target.pos = end->pos;
+  s.anchor = end->pos;
+}
+
+// The release: a rim drag makes its turn, a stroke ends.
+void Sculpt::apply_end() {
+  if (turn_drag_) {
+    const double a = snap_turn(turn_drag_->angle);
+    turn_drag_.reset();
+    std::string err;
+    if (a != 0.0 && !turn(a, &err)) message_ = err;
+    return;
+  }
+  end_stroke();
 }
 
 void Sculpt::end_stroke() {
@@ -626,229 +640,6 @@ bool Sculpt::turn(double degrees, std::string* error) {
   message_ = "turned " + std::to_string(int(std::lround(degrees))) + "°";
   ++edits_;
   return true;
-}
-
-// ---- events ----
-
-std::string event_to_json(const InputEvent& e) {
-  nlohmann::ordered_json j;
-  j["t"] = std::round(e.t * 1e6) / 1e6;
-  switch (e.type) {
-    case InputEvent::Move: j["type"] = "move"; j["x"] = e.x; j["y"] = e.y; break;
-    case InputEvent::Button:
-      j["type"] = "button"; j["x"] = e.x; j["y"] = e.y; j["button"] = e.code; j["action"] = e.action; j["mods"] = e.mods;
-      break;
-    case InputEvent::Wheel: j["type"] = "wheel"; j["x"] = e.x; j["y"] = e.y; break;
-    case InputEvent::Key: j["type"] = "key"; j["key"] = e.code; j["action"] = e.action; j["mods"] = e.mods; break;
-    case InputEvent::Set:
-      j["type"] = "set";
-      j["tool"] = tool_name(e.settings.kind);
-      j["shape"] = kShapeNames[int(e.settings.shape)];
-      j["size"] = e.settings.size;
-      j["strength"] = e.settings.strength;
-      j["colour"] = {e.settings.colour.r, e.settings.colour.g, e.settings.colour.b};
-      if (e.settings.symmetry.active()) {
-        const Symmetry& y = e.settings.symmetry;
-        j["mirror"] = {y.mirror[0], y.mirror[1], y.mirror[2]};
-        j["radial"] = y.radial;
-        j["radial_axis"] = y.radial_axis;
-      }
-      if (e.settings.turn_step != ToolSettings{}.turn_step) j["turn_step"] = e.settings.turn_step;
-      break;
-  }
-  return j.dump();
-}
-
-std::optional<InputEvent> event_from_json(const std::string& line, std::string* error) {
-  try {
-    const nlohmann::json j = nlohmann::json::parse(line);
-    InputEvent e;
-    e.t = j.at("t").get<double>();
-    // integer fields: whole numbers in int's range (a converted 1e30 would be undefined)
-    auto integer = [&j](const char* key) {
-      const nlohmann::json& v = j.at(key);
-      if (!v.is_number_integer() || v.get<std::int64_t>() < INT_MIN || v.get<std::int64_t>() > INT_MAX)
-        throw std::runtime_error(std::string("'") + key + "' is not an integer");
-      return int(v.get<std::int64_t>());
-    };
-    const std::string type = j.at("type").get<std::string>();
-    if (type == "move" || type == "button" || type == "wheel") {
-      e.x = j.at("x").get<double>();
-      e.y = j.at("y").get<double>();
-    }
-    if (type == "move") e.type = InputEvent::Move;
-    else if (type == "button" || type == "key") {
-      e.type = type == "button" ? InputEvent::Button : InputEvent::Key;
-      e.code = integer(type == "button" ? "button" : "key");
-      e.action = integer("action");
-      e.mods = j.contains("mods") ? integer("mods") : 0;
-    } else if (type == "wheel") e.type = InputEvent::Wheel;
-    else if (type == "set") {
-      e.type = InputEvent::Set;
-      const auto kind = tool_from_name(j.value("tool", "grab"));
-      if (!kind) throw std::runtime_error("unknown tool '" + j.value("tool", "") + "'");
-      e.settings.kind = *kind;
-      const std::string shape = j.value("shape", "sphere");
-      int si = -1;
-      for (int i = 0; i < 4; ++i)
-        if (shape == kShapeNames[i]) si = i;
-      if (si < 0) throw std::runtime_error("unknown shape '" + shape + "'");
-      e.settings.shape = ShapeKind(si);
-      e.settings.size = j.value("size", 5.0);
-      e.settings.strength = j.value("strength", 0.5);
-      if (j.contains("colour"))
-        for (int c = 0; c < 3; ++c) e.settings.colour[c] = j["colour"].at(c).get<float>();
-      if (j.contains("mirror"))
-        for (int a = 0; a < 3; ++a) e.settings.symmetry.mirror[a] = j["mirror"].at(a).get<bool>();
-      e.settings.symmetry.radial = j.value("radial", 1);
-      e.settings.symmetry.radial_axis = j.value("radial_axis", 2);
-      if (e.settings.symmetry.radial < 1 || e.settings.symmetry.radial > 64)
-        throw std::runtime_error("radial must be 1 to 64, not " + std::to_string(e.settings.symmetry.radial));
-      if (e.settings.symmetry.radial_axis < 0 || e.settings.symmetry.radial_axis > 2)
-        throw std::runtime_error("radial_axis must be 0, 1 or 2");
-      e.settings.turn_step = j.value("turn_step", ToolSettings{}.turn_step);
-    } else
-      throw std::runtime_error("unknown event type '" + type + "'");
-    return e;
-  } catch (const std::exception& ex) {
-    if (error) *error = ex.what();
-    return std::nullopt;
-  }
-}
-
-std::string events_header(int width, int height, double rate) {
-  nlohmann::ordered_json j = {{"vclay_events", 1}, {"width", width}, {"height", height}, {"rate", rate}};
-  return j.dump();
-}
-
-std::optional<EventFile> read_events(const std::string& path, std::string* error) {
-  std::ifstream in(path);
-  if (!in) {
-    if (error) *error = path + ": cannot open";
-    return std::nullopt;
-  }
-  EventFile f;
-  std::string line;
-  int n = 0;
-  double last_t = 0.0;
-  while (std::getline(in, line)) {
-    ++n;
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    if (n == 1) {
-      try {
-        const nlohmann::json j = nlohmann::json::parse(line);
-        if (!j.contains("vclay_events")) throw std::runtime_error("expected the header {\"vclay_events\": 1, …}");
-        // whole numbers of pixels (a converted 1e30 would be undefined)
-        for (const char* key : {"width", "height"})
-          if (j.contains(key) && !(j[key].is_number_integer() && j[key].get<std::int64_t>() >= 1 && j[key].get<std::int64_t>() <= 1 << 16))
-            throw std::runtime_error(std::string("'") + key + "' is not a whole number of pixels from 1 to 65536");
-        f.width = int(j.value("width", std::int64_t(1280)));
-        f.height = int(j.value("height", std::int64_t(800)));
-        f.rate = j.value("rate", 30.0);
-        if (f.width < 1 || f.height < 1 || !(f.rate > 0)) throw std::runtime_error("bad width, height or rate");
-      } catch (const std::exception& ex) {
-        if (error) *error = path + ": line 1: " + ex.what();
-        return std::nullopt;
-      }
-      continue;
-    }
-    std::string why;
-    std::optional<InputEvent> e = event_from_json(line, &why);
-    if (!e) {
-      if (error) *error = path + ": line " + std::to_string(n) + ": " + why;
-      return std::nullopt;
-    }
-    if (e->t < last_t) {
-      if (error) *error = path + ": line " + std::to_string(n) + ": times must not decrease";
-      return std::nullopt;
-    }
-    last_t = e->t;
-    f.events.push_back(*e);
-  }
-  if (n == 0) {
-    if (error) *error = path + ": empty";
-    return std::nullopt;
-  }
-  return f;
-}
-
-Requests Controller::handle(const InputEvent& e, double width, double height, const std::function<void(const Command&)>& send) {
-  Requests req;
-  auto command = [&](Command::Type type) {
-    Command c;
-    c.type = type;
-    c.ray = camera.ray(x_, y_, width, height);
-    c.view = c.ray.dir;
-    c.settings = settings;
-    c.mods = e.mods;
-    send(c);
-  };
-  auto twist = [&](double degrees) {
-    Command c;
-    c.type = Command::Twist;
-    c.angle = degrees;
-    send(c);
-  };
-  switch (e.type) {
-    case InputEvent::Move: {
-      const double dx = e.x - x_, dy = e.y - y_;
-      x_ = e.x;
-      y_ = e.y;
-      if (orbit_) camera.orbit(dx, dy);
-      else if (pan_) camera.pan(dx, dy, height);
-      else if (stroke_ && ctrl_twist_) twist(-0.5 * dx);  // Ctrl+drag on Twist: right turns clockwise
-      else command(stroke_ ? Command::Move : Command::Hover);
-      break;
-    }
-    case InputEvent::Button: {
-      x_ = e.x;
-      y_ = e.y;
-      if (e.action == 1) {
-        if (e.code == button::Middle || (e.code == button::Left && (e.mods & mods::Alt))) {
-          (e.mods & mods::Shift ? pan_ : orbit_) = true;
-        } else if (e.code == button::Left && !stroke_ && !orbit_ && !pan_) {
-          stroke_ = true;
-          ctrl_twist_ = settings.kind == ToolKind::Twist && (e.mods & mods::Ctrl);
-          command(Command::Begin);
-        }
-      } else if (e.action == 0) {
-        if (e.code == button::Left && stroke_) {
-          stroke_ = false;
-          ctrl_twist_ = false;
-          command(Command::End);
-        }
-        if (e.code == button::Middle || e.code == button::Left) orbit_ = pan_ = false;
-      }
-      break;
-    }
-    case InputEvent::Wheel:
-      if (!stroke_) camera.zoom(e.y);
-      else if (settings.kind == ToolKind::Twist) twist(15.0 * e.y);  // a notch up: 15° counter-clockwise
-      break;
-    case InputEvent::Key: {
-      if (e.action == 0) break;
-      const bool ctrl = e.mods & mods::Ctrl, shift = e.mods & mods::Shift;
-      if (ctrl && e.code == key::Z) command(shift ? Command::Redo : Command::Undo);
-      else if (ctrl && e.code == key::S) req.save = true;
-      else if (ctrl && e.code == key::Q) req.quit = true;
-      else if (!ctrl && e.code == key::F) req.frame = true;
-      else if (!ctrl && e.code == key::M) req.toggle_look = true;
-      else if (!ctrl && e.code == key::LeftBracket) settings.size = std::max(0.5, settings.size / 1.15);
-      else if (!ctrl && e.code == key::RightBracket) settings.size = std::min(64.0, settings.size * 1.15);
-      else if (!ctrl && e.code >= key::One && e.code < key::One + 9) settings.kind = ToolKind(e.code - key::One);
-      else if (!ctrl && e.code == key::Zero) settings.kind = ToolKind::Smooth;
-      else if (!ctrl && (e.code == key::Delete || e.code == key::Backspace)) command(Command::DeletePins);
-      else if (!ctrl && (e.code == key::Comma || e.code == key::Period)) {
-        Command c;
-        c.type = Command::Turn;
-        c.angle = e.code == key::Period ? settings.turn_step : -settings.turn_step;
-        send(c);
-      }
-      break;
-    }
-    case InputEvent::Set: settings = e.settings; break;
-  }
-  return req;
 }
 
 }  // namespace vclay::app

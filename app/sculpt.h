@@ -3,8 +3,10 @@
 // block-level undo and redo (app/history.h), copy / paste, resample, new piece, the
 // turntable, and the mapping from input events (mouse, keys, wheel, with timestamps) to the
 // camera and commands.
-// The window (app/sculpt_app.cpp) and the replay of recorded events drive the same code, so
-// replays are deterministic: simulation ticks follow the events' timestamps.
+// The window (app/sculpt_app.cpp, through app/simulation.h) and the replay of recorded events
+// drive the same code, so replays are deterministic: simulation ticks follow the events' timestamps.
+// Defined in app/sculpt.cpp (the session), app/events.cpp (events as JSON lines) and
+// app/controller.cpp (the Controller).
 #pragma once
 #include <cstdint>
 #include <deque>
@@ -164,6 +166,14 @@ class Sculpt {
   std::optional<Pose> place(const ToolSettings& s, const Ray& ray, const glm::dvec3& view, glm::dvec3* anchor) const;
   bool surface_tool(ToolKind k) const;
   void begin_pin(const Command& c);
+  // apply's parts: the cursor's hover, a press, a motion (a rim drag's angle, a tool following
+  // the plane or the surface), a release.
+  void apply_hover(const Command& c);
+  void apply_begin(const Command& c);
+  void apply_move(const Command& c);
+  void drag_turn(const Ray& ray);
+  void follow_surface(Stroke& s, const Ray& ray);
+  void apply_end();
   std::optional<std::pair<std::size_t, double>> pick_pin(const Ray& ray) const;
   void end_stroke();
   void begin_edit(const std::string& label, bool save_tools);

@@ -28,8 +28,8 @@ target_link_libraries(vclay_fuzz_io PUBLIC vclay_core PRIVATE nlohmann_json::nlo
 set_source_files_properties(${PROJECT_SOURCE_DIR}/src/io/document.cpp ${PROJECT_SOURCE_DIR}/src/io/import.cpp
                             PROPERTIES COMPILE_OPTIONS -fno-sanitize=alignment)
 
-# the recorded input of vclay sculpt: app/sculpt.cpp and the app files it calls
-set(VCLAY_FUZZ_APP_SOURCES sculpt.cpp pick.cpp camera.cpp)
+# the recorded input of vclay sculpt: app/events.cpp and the app files it calls
+set(VCLAY_FUZZ_APP_SOURCES events.cpp sculpt.cpp pick.cpp camera.cpp)
 foreach(f edit_ops.cpp history.cpp)
   if(EXISTS ${PROJECT_SOURCE_DIR}/app/${f})
     list(APPEND VCLAY_FUZZ_APP_SOURCES ${f})

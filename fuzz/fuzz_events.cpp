@@ -1,5 +1,5 @@
 // libFuzzer target: the recorded-input parser of vclay sculpt (event_from_json in
-// app/sculpt.cpp) on every line of arbitrary bytes; an accepted event written back by
+// app/events.cpp) on every line of arbitrary bytes; an accepted event written back by
 // event_to_json parses again.
 #include <cstddef>
 #include <cstdint>

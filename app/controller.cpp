@@ -1,0 +1,88 @@
+// app/controller.cpp — input events turned into camera motion and commands (app/sculpt.h,
+// Controller; Blender-like navigation).
+#include <algorithm>
+
+#include "app/sculpt.h"
+
+namespace vclay::app {
+
+Requests Controller::handle(const InputEvent& e, double width, double height, const std::function<void(const Command&)>& send) {
+  Requests req;
+  auto command = [&](Command::Type type) {
+    Command c;
+    c.type = type;
+    c.ray = camera.ray(x_, y_, width, height);
+    c.view = c.ray.dir;
+    c.settings = settings;
+    c.mods = e.mods;
+    send(c);
+  };
+  auto twist = [&](double degrees) {
+    Command c;
+    c.type = Command::Twist;
+    c.angle = degrees;
+    send(c);
+  };
+  switch (e.type) {
+    case InputEvent::Move: {
+      const double dx = e.x - x_, dy = e.y - y_;
+      x_ = e.x;
+      y_ = e.y;
+      if (orbit_) camera.orbit(dx, dy);
+      else if (pan_) camera.pan(dx, dy, height);
+      else if (stroke_ && ctrl_twist_) twist(-0.5 * dx);  // Ctrl+drag on Twist: right turns clockwise
+      else command(stroke_ ? Command::Move : Command::Hover);
+      break;
+    }
+    case InputEvent::Button: {
+      x_ = e.x;
+      y_ = e.y;
+      if (e.action == 1) {
+        if (e.code == button::Middle || (e.code == button::Left && (e.mods & mods::Alt))) {
+          (e.mods & mods::Shift ? pan_ : orbit_) = true;
+        } else if (e.code == button::Left && !stroke_ && !orbit_ && !pan_) {
+          stroke_ = true;
+          ctrl_twist_ = settings.kind == ToolKind::Twist && (e.mods & mods::Ctrl);
+          command(Command::Begin);
+        }
+      } else if (e.action == 0) {
+        if (e.code == button::Left && stroke_) {
+          stroke_ = false;
+          ctrl_twist_ = false;
+          command(Command::End);
+        }
+        if (e.code == button::Middle || e.code == button::Left) orbit_ = pan_ = false;
+      }
+      break;
+    }
+    case InputEvent::Wheel:
+      if (!stroke_) camera.zoom(e.y);
+      else if (settings.kind == ToolKind::Twist) twist(15.0 * e.y);  // a notch up: 15° counter-clockwise
+      break;
+    case InputEvent::Key: {
+      if (e.action == 0) break;
+      const bool ctrl = e.mods & mods::Ctrl, shift = e.mods & mods::Shift;
+      if (ctrl && e.code == key::Z) command(shift ? Command::Redo : Command::Undo);
+      else if (ctrl && e.code == key::S) req.save = true;
+      else if (ctrl && e.code == key::Q) req.quit = true;
+      else if (!ctrl && e.code == key::F) req.frame = true;
+      else if (!ctrl && e.code == key::M) req.toggle_look = true;
+      else if (!ctrl && e.code == key::LeftBracket) settings.size = std::max(0.5, settings.size / 1.15);
+      else if (!ctrl && e.code == key::RightBracket) settings.size = std::min(64.0, settings.size * 1.15);
+      else if (!ctrl && e.code >= key::One && e.code < key::One + 9) settings.kind = ToolKind(e.code - key::One);
+      else if (!ctrl && e.code == key::Zero) settings.kind = ToolKind::Smooth;
+      else if (!ctrl && (e.code == key::Delete || e.code == key::Backspace)) command(Command::DeletePins);
+      else if (!ctrl && (e.code == key::Comma || e.code == key::Period)) {
+        Command c;
+        c.type = Command::Turn;
+        c.angle = e.code == key::Period ? settings.turn_step : -settings.turn_step;
+        send(c);
+      }
+      break;
+    }
+    case InputEvent::Set: settings = e.settings; break;
+  }
+  return req;
+}
+
+}  // namespace vclay::app
