@@ -125,6 +125,7 @@ if(IMGUI_FOUND AND EPOXY_FOUND AND EGL_FOUND AND glfw3_FOUND AND STB_INCLUDE_DIR
   add_library(vclay_app
     app/renderer.cpp
     app/offscreen.cpp
+    app/render_image.cpp
     app/window.cpp
     app/panel.cpp
     app/file_actions.cpp

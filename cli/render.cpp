@@ -1,18 +1,15 @@
 // `vclay render FILE -o OUT.png [--size W H] [--camera YAW,PITCH[,DISTANCE]] [--steps N]`:
 // an image of a document or a scene's clay, drawn by the sculpting application's renderer
-// offscreen (EGL, surfaceless: no window, no X server). docs/app.md, "vclay render".
+// offscreen (EGL, surfaceless: no window, no X server; app/render_image.h). docs/app.md, "vclay render".
 #include <cmath>
 #include <cstdio>
 #include <memory>
 #include <optional>
 #include <sstream>
+#include <vector>
 
-#include "app/camera.h"
-#include "app/clay_file.h"
-#include "app/offscreen.h"
-#include "app/renderer.h"
+#include "app/render_image.h"
 #include "commands.h"
-#include "vclay/surface.h"
 
 namespace vclay::cli {
 namespace {
@@ -26,8 +23,8 @@ struct RenderOptions {
   bool no_floor = false, no_tools = false;
 };
 
-// Parses "yaw,pitch[,distance]" into the camera; false when malformed.
-bool parse_camera(const std::string& text, app::Camera& cam) {
+// Parses "yaw,pitch[,distance]" into the image's camera; false when malformed.
+bool parse_camera(const std::string& text, app::RenderImageOptions& image) {
   std::vector<double> v;
   std::stringstream in(text);
   std::string part;
@@ -41,9 +38,9 @@ bool parse_camera(const std::string& text, app::Camera& cam) {
     }
   }
   if (v.size() < 2 || v.size() > 3 || v[1] < -89.0 || v[1] > 89.0 || (v.size() == 3 && v[2] <= 0.0)) return false;
-  cam.yaw = v[0];
-  cam.pitch = v[1];
-  if (v.size() == 3) cam.distance = v[2];
+  image.yaw = v[0];
+  image.pitch = v[1];
+  if (v.size() == 3) image.distance = v[2];
   return true;
 }
 
@@ -56,60 +53,27 @@ int render(const RenderOptions& o) {
     print_error(o.out + ": expected a .png output");
     return kExitBadInput;
   }
-  app::Camera cam;
-  if (!o.camera.empty() && !parse_camera(o.camera, cam)) {
+  app::RenderImageOptions image;
+  if (!o.camera.empty() && !parse_camera(o.camera, image)) {
     print_error("--camera: expected YAW,PITCH[,DISTANCE] in degrees and world units, pitch in [-89, 89], distance > 0 (got '" +
                 o.camera + "')");
     return kExitBadInput;
   }
-  Result<app::ClayFile> loaded = app::load_clay_file(o.in, o.steps);
-  if (const InputError* e = std::get_if<InputError>(&loaded)) {
-    print_error(e->text());
-    return kExitBadInput;
+  image.in = o.in;
+  image.out = o.out;
+  image.width = o.size[0];
+  image.height = o.size[1];
+  image.steps = o.steps;
+  image.matcap = o.look == "matcap";
+  image.floor = !o.no_floor;
+  image.tools = !o.no_tools;
+  const app::RenderImageResult r = app::render_image(image);
+  if (r.status != app::RenderImageResult::Ok) {
+    print_error(r.error);
+    return r.status == app::RenderImageResult::BadInput ? kExitBadInput : kExitFailure;
   }
-  const app::ClayFile& clay = std::get<app::ClayFile>(loaded);
-  const State& s = clay.state;
-
-  glm::dvec3 lo, hi;
-  app::clay_bounds(s, lo, hi);
-  const double given_distance = cam.distance;
-  cam.frame(lo, hi);
-  if (o.camera.find(',') != o.camera.rfind(',')) cam.distance = given_distance;  // three values: distance given
-
-  const int w = o.size[0], h = o.size[1];
-  app::Offscreen gl;
-  std::string error;
-  if (!gl.create(w, h, &error)) {
-    print_error(error);
-    return kExitFailure;
-  }
-  app::Renderer renderer;
-  if (!renderer.init(&error)) {
-    print_error(error);
-    return kExitFailure;
-  }
-  renderer.set_mesh(extract_surface(s));
-
-  app::ViewOptions view;
-  view.look = o.look == "matcap" ? app::Look::Matcap : app::Look::Studio;
-  view.floor = !o.no_floor;
-  const glm::dvec3 extent = glm::dvec3(s.grid.size) * s.grid.cell;
-  view.floor_centre = 0.5 * extent;
-  view.floor_z = 0.0;
-  view.floor_spacing = kBlock * s.grid.cell;
-  view.floor_extent = 1.5 * std::max({extent.x, extent.y, extent.z});
-  std::vector<app::Ghost> ghosts;
-  if (!o.no_tools)
-    for (const Tool& t : clay.tools)
-      if (t.active_at(s.step)) ghosts.push_back({t.shape, pose_at(t, s.step)});
-
-  renderer.draw(cam, w, h, view, ghosts);
-  if (std::string e = app::write_png(o.out, w, h, gl.read_rgba()); !e.empty()) {
-    print_error(e);
-    return kExitFailure;
-  }
-  std::printf("vclay: %s: %dx%d, %zu triangles, camera %.1f,%.1f,%.2f\n", o.out.c_str(), w, h, renderer.triangles(), cam.yaw,
-              cam.pitch, cam.distance);
+  std::printf("vclay: %s: %dx%d, %zu triangles, camera %.1f,%.1f,%.2f\n", o.out.c_str(), image.width, image.height, r.triangles,
+              r.yaw, r.pitch, r.distance);
   return kExitOk;
 }
 
