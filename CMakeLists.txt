@@ -106,6 +106,10 @@ add_library(vclay_app_core
   app/pick.cpp
   app/clay_file.cpp
   app/sculpt.cpp
+  app/events.cpp
+  app/controller.cpp
+  app/simulation.cpp
+  app/replay.cpp
   app/history.cpp
   app/edit_ops.cpp
   app/settings.cpp
@@ -131,6 +135,11 @@ if(IMGUI_FOUND AND EPOXY_FOUND AND EGL_FOUND AND glfw3_FOUND AND STB_INCLUDE_DIR
   add_library(vclay_app
     app/renderer.cpp
     app/offscreen.cpp
+    app/render_image.cpp
+    app/window.cpp
+    app/panel.cpp
+    app/file_actions.cpp
+    app/piece_view.cpp
     app/sculpt_app.cpp
     app/file_dialog.cpp
   )
