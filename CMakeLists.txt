@@ -49,6 +49,11 @@ add_library(vclay_core
   src/sim/pseudo_distance.cpp
   src/sim/deform.cpp
   src/sim/transport.cpp
+  src/sim/tool_fields.cpp
+  src/sim/room_distance.cpp
+  src/sim/blur.cpp
+  src/sim/pour.cpp
+  src/sim/dilation.cpp
   src/sim/conserve.cpp
   src/sim/tension.cpp
 )

@@ -87,7 +87,7 @@ void settle(Sculpt& s, int limit = 200) {
 void rest(Sculpt& s, int limit = 400) {
   for (int i = 0; i < limit; ++i) {
     s.step();
-    if (s.state().last.at_rest) return;
+    if (s.engine().last().at_rest) return;
   }
 }
 
@@ -286,7 +286,7 @@ TEST(AppEditPin, SelectMoveTogetherDeleteUndo) {
 TEST(AppEditWet, RaisesFluidityOnlyUnderTheToolDensityUnchanged) {
   Sculpt s = small_sculpt();
   rest(s);
-  ASSERT_TRUE(s.state().last.at_rest);
+  ASSERT_TRUE(s.engine().last().at_rest);
   const State before = s.state();
   s.apply(cmd(Command::Begin, down_at(kC, kC), tool(ToolKind::Wet, 3, 0.8)));
   for (int i = 0; i < 10; ++i) s.step();
@@ -364,7 +364,6 @@ TEST(AppEditSmooth, EvensTheSurfaceConservesMass) {
       b.path = {Key{0, {glm::dvec3(kC, kC, kZ) + kR * d, {}}}};
       blend_shape(st, b, {});
     }
-    refresh_occupied(st);
     reset_accounting(st);
     return st;
   };
@@ -557,16 +556,16 @@ TEST(AppEditUndo, ReplaceStateIsUndoable) {
   EXPECT_TRUE(same_grids(s.state(), other));
 }
 
-// An undo wakes only the blocks it swapped back (refresh_occupied with blocks), not the whole
-// clay: undoing a small dab on the settled ball restores a few of its blocks.
+// An undo wakes only the blocks it swapped back (Engine::edited with them), not the whole
+// clay: undoing a small dab on the settled ball wakes a few of its blocks.
 TEST(AppEditUndo, UndoWakesOnlyTheBlocksItRestored) {
   Sculpt s = default_sculpt();
   s.apply(cmd(Command::Begin, down_at(24, 24), tool(ToolKind::Press, 2)));  // settle the fresh ball first
   s.apply(cmd(Command::End));
   rest(s, 600);
-  ASSERT_TRUE(s.state().last.at_rest);
+  ASSERT_TRUE(s.engine().last().at_rest);
   std::size_t clay_blocks = 0;
-  for (std::uint8_t f : s.state().occupied.flag) clay_blocks += f;
+  for (std::uint8_t f : s.engine().occupied_blocks()) clay_blocks += f;
   s.apply(cmd(Command::Begin, down_at(30, 24), tool(ToolKind::Paint, 2)));
   s.step();
   s.apply(cmd(Command::End));
@@ -574,18 +573,18 @@ TEST(AppEditUndo, UndoWakesOnlyTheBlocksItRestored) {
   const State painted = s.state();
   s.apply(cmd(Command::Undo));
   ASSERT_FALSE(same_grids(s.state(), painted));
-  // the undo names the blocks it restored; it does not mark the whole clay changed
-  const std::size_t restored = s.state().work.woken.size();
-  EXPECT_FALSE(s.state().work.stale);
-  EXPECT_GE(restored, 1u);
-  EXPECT_LT(restored, clay_blocks / 4);
-  Sculpt woken(s.state(), s.params(), s.fixed_tools());  // a copy: every block holding clay wakes
+  // the undo names the blocks it restored; it does not wake the whole clay
+  Sculpt woken(s.state(), s.params(), s.fixed_tools());  // a fresh engine: every block holding clay wakes
   s.step();
   woken.step();
+  const int after_undo = s.engine().last().active_blocks, all = woken.engine().last().active_blocks;
   // (the step after the undo can wake more than the restored blocks and their neighbours:
   // flows held back at the border of the awake blocks wake the blocks beyond)
-  std::printf("undo of a dab: %zu blocks restored; the next step had %d blocks awake, %d when all wake (the clay holds %zu)\n",
-              restored, s.state().last.active_blocks, woken.state().last.active_blocks, clay_blocks);
+  std::printf("undo of a dab: the next step had %d blocks awake, %d when all wake (the clay holds %zu)\n", after_undo, all,
+              clay_blocks);
+  EXPECT_GE(std::size_t(all), clay_blocks);  // all woke: every block holding clay
+  EXPECT_GE(after_undo, 1);
+  EXPECT_LT(after_undo, all / 3);
 }
 
 // ---- copy / paste ----

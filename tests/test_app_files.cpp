@@ -17,7 +17,7 @@
 #include "vclay/document.h"
 #include "vclay/measure.h"
 #include "vclay/scene.h"
-#include "vclay/step.h"
+#include "vclay/engine.h"
 
 namespace vclay {
 namespace {
@@ -147,22 +147,25 @@ TEST(AppOpen, APieceSavedAtRestOpensAtRest) {
   test::TempDir dir;
   Result<Scene> sc = parse_scene(app::default_scene_json(), "default");
   const Scene& scene = std::get<Scene>(sc);
-  State s = build_state(scene);
-  for (int n = 0; n < 400 && !s.last.at_rest; ++n) step(scene.params, scene.tools, s);
-  ASSERT_TRUE(s.last.at_rest) << "the default piece did not come to rest";
-  ASSERT_EQ(save_document(s, dir / "piece.vdb", DocumentExtras{scene.params, scene.tools, {}}), "");
+  Engine e(build_state(scene), scene.params, scene.tools);
+  for (int n = 0; n < 400 && !e.last().at_rest; ++n) e.step();
+  ASSERT_TRUE(e.last().at_rest) << "the default piece did not come to rest";
+  ASSERT_EQ(save_document(e.clay(), dir / "piece.vdb", DocumentExtras{scene.params, scene.tools, {}, e.at_rest()}), "");
   Result<app::ClayFile> back = app::load_clay_file(dir / "piece.vdb");
   ASSERT_TRUE(std::holds_alternative<app::ClayFile>(back)) << std::get<InputError>(back).text();
   app::ClayFile& f = std::get<app::ClayFile>(back);
-  app::Sculpt sculpt(std::move(f.state), f.params, f.tools);
-  EXPECT_TRUE(sculpt.state().settled);
-  EXPECT_FALSE(sculpt.state().work.stale);
+  ASSERT_TRUE(f.at_rest);
+  app::Sculpt sculpt(std::move(f.state), f.params, f.tools, f.at_rest);
+  EXPECT_TRUE(sculpt.engine().at_rest());
+  sculpt.step();
+  EXPECT_TRUE(sculpt.engine().last().at_rest);  // skipped: nothing woke
   // the same piece with its base dropped (not every saved tool kept) wakes whole
   Result<app::ClayFile> again = app::load_clay_file(dir / "piece.vdb");
   ASSERT_TRUE(std::holds_alternative<app::ClayFile>(again));
-  app::Sculpt bare(std::move(std::get<app::ClayFile>(again).state), f.params, {});
-  EXPECT_FALSE(bare.state().settled);
-  EXPECT_TRUE(bare.state().work.stale);
+  app::Sculpt bare(std::move(std::get<app::ClayFile>(again).state), f.params, {}, true);
+  EXPECT_FALSE(bare.engine().at_rest());
+  bare.step();
+  EXPECT_FALSE(bare.engine().last().at_rest);
 }
 
 // An autosave keeps what a save keeps: the scene's parameters and the fixed tools (the base

@@ -213,6 +213,19 @@ class Driver {
     const int life = std::min(rng_.integer(5, 200), phase_end_ - t.active_from);
     if (life < 5) return;
     t.active_to = t.active_from + life;
+    if (l.kind == Add || l.kind == Remove) {
+      // one tool adds or carves at most a tenth of the initial mass (in cells of the tool)
+      const double pi = 3.141592653589793, r = t.shape.radius, hl = t.shape.half_length;
+      double volume = 0.0;
+      switch (t.shape.kind) {
+        case ShapeKind::Sphere: volume = 4.0 / 3.0 * pi * r * r * r; break;
+        case ShapeKind::Box: volume = 8.0 * t.shape.half.x * t.shape.half.y * t.shape.half.z; break;
+        case ShapeKind::Capsule: volume = pi * r * r * 2.0 * hl + 4.0 / 3.0 * pi * r * r * r; break;
+        case ShapeKind::Cylinder: volume = pi * r * r * 2.0 * hl; break;
+      }
+      volume /= h * h * h;
+      t.rate = std::min(t.rate, 0.1 * clay.initial_mass / (volume * life));
+    }
     l.listed_from = n;
     l.listed_to = t.active_to + (rng_.chance(0.2) ? rng_.integer(1, 10) : 0);
     // the path: from a point near the clay, segments of holds, slides, fast strokes, jumps,
@@ -223,7 +236,7 @@ class Driver {
       return clamp_in(surface_point(clay, com, d) + d * (size * rng_.uniform(-1.2, 0.8)));
     };
     Pose pose{near_clay(dir), glm::dvec3(rng_.uniform(-180, 180), rng_.uniform(-180, 180), rng_.uniform(-180, 180))};
-    int time = t.active_from - (rng_.chance(0.15) ? rng_.integer(1, 8) : 0);
+    int time = std::max(0, t.active_from - (rng_.chance(0.15) ? rng_.integer(1, 8) : 0));  // keys at steps ≥ 0
     t.path.push_back({time, pose});
     while (time < t.active_to) {
       int dt = 1;
@@ -500,7 +513,7 @@ int main(int argc, char** argv) {
     prop_before = prop_now;
 
     const double ms = tally.steps ? tally.step_ms / tally.steps : 0.0;
-    std::printf("step %7d  mass_err %+.3e  max_rho %.6f  tool_mass %.3e  fog %.3e  excess %.3e  tools %d  substeps %3d%s  ms/step %.2f%s\n", n,
+    std::printf("step %7d  mass %.3f  mass_err %+.3e  max_rho %.6f  tool_mass %.3e  fog %.3e  excess %.3e  tools %d  substeps %3d%s  ms/step %.2f%s\n", n, mass,
                 (mass - expect) / std::max(std::abs(expect), 1e-12), max_rho, tmass, fog, r.excess_left, driver.alive_at(std::max(n - 1, 0)), r.substeps, settled ? "  settled" : "  moving ", ms,
                 fails.empty() ? "" : "  FAILED");
     for (const std::string& f : fails) std::printf("FAIL step %d: %s\n", n, f.c_str());

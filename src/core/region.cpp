@@ -34,9 +34,9 @@ void flag_blocks(const GridSpec& g, const CellBox& box, std::vector<std::uint8_t
       for (int x = lo.x; x <= hi.x; ++x) flag[std::size_t(x) + std::size_t(nb.x) * (y + std::size_t(nb.y) * z)] = 1;
 }
 
-void dilate_blocks(const GridSpec& g, std::vector<std::uint8_t>& flag) {
+void dilate_blocks(const GridSpec& g, std::vector<std::uint8_t>& flag, std::vector<std::uint8_t>& out) {
   const glm::ivec3 nb = g.blocks();
-  std::vector<std::uint8_t> out(flag.size(), 0);
+  out.assign(flag.size(), 0);
   each_flagged(flag, [&](std::size_t b) {
     const int x = int(b % std::size_t(nb.x)), y = int((b / std::size_t(nb.x)) % std::size_t(nb.y)),
               z = int(b / (std::size_t(nb.x) * std::size_t(nb.y)));

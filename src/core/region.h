@@ -49,6 +49,7 @@ struct BlockSet {
 };
 
 // Grow a block set by one block in each of the 26 directions.
-void dilate_blocks(const GridSpec& g, std::vector<std::uint8_t>& flag);
+// `scratch` holds the result while it is made (its memory is reused: no allocation once sized).
+void dilate_blocks(const GridSpec& g, std::vector<std::uint8_t>& flag, std::vector<std::uint8_t>& scratch);
 
 }  // namespace vclay

@@ -19,14 +19,15 @@ void displacement_field(const Params& p, const SubStep& sub, State& s, Workspace
   const GridSpec& g = s.grid;
   const int n = int(sub.grabbers.size());
   // e_i = min_{j≠i} d_ij
-  std::vector<float> e(std::size_t(n), kInf);
+  std::vector<float>& e = w.nearest_other;
+  e.assign(std::size_t(n), kInf);
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j)
       if (i != j) e[i] = std::min(e[i], w.dist_between[i][j]);
 
   update_active(s, w);
   for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
-    std::vector<double> k(static_cast<std::size_t>(n));
+    std::vector<double>& k = thread_scratch(std::size_t(n));
     for (int kk = r.lo.z; kk < r.hi.z; ++kk)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {

@@ -20,8 +20,10 @@ bool apply_material_tools(const Params& p, const SubStep& sub, State& s, Workspa
     CellBox box = cells_near_tool(g, t, f.end, 1.0);
     if (box.empty()) continue;
     // per-z-slice sums, added in slice order: deterministic for any thread count
-    std::vector<double> slice(std::size_t(box.hi.z - box.lo.z), 0.0);
-    std::vector<std::uint8_t> slice_changed(slice.size(), 0);
+    std::vector<double>& slice = w.slice_sum;
+    std::vector<std::uint8_t>& slice_changed = w.slice_changed;
+    slice.assign(std::size_t(box.hi.z - box.lo.z), 0.0);
+    slice_changed.assign(slice.size(), 0);
     tbb::parallel_for(box.lo.z, box.hi.z, [&](int k) {
       double moved = 0.0;
       bool ch = false;

@@ -27,7 +27,7 @@ void mark_owners(const SubStep& sub, State& s, Workspace& w) {
       for (int j = b.lo.y; j < b.hi.y; ++j)
         for (int i = b.lo.x; i < b.hi.x; ++i) w.owner_slot[g.index(i, j, k)] = 0;
   w.owner_boxes.clear();
-  w.owner_list.clear();
+  std::size_t lists = 0;  // owner_list entries in use (their memory is kept for the next sub-step)
   for (std::size_t t = 0; t < sub.grabbers.size(); ++t) {
     const ToolFrame& f = sub.grabbers[t];
     CellBox box = cells_near_tool(g, *f.tool, f.start, 1.0);
@@ -38,8 +38,9 @@ void mark_owners(const SubStep& sub, State& s, Workspace& w) {
           if (coverage(*f.tool, f.start, g.centre(i, j, k), g.cell) < 0.5) continue;
           std::int32_t& slot = w.owner_slot[g.index(i, j, k)];
           if (slot == 0) {
-            w.owner_list.push_back({});
-            slot = std::int32_t(w.owner_list.size());
+            if (lists == w.owner_list.size()) w.owner_list.emplace_back();
+            w.owner_list[lists++].clear();
+            slot = std::int32_t(lists);
           }
           w.owner_list[std::size_t(slot - 1)].push_back(int(t));
         }
@@ -53,11 +54,7 @@ bool owns(const Workspace& w, std::size_t c, int tool) {
   return std::find(l.begin(), l.end(), tool) != l.end();
 }
 
-struct Entry {
-  float d;
-  std::uint32_t cell;
-  bool operator>(const Entry& o) const { return d > o.d || (d == o.d && cell > o.cell); }
-};
+using Entry = Workspace::FarEntry;
 
 void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w, int tool) {
   const GridSpec& g = s.grid;
@@ -90,17 +87,22 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
   // the distances equal Dijkstra's bit for bit (each is the same minimum of the same sums).
   // Buckets more than kWindow ahead wait in a heap (very wet or thin clay makes steps long).
   constexpr std::size_t kWindow = 1024;
-  std::vector<std::vector<std::uint32_t>>& ring = w.buckets[std::size_t(tool)];
-  ring.resize(kWindow);
-  for (auto& r : ring) r.clear();
-  std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> far;
+  ChunkBuckets& ring = w.buckets[std::size_t(tool)];
+  ring.reset(kWindow);
+  // the far heap (a min-heap by distance, then cell), its memory kept between propagations
+  std::vector<Entry>& far = w.far[std::size_t(tool)];
+  far.clear();
+  const auto later = std::greater<Entry>();
+  auto far_push = [&](Entry e) { far.push_back(e); std::push_heap(far.begin(), far.end(), later); };
+  auto far_pop = [&] { std::pop_heap(far.begin(), far.end(), later); far.pop_back(); };
+  auto ring_push = [&](std::size_t b, std::uint32_t c) { ring.push(b % kWindow, c); };
   std::size_t cur = 0, queued = 0;
   // (distances beyond 1e15 cells share one bucket: only absurdly wet or thin clay gets there)
   auto bucket_of = [](float d) { return d < 1e15f ? std::size_t(d) : std::size_t(1e15); };
   auto push = [&](float d, std::uint32_t c) {
     std::size_t b = bucket_of(d);
-    if (b - cur < kWindow) { ring[b % kWindow].push_back(c); ++queued; }
-    else far.push({d, c});
+    if (b - cur < kWindow) { ring_push(b, c); ++queued; }
+    else far_push({d, c});
   };
 
   const CellBox& box = w.owner_boxes[tool];
@@ -154,18 +156,17 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
     }
   };
   while (queued > 0 || !far.empty()) {
-    if (queued == 0) cur = bucket_of(far.top().d);  // jump over empty buckets
-    while (!far.empty() && bucket_of(far.top().d) - cur < kWindow) {
-      Entry e = far.top();
-      far.pop();
-      if (e.d == dist[e.cell]) { ring[bucket_of(e.d) % kWindow].push_back(e.cell); ++queued; }
+    if (queued == 0) cur = bucket_of(far.front().d);  // jump over empty buckets
+    while (!far.empty() && bucket_of(far.front().d) - cur < kWindow) {
+      const Entry e = far.front();
+      far_pop();
+      if (e.d == dist[e.cell]) { ring_push(bucket_of(e.d), e.cell); ++queued; }
     }
-    std::vector<std::uint32_t>& bucket = ring[cur % kWindow];
     // cells pushed now land in later buckets, never in this one
-    for (std::size_t n = 0; n < bucket.size(); ++n) {
-      const std::uint32_t u = bucket[n];
+    queued -= ring.size(cur % kWindow);
+    ring.drain(cur % kWindow, [&](std::uint32_t u) {
       const float du = dist[u];
-      if (bucket_of(du) != cur) continue;  // improved since: a later copy in an earlier bucket ran
+      if (bucket_of(du) != cur) return;  // improved since: a later copy in an earlier bucket ran
       int i = int(u % g.size.x), j = int((u / g.size.x) % g.size.y), k = int(u / (std::size_t(g.size.x) * g.size.y));
       if (i > 0 && j > 0 && k > 0 && i < g.size.x - 1 && j < g.size.y - 1 && k < g.size.z - 1) {
         for (int q = 0; q < 26; ++q) relax(du, std::size_t(long(u) + off[q]), q);
@@ -175,11 +176,9 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
           if (g.inside(ni, nj, nk)) relax(du, g.index(ni, nj, nk), q);
         }
       }
-    }
-    queued -= bucket.size();
-    // free the bucket's memory: the queue then holds only the buckets ahead (a few shells
-    // of the front), not every cell it ever queued
-    std::vector<std::uint32_t>().swap(bucket);
+    });
+    // the drained bucket's chunks went back to the pool, for the buckets ahead: the queue
+    // holds only the buckets ahead (a few shells of the front), not every cell it ever queued
     ++cur;
   }
   // d_ij: the smallest distance this propagation gave a cell of tool j that is not also its
@@ -215,7 +214,10 @@ void pseudo_distances(const Params& p, const SubStep& sub, State& s, Workspace& 
     w.touched.resize(n);
     w.touched_flag.resize(n);
   }
-  if (w.buckets.size() < n) w.buckets.resize(n);
+  if (w.buckets.size() < n) {
+    w.buckets.resize(n);
+    w.far.resize(n);
+  }
   w.dist_between.resize(n);
   tbb::parallel_for(std::size_t(0), n, [&](std::size_t t) { propagate(p, sub, s, w, int(t)); });
   // the clay the tools reach moves: wake its blocks. A block the propagation touched that

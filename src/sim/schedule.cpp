@@ -95,7 +95,7 @@ void wake_for_step(const State& s, Workspace& w) {
 void update_active(State& s, Workspace& w) {
   auto& f = w.active.flag;
   for (std::size_t b = 0; b < f.size(); ++b) f[b] = w.recent[b] | w.changed_now[b] | w.wake[b];
-  dilate_blocks(s.grid, f);
+  dilate_blocks(s.grid, f, w.block_scratch);
   for (const CellBox& b : w.tool_region) flag_blocks(s.grid, b, f);
   rebuild_active(s.grid, w);
 }
@@ -164,7 +164,7 @@ void wake_spilled(const GridSpec& g, Workspace& w) {
   bool any = false;
   for (std::uint8_t v : w.spill) any |= v != 0;
   if (!any) return;
-  dilate_blocks(g, w.spill);
+  dilate_blocks(g, w.spill, w.block_scratch);
   for (std::size_t b = 0; b < w.spill.size(); ++b) w.wake[b] |= w.spill[b];
   std::fill(w.spill.begin(), w.spill.end(), 0);
 }
@@ -218,11 +218,12 @@ void plan_visit(const GridSpec& g, Workspace& w, Workspace::PlanSet& ps) {
   const auto& awake = w.active.flag;
   w.visit.clear();
   if (ps.fresh) {
-    w.visit = w.active.list;
+    w.visit.assign(w.active.list.begin(), w.active.list.end());
   } else {
-    std::vector<std::uint8_t> f(awake.size());
+    std::vector<std::uint8_t>& f = w.block_scratch2;
+    f.resize(awake.size());
     for (std::size_t b = 0; b < f.size(); ++b) f[b] = ps.dirty[b] | ps.work[b] | (awake[b] & !ps.awake_before[b]);
-    dilate_blocks(g, f);
+    dilate_blocks(g, f, w.block_scratch);
     for (std::uint32_t b : w.active.list)
       if (f[b]) w.visit.push_back(b);
   }

@@ -88,7 +88,7 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
   // pass 2: gather
   wake_spilled(g, w);  // for the next pass; this one keeps its active set
   return gather_commit(s, w, [&](std::size_t b, BlockRange r) {
-    std::vector<double> nu(static_cast<std::size_t>(P));
+    std::vector<double>& nu = thread_scratch(std::size_t(P));
     BlockMask near;  // cells with a giver in or around them
     if (!near_flagged(g, r, [&](std::size_t n) { return w.mode[n] != kKeep; }, near)) return false;  // nothing moves
     for (int k = r.lo.z; k < r.hi.z; ++k)

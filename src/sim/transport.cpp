@@ -103,7 +103,7 @@ bool transport(const Params& p, State& s, Workspace& w) {
         for (int j = r.lo.y; j < r.hi.y; ++j) std::fill_n(&w.fed[g.index(r.lo.x, j, k)], r.hi.x - r.lo.x, std::uint8_t(0));
       return false;
     }
-    std::vector<double> nu(static_cast<std::size_t>(P));
+    std::vector<double>& nu = thread_scratch(std::size_t(P));
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {

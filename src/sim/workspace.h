@@ -108,6 +108,75 @@ struct DispField {
   float axis(std::size_t c, int a) const { return a == 0 ? x[c] : a == 1 ? y[c] : z[c]; }
 };
 
+// The buckets of a bucket queue as lists of fixed-size chunks drawn from one pool, whose
+// memory is kept between uses: once it has grown to the largest queue, pushing allocates
+// nothing. A bucket yields its cells in the order they were pushed.
+class ChunkBuckets {
+ public:
+  static constexpr std::uint32_t kChunk = 256;  // cells per chunk
+  // `buckets` empty buckets (every chunk back in the pool).
+  void reset(std::size_t buckets) {
+    for (Slot& sl : slots_) release(sl);
+    slots_.resize(buckets);
+  }
+  std::uint32_t size(std::size_t b) const { return slots_[b].count; }
+  void push(std::size_t b, std::uint32_t v) {
+    Slot& sl = slots_[b];
+    if (sl.count % kChunk == 0) {  // the tail is full (or there is none): a new chunk
+      const std::int32_t c = take();
+      if (sl.tail < 0) sl.head = c;
+      else next_[std::size_t(sl.tail)] = c;
+      sl.tail = c;
+    }
+    cells_[std::size_t(sl.tail) * kChunk + sl.count % kChunk] = v;
+    ++sl.count;
+  }
+  // fn(v) for each cell of bucket b in push order, then the bucket is empty. fn may push into
+  // other buckets, never into b.
+  template <class Fn>
+  void drain(std::size_t b, Fn&& fn) {
+    const std::uint32_t n = slots_[b].count;
+    std::int32_t c = slots_[b].head;
+    for (std::uint32_t i = 0; i < n; ++i) {
+      if (i > 0 && i % kChunk == 0) c = next_[std::size_t(c)];
+      fn(cells_[std::size_t(c) * kChunk + i % kChunk]);  // re-read: a push may have grown the pool
+    }
+    release(slots_[b]);
+  }
+
+ private:
+  struct Slot {
+    std::int32_t head = -1, tail = -1;
+    std::uint32_t count = 0;
+  };
+  std::int32_t take() {
+    if (free_ < 0) {  // grow the pool (only until it holds the largest queue)
+      const std::size_t chunks = next_.size();
+      next_.resize(chunks + std::max<std::size_t>(16, chunks / 2), -1);
+      cells_.resize(next_.size() * kChunk);
+      for (std::size_t c = next_.size(); c-- > chunks;) {
+        next_[c] = free_;
+        free_ = std::int32_t(c);
+      }
+    }
+    const std::int32_t c = free_;
+    free_ = next_[std::size_t(c)];
+    next_[std::size_t(c)] = -1;
+    return c;
+  }
+  void release(Slot& sl) {
+    if (sl.head >= 0) {
+      next_[std::size_t(sl.tail)] = free_;
+      free_ = sl.head;
+    }
+    sl = Slot{};
+  }
+  std::vector<Slot> slots_;
+  std::vector<std::uint32_t> cells_;  // chunk c holds cells_[c·kChunk, (c + 1)·kChunk)
+  std::vector<std::int32_t> next_;    // the next chunk of the same bucket (or of the pool), -1
+  std::int32_t free_ = -1;            // the pool of free chunks
+};
+
 // A tool during one sub-step: its poses at the sub-step's start and end.
 struct ToolFrame {
   int index = 0;              // into the scene's tool list
@@ -180,11 +249,18 @@ struct Workspace {
   // layer 1
   LazyArray<std::int32_t> owner_slot;        // 0: no tool cell; else 1 + index into owner_list
   std::vector<std::vector<int>> owner_list;  // grabbing tools (sub-step order) owning the cell
+                                             // (entries past the sub-step's last slot are spare memory)
   std::vector<CellBox> owner_boxes;
   std::vector<LazyInfFloats> dist;           // pseudo-distance per grabbing tool (cells), +inf unreached
   std::vector<std::vector<std::uint32_t>> touched;      // blocks where each distance field set cells
   std::vector<std::vector<std::uint8_t>> touched_flag;  // the same as flags per block
-  std::vector<std::vector<std::vector<std::uint32_t>>> buckets;  // each propagation's bucket queue
+  std::vector<ChunkBuckets> buckets;         // each propagation's bucket queue (its ring of buckets)
+  struct FarEntry {  // a cell waiting beyond the bucket window
+    float d;
+    std::uint32_t cell;
+    bool operator>(const FarEntry& o) const { return d > o.d || (d == o.d && cell > o.cell); }
+  };
+  std::vector<std::vector<FarEntry>> far;    // each propagation's heap of far cells
   std::vector<std::vector<float>> dist_between;     // d_ij (cells), floored at 1, +inf unreachable
   // δ per cell (cells), valid on the active blocks from displacement_field to transport. Its
   // x and y planes are `amount` and `amount2`, which no pass reads before writing them again
@@ -235,6 +311,7 @@ struct Workspace {
   std::vector<std::int32_t> mask_slot;
   std::vector<CellMask> room_enter, room_front, room_next;
   std::vector<std::uint32_t> mask_stamp;
+  std::vector<std::uint32_t> room_fronts, room_candidates;  // the search's blocks at a level
   // per block, the pour's givers as the last plan of the block found them (one bit a cell)
   std::vector<CellMask> giver_bits;
   std::vector<CellMask> drawer_bits;  // the same for the dilation's drawers
@@ -258,6 +335,23 @@ struct Workspace {
   };
   PlanSet pour_plan, draw_plan;
   std::vector<std::uint32_t> visit;          // the blocks the current planning pass visits
+
+  // block flags a pass grows or combines while it works (dilate_blocks' result, plan_visit's
+  // and narrow_active's sets): kept so that a step allocates nothing
+  std::vector<std::uint8_t> block_scratch, block_scratch2;
+  // the blur's block sets (the active blocks grown by 0..3) and its quiet flags per pass
+  BlockSet blur_sets[4];
+  std::vector<std::uint8_t> blur_quiet[4];
+  std::vector<double> blur_kernel;
+  // update_tool_fields: the static tools' placements and the moving tools of the sub-step
+  std::vector<Placement> static_now;
+  std::vector<const ToolFrame*> moving_now;
+  // displacement_field: e_i = min over j ≠ i of d_ij
+  std::vector<float> nearest_other;
+
+  // the material tools' per-z-slice sums (added in slice order: deterministic)
+  std::vector<double> slice_sum;
+  std::vector<std::uint8_t> slice_changed;
 
   // per-block reductions (summed in block order: deterministic)
   std::vector<double> block_sum;
@@ -470,6 +564,14 @@ inline void write_cell(State& s, Workspace& w, std::size_t c, std::size_t x, dou
   w.next_density[x] = float(std::max(nr, 0.0));
   for (int v = 0; v < P; ++v)
     w.next_props[v][x] = nr > 0.0 ? float((kept * s.props[v][c] + nu[v]) / nr) : s.props[v][c];
+}
+
+// A per-thread scratch of n zeros (slot 0 or 1 for two at once): the gathers' property sums,
+// eq. 6's weights. A thread's first use, or a larger n, allocates; later steps do not.
+inline std::vector<double>& thread_scratch(std::size_t n, int slot = 0) {
+  thread_local std::vector<double> v[2];
+  v[slot].assign(n, 0.0);
+  return v[slot];
 }
 
 // Sum of w.block_sum over the active blocks, in block order.

@@ -1,0 +1,99 @@
+// ρ̃, the density blurred by a Gaussian of σ = dilation_sigma (cells), over the active blocks
+// and the blocks around them: what orients layer 2's dilation (weights s·(ρ̃_c − ρ̃_n)₊/ℓ).
+// Reads: ρ, occupied blocks. Writes: blur (and limit as its intermediate pass), blur_epoch.
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <tbb/blocked_range.h>
+#include <type_traits>
+
+#include "sim/layer2.h"
+
+namespace vclay {
+
+// ρ̃ over the active blocks: separable Gaussian. Each pass reads the previous one within
+// R cells, so the x pass covers the active blocks grown by two, the y pass grown by one.
+void blur_density(const Params& p, State& s, Workspace& w) {
+  const GridSpec& g = s.grid;
+  const int R = int(std::ceil(2.0 * p.dilation_sigma));  // ≤ 8 = kBlock
+  std::vector<double>& ker = w.blur_kernel;
+  ker.assign(std::size_t(2 * R + 1), 0.0);
+  double tot = 0.0;
+  for (int r = -R; r <= R; ++r) tot += ker[r + R] = std::exp(-0.5 * r * r / (p.dilation_sigma * p.dilation_sigma));
+  for (double& v : ker) v /= tot;
+  const long stride[3] = {1, long(g.size.x), long(g.size.x) * g.size.y};
+  // quiet[a][b]: pass a's result is zero over block b — no clay within R ≤ kBlock cells along
+  // the axes blurred so far (the block and its neighbours along them hold none), so every
+  // tap reads 0 and the sum is exactly 0
+  const glm::ivec3 nbk = w.nblocks;
+  const std::size_t nblk = g.block_count();
+  std::vector<std::uint8_t>* quiet = w.blur_quiet;
+  quiet[0].resize(nblk);
+  for (std::size_t b = 0; b < nblk; ++b) quiet[0][b] = !w.occupied.flag[b];
+  const std::size_t bstride[3] = {1, std::size_t(nbk.x), std::size_t(nbk.x) * std::size_t(nbk.y)};
+  for (int a = 0; a < 3; ++a) {
+    quiet[a + 1] = quiet[a];
+    for (std::size_t b = 0; b < nblk; ++b) {
+      if (!quiet[a][b]) continue;
+      const int coord = a == 0 ? int(b % bstride[1]) : a == 1 ? int((b / bstride[1]) % std::size_t(nbk.y)) : int(b / bstride[2]);
+      const int nmax = a == 0 ? nbk.x : a == 1 ? nbk.y : nbk.z;
+      if ((coord > 0 && !quiet[a][b - bstride[a]]) || (coord + 1 < nmax && !quiet[a][b + bstride[a]])) quiet[a + 1][b] = 0;
+    }
+  }
+  auto pass = [&](int axis, const float* src, LazyArray<float>& out) {
+    const long st = stride[axis];
+    for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
+      const int nx = r.hi.x - r.lo.x;
+      if (quiet[axis + 1][b]) {
+        for (int k = r.lo.z; k < r.hi.z; ++k)
+          for (int j = r.lo.y; j < r.hi.y; ++j) std::fill_n(&out[g.index(r.lo.x, j, k)], nx, 0.0f);
+        return;
+      }
+      for (int k = r.lo.z; k < r.hi.z; ++k)
+        for (int j = r.lo.y; j < r.hi.y; ++j) {
+          const long c0 = long(g.index(r.lo.x, j, k));
+          const int x[3] = {r.lo.x, j, k};
+          // the taps inside the grid, the same for the whole row (x: away from the grid's faces)
+          const bool row_same = axis != 0 || (r.lo.x - R >= 0 && r.hi.x - 1 + R <= g.size.x - 1);
+          if (row_same) {
+            const int olo = std::max(-R, -x[axis]), ohi = std::min(R, g.size[axis] - 1 - x[axis]);
+            double acc[kBlock] = {};
+            // per cell, the same sum in the same order (o ascending) as the cell-wise loop
+            for (int o = olo; o <= ohi; ++o) {
+              const double kw = ker[o + R];
+              const float* in = src + c0 + o * st;
+              for (int i = 0; i < nx; ++i) acc[i] += kw * double(in[i]);
+            }
+            for (int i = 0; i < nx; ++i) out[std::size_t(c0 + i)] = float(acc[i]);
+            continue;
+          }
+          for (int i = 0; i < nx; ++i) {
+            const int xi = r.lo.x + i;
+            const int olo = std::max(-R, -xi), ohi = std::min(R, g.size.x - 1 - xi);
+            double acc = 0.0;
+            for (int o = olo; o <= ohi; ++o) acc += ker[o + R] * double(src[c0 + i + o]);
+            out[std::size_t(c0 + i)] = float(acc);
+          }
+        }
+    });
+  };
+  // the active blocks grown by 0, 1 and 2 (copies into kept sets: no allocation once sized)
+  BlockSet* grown = w.blur_sets;
+  grown[0] = w.active;
+  for (int d = 1; d <= 2; ++d) {
+    grown[d] = grown[d - 1];
+    dilate_blocks(g, grown[d].flag, w.block_scratch);
+    grown[d].rebuild_list();
+  }
+  // w.limit is free until the dilation's pass 2 writes it: it holds the passes in between
+  w.active = grown[2];
+  pass(0, s.density.data(), w.limit);
+  w.active = grown[1];
+  pass(1, w.limit.data(), w.blur);
+  w.active = grown[0];
+  pass(2, w.blur.data(), w.limit);
+  std::swap(w.blur, w.limit);
+  ++w.blur_epoch;  // every block's DropMask is out of date
+}
+
+}  // namespace vclay

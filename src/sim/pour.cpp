@@ -1,0 +1,185 @@
+// Layer 2's pour: excess out of tools (away from them, down Φ) and out of full cells (into
+// room, toward the nearest room, or to free neighbours), a plan and a gather per iteration.
+// Reads: ρ, ν, cover, phi, room_dist. Writes: ρ, ν, giver_bits, the pour's plan fields.
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <tbb/blocked_range.h>
+#include <type_traits>
+
+#include "sim/layer2.h"
+
+namespace vclay {
+
+namespace {
+
+enum : std::uint8_t { kNone = 0, kAway = 1, kRoomInside = 2, kRoom = 3, kToward = 4, kFree = 5 };
+
+// What a pour weight reads of the receiving cell, loaded once where one receiver meets many
+// donors (the gather); where one donor meets many receivers (the plan) the weights below
+// are inlined with a fixed mode and the fields they do not use are never loaded.
+struct Receiver {
+  double phi, room_dist, room, density_floor;
+  bool inside, free;
+};
+[[gnu::always_inline]] inline Receiver receiver(const State& s, const Workspace& w, std::size_t n) {
+  return {double(w.phi[n]), double(w.room_dist[n]), room(s, w, n), std::max(double(s.density[n]), 1e-3),
+          s.density[n] >= 0.5f, cover_of(w, n) < 1.0f};
+}
+
+// The weight with which a donor at cell c in mode M pours into receiver r (table entry q).
+template <std::uint8_t M>
+[[gnu::always_inline]] inline double pour_weight(const Workspace& w, std::size_t c, const Receiver& r, const Neighbour& q) {
+  if constexpr (M == kAway) return q.stencil * std::max(0.0, r.phi - double(w.phi[c])) / q.length;
+  if constexpr (M == kRoomInside) return r.inside ? q.stencil * r.room : 0.0;
+  if constexpr (M == kRoom) return q.stencil * r.room * r.density_floor;
+  if constexpr (M == kToward) return q.stencil * std::max(0.0, double(w.room_dist[c]) - r.room_dist) / q.length;
+  if constexpr (M == kFree) return r.free ? q.stencil : 0.0;
+  return 0.0;
+}
+[[gnu::always_inline]] inline double pour_weight(std::uint8_t mode, const Workspace& w, std::size_t c, const Receiver& r, const Neighbour& q) {
+  switch (mode) {
+    case kAway: return pour_weight<kAway>(w, c, r, q);
+    case kRoomInside: return pour_weight<kRoomInside>(w, c, r, q);
+    case kRoom: return pour_weight<kRoom>(w, c, r, q);
+    case kToward: return pour_weight<kToward>(w, c, r, q);
+    case kFree: return pour_weight<kFree>(w, c, r, q);
+    default: return 0.0;
+  }
+}
+template <std::uint8_t M>
+using PourMode = std::integral_constant<std::uint8_t, M>;
+
+
+}  // namespace
+
+// Pass 1 of pouring: each donor's excess, mode and normaliser, and the excess statistics.
+void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
+  const GridSpec& g = s.grid;
+  const Neighbour* nb = neighbours26();
+  plan_visit(g, w, w.pour_plan);
+  for (std::uint32_t b : w.active.list) w.block_changed[b] = 0;
+  for_blocks(g, w.visit, [&](std::size_t b, BlockRange r) {
+    double mx = 0.0, sum = 0.0;
+    bool spill = false;
+    Workspace::CellMask givers{};
+    for (int k = r.lo.z; k < r.hi.z; ++k)
+      for (int j = r.lo.y; j < r.hi.y; ++j)
+        for (int i = r.lo.x; i < r.hi.x; ++i) {
+          std::size_t c = g.index(i, j, k);
+          double e = double(s.density[c]) - (1.0 - double(cover_of(w, c)));
+          w.mode[c] = kNone;
+          if (e <= 0.0) continue;
+          mx = std::max(mx, e);
+          sum += e;
+          // excess in tool cells pours away from the tools; other excess fills the room around
+          // it — inside the surface first, then the densest cells outside it, so that it does
+          // not spread the fog tension has just gathered — and what the room cannot take heads
+          // through the clay for the nearest room
+          std::uint8_t first = kNone;
+          double wsum = 0.0, room_sum = 0.0;
+          bool any_room = false;  // any neighbour with room: without one kRoom weighs 0 too
+          auto weigh_first = [&](auto tag) {
+            constexpr std::uint8_t m = decltype(tag)::value;
+            wsum = room_sum = 0.0;
+            each_active_neighbour(
+                g, w, i, j, k,
+                [&](int q, std::size_t n) {
+                  const Receiver rn = receiver(s, w, n);
+                  double wt = pour_weight<m>(w, c, rn, nb[q]);
+                  wsum += wt;
+                  if (wt > 0.0) room_sum += rn.room;
+                  if constexpr (m == kRoomInside) any_room |= rn.room > 0.0;
+                },
+                [&](int q, std::size_t n) {
+                  const Receiver rn = receiver(s, w, n);
+                  spill |= pour_weight<m>(w, c, rn, nb[q]) > 0.0;
+                  if constexpr (m == kRoomInside) any_room |= rn.room > 0.0;
+                });
+            return wsum > 0.0;
+          };
+          if (cover_of(w, c) > 0.0f && weigh_first(PourMode<kAway>{})) first = kAway;
+          else if (weigh_first(PourMode<kRoomInside>{})) first = kRoomInside;
+          else if (any_room && weigh_first(PourMode<kRoom>{})) first = kRoom;
+          double primary = first == kAway ? e : std::min(e, room_sum);
+          std::uint8_t mode = 0;
+          if (first != kNone && primary > 0.0) {
+            mode = first;
+            w.norm[c] = float(wsum);
+            w.amount[c] = float(primary);
+          } else {
+            primary = 0.0;
+          }
+          double rest = e - primary;
+          auto weigh_rest = [&](auto tag) {
+            constexpr std::uint8_t m = decltype(tag)::value;
+            double sum2 = 0.0;
+            each_active_neighbour(
+                g, w, i, j, k, [&](int q, std::size_t n) { sum2 += pour_weight<m>(w, c, receiver(s, w, n), nb[q]); },
+                [&](int, std::size_t) { spill = true; });
+            if (sum2 <= 0.0) return false;
+            mode |= std::uint8_t(m << 4);
+            w.limit[c] = float(sum2);
+            w.amount2[c] = float(rest);
+            return true;
+          };
+          if (rest > 0.0 && !weigh_rest(PourMode<kToward>{})) weigh_rest(PourMode<kFree>{});
+          w.mode[c] = mode;
+          if (mode != kNone) set_cell_bit(givers, r, i, j, k);
+        }
+    w.giver_bits[b] = givers;
+    w.block_max[b] = mx;
+    w.block_sum[b] = sum;
+    w.block_changed[b] = w.pour_plan.work[b] = sum > 0.0;
+    w.spill[b] = spill;
+  });
+  max_e = max_active(w);
+  total = sum_active(w);
+}
+
+// Pass 2 of pouring over the blocks near donors: gather. Returns whether any cell changed.
+bool pour_excess(State& s, Workspace& w) {
+  const GridSpec& g = s.grid;
+  const Neighbour* nb = neighbours26();
+  narrow_active(g, w);
+  return gather_commit(s, w, [&](std::size_t b, BlockRange r) {
+    std::vector<double>& nu = thread_scratch(std::size_t(s.components()));
+    Workspace::CellMask near;  // cells with a donor in or around them
+    if (!near_bits(w, w.giver_bits, b, near)) return false;  // no donor near
+    for (int k = r.lo.z; k < r.hi.z; ++k)
+      for (int j = r.lo.y; j < r.hi.y; ++j)
+        for (int i = r.lo.x; i < r.hi.x; ++i) {
+          std::size_t c = g.index(i, j, k);
+          double in = 0.0;
+          std::fill(nu.begin(), nu.end(), 0.0);
+          if (!cell_bit(near, r, i, j, k)) {  // no donor around: the cell keeps its content
+            write_cell(s, w, c, w.next_index(b, i, j, k), 0.0, 0.0, nu);
+            continue;
+          }
+          const Receiver rc = receiver(s, w, c);
+          each_active_neighbour(g, w, i, j, k, [&](int q, std::size_t n) {
+            std::uint8_t m = w.mode[n];
+            if (m == kNone) return;
+            double f = 0.0;
+            if (m & 15) {
+              double wt = pour_weight(m & 15, w, n, rc, nb[25 - q]);
+              if (wt > 0.0) f += double(w.amount[n]) * wt / double(w.norm[n]);
+            }
+            if (m >> 4) {
+              double wt = pour_weight(m >> 4, w, n, rc, nb[25 - q]);
+              if (wt > 0.0) f += double(w.amount2[n]) * wt / double(w.limit[n]);
+            }
+            if (f <= 0.0) return;
+            in += f;
+            for (std::size_t v = 0; v < nu.size(); ++v) nu[v] += f * s.props[v][n];
+          }, [](int, std::size_t) {});
+          double out = 0.0;
+          if (w.mode[c] & 15) out += double(w.amount[c]);
+          if (w.mode[c] >> 4) out += double(w.amount2[c]);
+          write_cell(s, w, c, w.next_index(b, i, j, k), out, in, nu);
+        }
+    return true;
+  });
+}
+
+}  // namespace vclay
