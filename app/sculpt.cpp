@@ -16,6 +16,9 @@ namespace {
 constexpr int kSettleSteps = 90;  // steps the clay may keep moving after an edit
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kTwistPerStep = 6.0;  // degrees a Twist tool turns at most per step
+// What Wet paints toward: very wet clay, a tenth of the dry motion (eq. 1's 1 − f). Fluidity
+// 1 (all water) is outside the model's range [0, 1): it would transmit no motion at all.
+constexpr float kWetFluidity = 0.9f;
 
 const char* kToolNames[] = {"grab", "press", "paint", "add", "carve", "twist", "pin", "wet", "dry", "smooth"};
 
@@ -185,7 +188,7 @@ Tool Sculpt::make_tool(const ToolSettings& s, const Pose& pose) const {
     case ToolKind::Dry:
       t.action = Action::Paint;
       t.rate = 0.02 + 0.28 * k;
-      t.properties.push_back({kFluidity, s.kind == ToolKind::Wet ? 1.0f : 0.0f});
+      t.properties.push_back({kFluidity, s.kind == ToolKind::Wet ? kWetFluidity : 0.0f});
       break;
     case ToolKind::Add: t.action = Action::Add; t.rate = 0.02 + 0.18 * k; break;
     case ToolKind::Carve: t.action = Action::Remove; t.rate = 0.02 + 0.28 * k; break;

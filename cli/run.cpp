@@ -65,6 +65,7 @@ nlohmann::ordered_json step_stats(const Engine& e) {
           {"conserve_givers", last.conserve_givers},
           {"conserve_drawers", last.conserve_drawers},
           {"active_blocks", last.active_blocks},
+          {"woken_blocks", last.woken_blocks},
           {"health", {{"nonfinite", h.nonfinite}, {"negative", h.negative}, {"over_capacity", h.over_capacity},
                       {"repaired_mass", h.repaired_mass}}},
           {"ms", {{"materials", ms.materials},

@@ -4,11 +4,16 @@
 #include <gtest/gtest.h>
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <variant>
 
 namespace vclay::test {
 
 std::string source_path(const std::string& relative) { return std::string(VCLAY_SOURCE_DIR) + "/" + relative; }
+
+bool python_has(const std::string& module) {
+  return std::system(("/usr/bin/python3 -c 'import " + module + "' >/dev/null 2>&1").c_str()) == 0;
+}
 
 Scene scene_file(const std::string& name) {
   auto r = load_scene(source_path("scenes/" + name + ".json"));

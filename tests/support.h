@@ -1,5 +1,6 @@
 // Test support: scenes from scenes/, runs with per-step invariant checks, and shape metrics.
 #pragma once
+#include <cstdlib>
 #include <string>
 #include <vector>
 #include <glm/vec3.hpp>
@@ -8,9 +9,24 @@
 #include "vclay/scene.h"
 #include "vclay/engine.h"
 
+// A test that needs something the README's install step provides (Xvfb, xdotool, Open3D,
+// pyopenvdb, the application's libraries, the meshes in ../shared): without it the test is
+// skipped on a developer's machine, but fails when CI is set, so a bare CI run cannot pass
+// green with the test not run. `what` is streamed (`path << " missing"`).
+#define VCLAY_MISSING(what)                                          \
+  do {                                                               \
+    if (std::getenv("CI")) {                                         \
+      GTEST_FAIL() << "missing under CI (the install step provides it): " << what; \
+    } else {                                                         \
+      GTEST_SKIP() << what;                                          \
+    }                                                                \
+  } while (0)
+
 namespace vclay::test {
 
 std::string source_path(const std::string& relative);  // VCLAY_SOURCE_DIR/relative
+// Whether Debian's /usr/bin/python3 imports `module` (open3d, pyopenvdb: the trusted readers).
+bool python_has(const std::string& module);
 Scene scene_file(const std::string& name);              // scenes/NAME.json, asserting it parses
 
 // The worst values of MODEL.md §6's invariants seen during a run, each relative to the mass.

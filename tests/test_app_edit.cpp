@@ -577,14 +577,12 @@ TEST(AppEditUndo, UndoWakesOnlyTheBlocksItRestored) {
   Sculpt woken(s.state(), s.params(), s.fixed_tools());  // a fresh engine: every block holding clay wakes
   s.step();
   woken.step();
-  const int after_undo = s.engine().last().active_blocks, all = woken.engine().last().active_blocks;
-  // (the step after the undo can wake more than the restored blocks and their neighbours:
-  // flows held back at the border of the awake blocks wake the blocks beyond)
-  std::printf("undo of a dab: the next step had %d blocks awake, %d when all wake (the clay holds %zu)\n", after_undo, all,
-              clay_blocks);
-  EXPECT_GE(std::size_t(all), clay_blocks);  // all woke: every block holding clay
-  EXPECT_GE(after_undo, 1);
-  EXPECT_LT(after_undo, all / 3);
+  const int after_undo = s.engine().last().woken_blocks, all = woken.engine().last().woken_blocks;
+  std::printf("undo of a dab: the next step woke %d blocks, %d when all wake (the clay holds %zu); %d and %d awake in layer 2\n",
+              after_undo, all, clay_blocks, s.engine().last().active_blocks, woken.engine().last().active_blocks);
+  EXPECT_EQ(std::size_t(all), clay_blocks);  // a fresh engine wakes every block holding clay
+  EXPECT_GE(after_undo, 1);                  // the restored blocks
+  EXPECT_LT(std::size_t(after_undo), clay_blocks / 4);
 }
 
 // ---- copy / paste ----

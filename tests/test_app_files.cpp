@@ -159,10 +159,16 @@ TEST(AppOpen, APieceSavedAtRestOpensAtRest) {
   EXPECT_TRUE(sculpt.engine().at_rest());
   sculpt.step();
   EXPECT_TRUE(sculpt.engine().last().at_rest);  // skipped: nothing woke
-  // the same piece with its base dropped (not every saved tool kept) wakes whole
+  // the same piece with a tool the session does not keep (a moving one: not every saved tool
+  // is kept) wakes whole
   Result<app::ClayFile> again = app::load_clay_file(dir / "piece.vdb");
   ASSERT_TRUE(std::holds_alternative<app::ClayFile>(again));
-  app::Sculpt bare(std::move(std::get<app::ClayFile>(again).state), f.params, {}, true);
+  std::vector<Tool> with_mover = f.tools;
+  Tool mover = f.tools[0];
+  mover.name = "mover";
+  mover.path.push_back(Key{mover.path[0].step + 10, Pose{mover.path[0].pose.pos + glm::dvec3(0, 0, 4), {}}});
+  with_mover.push_back(mover);
+  app::Sculpt bare(std::move(std::get<app::ClayFile>(again).state), f.params, with_mover, true);
   EXPECT_FALSE(bare.engine().at_rest());
   bare.step();
   EXPECT_FALSE(bare.engine().last().at_rest);

@@ -21,6 +21,8 @@
 #include <glm/gtc/matrix_transform.hpp>
 #include <gtest/gtest.h>
 
+#include "support.h"
+
 #include "app/camera.h"
 #include "app/clay_file.h"
 #include "app/pick.h"
@@ -265,8 +267,8 @@ class AppGui : public ::testing::Test {
     dir_ = nullptr;
   }
   void SetUp() override {
-    if (!have("xvfb-run")) GTEST_SKIP() << "xvfb-run is not installed (tools/install-deps.sh installs it)";
-    if (!have("xdotool")) GTEST_SKIP() << "xdotool is not installed (tools/install-deps.sh installs it)";
+    if (!have("xvfb-run")) VCLAY_MISSING("xvfb-run is not installed (tools/install-deps.sh installs it)");
+    if (!have("xdotool")) VCLAY_MISSING("xdotool is not installed (tools/install-deps.sh installs it)");
     ASSERT_NE(server_, nullptr) << "xvfb-run did not start a server";
   }
   // Starts the app; waits until its first frame is on the screen.

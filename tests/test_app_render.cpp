@@ -6,6 +6,8 @@
 #include <string>
 #include <gtest/gtest.h>
 
+#include "support.h"
+
 #include "run_vclay.h"
 #include "temp_dir.h"
 
@@ -126,7 +128,7 @@ TEST(AppRender, BadInputExitsTwo) {
 
 #else
 
-TEST(AppRender, NotBuilt) { GTEST_SKIP() << "vclay was built without the application (GLFW, epoxy, imgui, EGL, stb)"; }
+TEST(AppRender, NotBuilt) { VCLAY_MISSING("vclay was built without the application (GLFW, epoxy, imgui, EGL, stb)"); }
 
 #endif
 

@@ -7,6 +7,8 @@
 #include <string>
 #include <gtest/gtest.h>
 
+#include "support.h"
+
 #include "app/camera.h"
 #include "app/clay_file.h"
 #include "app/sculpt.h"
@@ -118,7 +120,7 @@ std::string grab_drag() {
 }
 
 TEST(AppSculptReplay, GrabDragChangesClayConservesMassDeterministic) {
-  if (!have_xvfb()) GTEST_SKIP() << "xvfb-run is not installed";
+  if (!have_xvfb()) VCLAY_MISSING("xvfb-run is not installed");
   test::TempDir dir;
   test::write_text(dir / "drag.jsonl", grab_drag());
   for (const char* out : {"a", "b"}) {
@@ -152,7 +154,7 @@ TEST(AppSculptReplay, GrabDragChangesClayConservesMassDeterministic) {
 // default piece with one half red: the saved document is the piece turned by exactly a quarter
 // turn (the drag snaps to it), with no step run, and its base turned with it.
 TEST(AppSculptReplay, RimDragTurnsTheTurntable) {
-  if (!have_xvfb()) GTEST_SKIP() << "xvfb-run is not installed";
+  if (!have_xvfb()) VCLAY_MISSING("xvfb-run is not installed");
   test::TempDir dir;
   Result<Scene> sc = parse_scene(app::default_scene_json(), "default");
   const Scene& scene = std::get<Scene>(sc);

@@ -111,7 +111,7 @@ TEST(CliRun, TinySceneWritesStatsAndDocuments) {
   ASSERT_EQ(lines.size(), 3u);
   const std::set<std::string> top = {"step",     "mass",      "added",    "removed", "property_mass",       "max_density", "tool_mass",
                                      "fog_mass", "excess",    "substeps", "conserve_iterations", "conserve_givers", "conserve_drawers",
-                                     "active_blocks", "ms"};
+                                     "active_blocks", "woken_blocks", "substeps_capped", "health", "ms"};
   for (std::size_t n = 0; n < lines.size(); ++n) {
     const nlohmann::json& l = lines[n];
     SCOPED_TRACE(l.dump());
@@ -126,7 +126,13 @@ TEST(CliRun, TinySceneWritesStatsAndDocuments) {
     ASSERT_EQ(l["property_mass"]["colour"].size(), 3u);
     EXPECT_NEAR(l["property_mass"]["colour"][0].get<double>(), 0.2 * l["mass"].get<double>(), 1e-4 * initial);
     EXPECT_NEAR(l["property_mass"]["temperature"].get<double>(), 0.5 * l["mass"].get<double>(), 1e-4 * initial);
-    EXPECT_EQ(keys(l["ms"]), (std::set<std::string>{"materials", "deform", "conserve", "tension", "total"}));
+    EXPECT_EQ(keys(l["ms"]), (std::set<std::string>{"materials", "deform", "pseudo_distance", "displacement", "transport",
+                                                     "tool_fields", "conserve", "tension", "total"}));
+    // a healthy run repairs nothing
+    EXPECT_EQ(keys(l["health"]), (std::set<std::string>{"nonfinite", "negative", "over_capacity", "repaired_mass"}));
+    EXPECT_EQ(l["health"]["nonfinite"], 0);
+    EXPECT_EQ(l["health"]["negative"], 0);
+    EXPECT_EQ(l["substeps_capped"], false);
     for (const char* k : {"max_density", "tool_mass", "fog_mass", "excess"}) EXPECT_TRUE(l[k].is_number()) << k;
     EXPECT_GE(l["substeps"].get<int>(), 1);
     EXPECT_GE(l["conserve_iterations"].get<int>(), 0);

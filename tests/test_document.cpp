@@ -12,6 +12,8 @@
 #include <sys/stat.h>
 #include <unistd.h>
 #include <gtest/gtest.h>
+
+#include "support.h"
 #include <nlohmann/json.hpp>
 #include <openvdb/openvdb.h>
 #include <openvdb/io/File.h>
@@ -37,6 +39,7 @@ State sample_state() {
   State s = build_state(std::get<Scene>(r));
   for (std::size_t c = 0; c < s.density.size(); ++c) {
     for (int k = 0; k < s.components(); ++k) s.props[k][c] = float(std::sin(0.37 * double(c) + k));  // also in empty cells
+    s.props[kFluidity][c] = float(0.5 + 0.49 * std::sin(0.37 * double(c)));  // fluidity stays in [0, 1)
     if (s.density[c] > 0.0f) s.density[c] *= float(1.0 + 1e-3 * std::cos(double(c)));
   }
   s.density[s.grid.index(9, 6, 4)] = 1e-40f;  // denormal, still clay
@@ -381,8 +384,8 @@ print('ok')
 )";
 
 TEST(DocumentLayout, ReadableByPyOpenVDB) {
-  if (std::system("/usr/bin/python3 -c 'import pyopenvdb' >/dev/null 2>&1") != 0)
-    GTEST_SKIP() << "/usr/bin/python3 cannot import pyopenvdb";
+  if (!test::python_has("pyopenvdb"))
+    VCLAY_MISSING("/usr/bin/python3 cannot import pyopenvdb");
   test::TempDir dir;
   State s = sample_state();
   ASSERT_EQ(save_document(s, dir / "doc.vdb"), "");

@@ -52,7 +52,7 @@ for path, ref, self_test in zip(sys.argv[1::3], sys.argv[2::3], sys.argv[3::3]):
 )";
 
 bool open3d_available() {
-  static const bool ok = std::system("/usr/bin/python3 -c 'import open3d' >/dev/null 2>&1") == 0;
+  static const bool ok = test::python_has("open3d");
   return ok;
 }
 
@@ -103,7 +103,7 @@ std::vector<std::pair<std::string, SurfaceMesh>> sample_meshes() {
 }
 
 TEST(ExportOpen3D, EveryFormatReadsBackWatertightWithItsCountsAndColours) {
-  if (!open3d_available()) GTEST_SKIP() << "Open3D (python3-open3d) is not installed";
+  if (!open3d_available()) VCLAY_MISSING("Open3D (python3-open3d) is not installed");
   test::TempDir dir;
   std::vector<Check> checks;
   std::vector<const SurfaceMesh*> meshes;
@@ -165,7 +165,7 @@ TEST(ExportSimplify, KeepsTheMeshClosedAndManifold) {
     ASSERT_EQ(write_mesh(s, path, MeshFormat::Ply), "");
     checks.push_back({path, "-", false});  // edge collapses may leave vertices touching other triangles
   }
-  if (!open3d) return;
+  if (!open3d) VCLAY_MISSING("Open3D (python3-open3d) is not installed: the simplified meshes were not checked by it");
   for (const nlohmann::json& o : open3d_check(dir, checks)) {
     SCOPED_TRACE(o.dump());
     EXPECT_TRUE(o["edge_manifold"]);

@@ -12,6 +12,8 @@
 #include <vector>
 #include <glm/geometric.hpp>
 #include <gtest/gtest.h>
+
+#include "support.h"
 #include <nlohmann/json.hpp>
 
 #include "run_vclay.h"
@@ -56,7 +58,7 @@ double clay_volume(const State& s) { return total_mass(s) * s.grid.cell * s.grid
 // "128 cells across": the longest side spans 128 cells, so --grid 136 (128 + the two margins).
 TEST(ImportMesh, SpotAt128CellsKeepsItsVolume) {
   const std::string path = kMeshes + "/spot.obj";
-  if (!have(path)) GTEST_SKIP() << path << " missing";
+  if (!have(path)) VCLAY_MISSING(path << " missing");
   ImportedMesh m = ok(read_mesh(path));
   EXPECT_EQ(m.triangles.size(), 23062u);
   EXPECT_EQ(m.boundary_edges, 0u);  // closed
@@ -87,7 +89,7 @@ TEST(ImportMesh, SpotAt128CellsKeepsItsVolume) {
 TEST(ImportMesh, SphereTorusLowSpotVolumes) {
   for (const char* name : {"sphere.obj", "torus.obj", "spot_low_resolution.obj"}) {
     const std::string path = kMeshes + "/" + name;
-    if (!have(path)) continue;
+    if (!have(path)) VCLAY_MISSING(path << " missing");
     ImportedMesh m = ok(read_mesh(path));
     EXPECT_EQ(m.boundary_edges, 0u) << name;
     FittedGrid f = ok(fit_grid(m, ImportFit{64, {}, {}}));
@@ -100,7 +102,7 @@ TEST(ImportMesh, SphereTorusLowSpotVolumes) {
 // cube_no_bottom.obj is open (its bottom face missing): the ray vote still fills it.
 TEST(ImportMesh, OpenCubeFills) {
   const std::string path = kMeshes + "/cube_no_bottom.obj";
-  if (!have(path)) GTEST_SKIP() << path << " missing";
+  if (!have(path)) VCLAY_MISSING(path << " missing");
   ImportedMesh m = ok(read_mesh(path));
   EXPECT_GT(m.boundary_edges, 0u);
   EXPECT_EQ(m.longest_side(), 2.0);
@@ -120,7 +122,7 @@ TEST(ImportMesh, OpenCubeFills) {
 // there when cancelled; reporting changes nothing in the clay.
 TEST(ImportMesh, ProgressAndCancel) {
   const std::string path = kMeshes + "/spot.obj";
-  if (!have(path)) GTEST_SKIP() << path << " missing";
+  if (!have(path)) VCLAY_MISSING(path << " missing");
   ImportedMesh m = ok(read_mesh(path));
   FittedGrid f = ok(fit_grid(m, ImportFit{72, {}, {}}));
   std::vector<double> seen;
@@ -364,7 +366,7 @@ TEST(ImportErrors, FitRefusesAbsurdGridsBeforeAllocating) {
 
 TEST(ImportCli, ImportInfoAndScale) {
   const std::string spot = kMeshes + "/spot_low_resolution.obj";
-  if (!have(spot)) GTEST_SKIP() << spot << " missing";
+  if (!have(spot)) VCLAY_MISSING(spot << " missing");
   test::TempDir dir;
   const std::string out = dir / "spot.vdb";
   test::Outcome r = test::vclay(dir, "import '" + spot + "' -o '" + out + "' --grid 48");

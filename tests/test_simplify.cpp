@@ -27,7 +27,7 @@ for path in sys.argv[1:]:
 )";
 
 bool open3d_available() {
-  static const bool ok = std::system("/usr/bin/python3 -c 'import open3d' >/dev/null 2>&1") == 0;
+  static const bool ok = test::python_has("open3d");
   return ok;
 }
 
@@ -87,7 +87,7 @@ TEST(SimplifyChecks, SelfIntersectionsOnSimpleShapes) {
 }
 
 TEST(SimplifyChecks, AgreesWithOpen3D) {
-  if (!open3d_available()) GTEST_SKIP() << "Open3D (python3-open3d) is not installed";
+  if (!open3d_available()) VCLAY_MISSING("Open3D (python3-open3d) is not installed");
   test::TempDir dir;
   const SurfaceMesh one = box({0, 0, 0}, {1, 1, 1});
   const std::vector<SurfaceMesh> meshes = {
@@ -150,7 +150,7 @@ TEST(SimplifyClosed, WatertightManifoldOrientedAndFreeOfSelfIntersections) {
       triangles.push_back(s.triangle_count());
     }
   }
-  if (!open3d_available()) GTEST_SKIP() << "Open3D (python3-open3d) is not installed";
+  if (!open3d_available()) VCLAY_MISSING("Open3D (python3-open3d) is not installed");
   const std::vector<nlohmann::json> r = open3d_verdicts(dir, files);
   for (std::size_t q = 0; q < r.size(); ++q) {
     SCOPED_TRACE(r[q].dump());

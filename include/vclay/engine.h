@@ -59,6 +59,9 @@ struct StepReport {
   double excess_left = 0.0;      // total excess layer 2 left for the next step
   bool at_rest = false;          // the step was skipped: nothing could change
   int active_blocks = 0;         // the most blocks awake at once (layer 2's, per sub-step)
+  // the blocks the step began from as changed: the last step's, those an edit named, or every
+  // block holding clay after an edit that named none (an engine's first step too)
+  int woken_blocks = 0;
   // layer 2's work: the cells that poured excess (givers) and that drew void (drawers),
   // summed over its iterations and the sub-steps. Each costs a visit of 26 neighbours in the
   // plan and in the gather.

@@ -296,8 +296,8 @@ State read_document(openvdb::io::File& file) {
   read_active(*density, g, [&](std::size_t cell, float v) {
     // a cell holds 1; a step may leave a little more for a while, never twice as much
     if (!(v >= 0.0f && v <= 2.0f))
-      throw Problem{"grid 'density' holds " + std::to_string(v) + " at cell " + cell_name(g, cell) +
-                    ": expected a density in [0, 2] (a cell holds 1)"};
+      throw Problem{std::string("grid 'density' holds ") + (v < 0.0f ? "a negative density " : "a density above 2, ") +
+                    std::to_string(v) + ", at cell " + cell_name(g, cell) + ": expected a density in [0, 2] (a cell holds 1)"};
     s.density[cell] = v;
   });
   for (Channel& c : s.channels) read_channel(file, *t, s, c);

@@ -12,7 +12,8 @@
 namespace vclay {
 
 // ρ̃ over the active blocks: separable Gaussian. Each pass reads the previous one within
-// R cells, so the x pass covers the active blocks grown by two, the y pass grown by one.
+// R cells, so the x pass covers the active blocks grown by three, the y pass by two, the z pass
+// by one (the dilation reads ρ̃ at the neighbours of active cells).
 void blur_density(const Params& p, State& s, Workspace& w) {
   const GridSpec& g = s.grid;
   const int R = int(std::ceil(2.0 * p.dilation_sigma));  // ≤ 8 = kBlock
@@ -77,21 +78,24 @@ void blur_density(const Params& p, State& s, Workspace& w) {
         }
     });
   };
-  // the active blocks grown by 0, 1 and 2 (copies into kept sets: no allocation once sized)
+  // the active blocks grown by 0 to 3 (copies into kept sets: no allocation once sized). The
+  // dilation reads ρ̃ at the 26 neighbours of an active cell, so the last pass covers the
+  // active blocks grown by one, and each pass before it one block more.
   BlockSet* grown = w.blur_sets;
   grown[0] = w.active;
-  for (int d = 1; d <= 2; ++d) {
+  for (int d = 1; d <= 3; ++d) {
     grown[d] = grown[d - 1];
     dilate_blocks(g, grown[d].flag, w.block_scratch);
     grown[d].rebuild_list();
   }
   // w.limit is free until the dilation's pass 2 writes it: it holds the passes in between
-  w.active = grown[2];
+  w.active = grown[3];
   pass(0, s.density.data(), w.limit);
-  w.active = grown[1];
+  w.active = grown[2];
   pass(1, w.limit.data(), w.blur);
-  w.active = grown[0];
+  w.active = grown[1];
   pass(2, w.blur.data(), w.limit);
+  w.active = grown[0];
   std::swap(w.blur, w.limit);
   ++w.blur_epoch;  // every block's DropMask is out of date
 }

@@ -274,6 +274,7 @@ const StepReport& Engine::step() {
   in.check_blocks.clear();
 
   wake_for_step(s, w);
+  for (std::uint8_t r : w.recent) rep.woken_blocks += r != 0;
   bool changed = false;
   rep.substeps = substep_count(params_, tools_, s, w, n, &rep.substeps_capped);
   for (int sub = 0; sub < rep.substeps; ++sub) {
