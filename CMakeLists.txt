@@ -161,6 +161,11 @@ else()
   message(STATUS "vclay: GLFW, epoxy, imgui, EGL or stb missing: no sculpting application (vclay render, vclay sculpt)")
 endif()
 
+# ---- the soak: random tools over a 64³ piece for a long run, MODEL.md §6's invariants checked
+# every 100 steps (tools/soak.cpp; ctest runs a two-minute form) ----
+add_executable(vclay_soak tools/soak.cpp)
+target_link_libraries(vclay_soak PRIVATE vclay_core CLI11::CLI11)
+
 # ---- microbenchmarks of the stages (Google Benchmark; bench/micro.cpp) ----
 find_package(benchmark QUIET)
 if(benchmark_FOUND)
@@ -176,6 +181,9 @@ if(VCLAY_TESTS)
   if(TARGET vclay_microbench)  # that it runs, once each on the smallest grids: no timing is checked
     add_test(NAME microbench COMMAND vclay_microbench --benchmark_min_time=0.001 --benchmark_filter=/64)
   endif()
+  # the soak's two-minute form: random tools over a 64³ piece, the invariants every 100 steps
+  add_test(NAME soak COMMAND vclay_soak --seconds 120 --seed 1)
+  set_tests_properties(soak PROPERTIES TIMEOUT 600)
   if(VCLAY_APP)
     target_include_directories(vclay_tests PRIVATE ${STB_INCLUDE_DIR})
     target_link_libraries(vclay_tests PRIVATE ${STB_LIBRARY})

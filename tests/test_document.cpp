@@ -243,6 +243,33 @@ TEST(DocumentRoundTrip, ParamsAndTools) {
 }
 
 // A stored setup that does not parse is an error naming the metadata and the JSON path.
+// Values a document may hold, checked when it is read, each error naming the grid, the cell
+// and the range: fluidity in [0, 1) (1, all water, and negative values used to load and broke
+// the pseudo-distance's premise and the sub-step bound). Densities out of [0, 2] (negative,
+// NaN, above 2): VdbCheck.BadValuesPassTheCheckAndTheLoaderRefusesThem.
+TEST(DocumentLoad, ValuesOutOfRangeAreErrorsNamingTheGridAndCell) {
+  test::TempDir dir;
+  struct Case {
+    const char* what;
+    int component;
+    float value;
+    const char* fragment;
+  };
+  const Case cases[] = {{"all water", kFluidity, 1.0f, "grid 'fluidity' holds 1.000000 at cell (3, 2, 1): expected a fluidity in [0, 1)"},
+                        {"negative fluidity", kFluidity, -0.25f, "grid 'fluidity' holds -0.250000 at cell (3, 2, 1)"}};
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.what);
+    State s = sample_state();
+    const std::size_t cell = s.grid.index(3, 2, 1);
+    s.density[cell] = 0.5f;
+    s.props[std::size_t(c.component)][cell] = c.value;
+    ASSERT_EQ(save_document(s, dir / "bad.vdb"), "");
+    Result<State> r = load_document(dir / "bad.vdb");
+    ASSERT_TRUE(std::holds_alternative<InputError>(r));
+    EXPECT_NE(std::get<InputError>(r).message.find(c.fragment), std::string::npos) << std::get<InputError>(r).text();
+  }
+}
+
 TEST(DocumentLoad, BadSceneMetadataIsAnError) {
   test::TempDir dir;
   State s = sample_state();

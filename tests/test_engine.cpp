@@ -267,7 +267,7 @@ TEST(Engine, RepairsAndCountsBadValuesAnEditLeft) {
   // repairs and counts them before any stage reads them, and nothing NaN spreads
   Engine e(bar_state(), Params{}, {sphere(2, {key(0, {4, 8, 8}), key(1, {5, 8, 8})})});
   e.step();
-  EXPECT_FALSE(e.last().health.any());
+  EXPECT_FALSE(e.last().health.repaired());
   const GridSpec& g = e.clay().grid;
   State& s = e.edit();
   s.density[g.index(16, 8, 8)] = std::numeric_limits<float>::quiet_NaN();
@@ -282,7 +282,7 @@ TEST(Engine, RepairsAndCountsBadValuesAnEditLeft) {
     for (float v : p) ASSERT_TRUE(std::isfinite(v));
   EXPECT_TRUE(std::isfinite(total_mass(e.clay())));
   e.step();
-  EXPECT_FALSE(e.last().health.any());
+  EXPECT_FALSE(e.last().health.repaired());
 }
 
 TEST(Engine, CountsClayOverCapacityLeftAfterAStep) {

@@ -40,16 +40,20 @@ struct StageTimes {
   double total = 0;
 };
 
-// What a step found wrong in the clay and repaired before any stage read it (MuJoCo's
-// warnings): cells whose density or a property was NaN or infinite (set to 0 / the channel's
-// default), cells with negative density (set to 0), cells fuller than 2 outside every tool
-// (left for layer 2, counted only). Counted over the cells a step visits; zero in a healthy run.
+// What a step found wrong in the clay (MuJoCo's warnings). Cells whose density or a property
+// is NaN or infinite, or whose density is negative, are repaired (ρ set to 0, a property to
+// its channel's default) and counted: at the start of a step in the blocks an edit touched
+// (every block after an edit that named none), at its end in the blocks it changed, so no
+// stage reads them and none spreads. nonfinite and negative are zero in a healthy run.
+// over_capacity counts what layer 2 has still to pour when the step ends: in the blocks the
+// step changed, the cells outside every deform tool with ρ > 1 + 1e-3 (MODEL.md §6.3's bound;
+// non-zero while a fast stroke outruns layer 2's budget, zero once it has caught up).
 struct Health {
   std::int64_t nonfinite = 0;      // cells with a NaN or infinite density or property, repaired
-  std::int64_t negative = 0;       // cells with ρ < 0, repaired (the mass is accounted as removed)
-  std::int64_t over_capacity = 0;  // cells with ρ > 2 at the start of the step (layer 2 pours them)
-  double repaired_mass = 0.0;      // Σ of what the repairs changed in ρ (for the accounting)
-  bool any() const { return nonfinite != 0 || negative != 0 || over_capacity != 0; }
+  std::int64_t negative = 0;       // cells with ρ < 0, repaired
+  std::int64_t over_capacity = 0;  // cells outside the tools with ρ > 1 + 1e-3 after the step
+  double repaired_mass = 0.0;      // Σ of what the repairs added to ρ (the negatives raised to 0)
+  bool repaired() const { return nonfinite != 0 || negative != 0; }
 };
 
 struct StepReport {

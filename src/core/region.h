@@ -38,16 +38,6 @@ inline void each_flagged(const std::vector<std::uint8_t>& flag, Fn&& fn) {
     if (flag[b]) fn(b);
 }
 
-// A set of blocks, kept as a flag per block plus a sorted list (the order stages visit them in).
-struct BlockSet {
-  std::vector<std::uint8_t> flag;  // block_count entries, 1 = in the set
-  std::vector<std::uint32_t> list; // indices of flagged blocks, ascending
-  void rebuild_list() {
-    list.clear();
-    each_flagged(flag, [&](std::size_t b) { list.push_back(std::uint32_t(b)); });
-  }
-};
-
 // Grow a block set by one block in each of the 26 directions.
 // `scratch` holds the result while it is made (its memory is reused: no allocation once sized).
 void dilate_blocks(const GridSpec& g, std::vector<std::uint8_t>& flag, std::vector<std::uint8_t>& scratch);

@@ -29,6 +29,17 @@ namespace vclay {
 
 inline constexpr float kInf = std::numeric_limits<float>::infinity();
 
+// A set of blocks, kept as a flag per block plus a sorted list (the order stages visit them in).
+struct BlockSet {
+  std::vector<std::uint8_t> flag;  // block_count entries, 1 = in the set
+  std::vector<std::uint32_t> list; // indices of flagged blocks, ascending
+  void rebuild_list() {
+    list.clear();
+    each_flagged(flag, [&](std::size_t b) { list.push_back(std::uint32_t(b)); });
+  }
+};
+
+
 // n zero-filled elements in anonymous memory (mmap): a page becomes resident only when it is
 // first written, so the parts of a grid-sized buffer that no pass touches cost nothing.
 template <class T>
