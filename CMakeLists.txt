@@ -9,12 +9,17 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(VCLAY_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(VCLAY_TESTS "Build the test suite" ON)
 option(VCLAY_FUZZ "Build only the libFuzzer targets of fuzz/ and what they need (clang; preset fuzz)" OFF)
+option(VCLAY_TSAN "Build with ThreadSanitizer; the test program of the application's threads (preset tsan)" OFF)
 
 # Every stage reproduces bit-identical results on every machine: no fused multiply-add contraction.
 add_compile_options(-Wall -Wextra -ffp-contract=off)
 if(VCLAY_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(VCLAY_TSAN)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
 endif()
 if(VCLAY_FUZZ)  # every object instrumented for libFuzzer and checked by ASan+UBSan
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
@@ -123,6 +128,17 @@ add_library(vclay_app_core
 )
 target_include_directories(vclay_app_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vclay_app_core PUBLIC vclay_io vclay_surface glm::glm PRIVATE nlohmann_json::nlohmann_json)
+
+# The application's threads (the simulation's, the window's, the autosave's) under
+# ThreadSanitizer: one test program, built alone by the preset tsan (tests/tsan_main.cpp).
+if(VCLAY_TSAN)
+  find_package(GTest REQUIRED)
+  add_executable(vclay_tsan_tests tests/tsan_main.cpp tests/test_app_simulation.cpp tests/test_app_threads.cpp)
+  target_link_libraries(vclay_tsan_tests PRIVATE vclay_app_core GTest::gtest TBB::tbb)
+  enable_testing()
+  add_test(NAME threads COMMAND vclay_tsan_tests)
+  set_tests_properties(threads PROPERTIES TIMEOUT 900)
+endif()
 
 # The window, the renderer and `vclay render` / `vclay sculpt`: only where GLFW, epoxy,
 # Dear ImGui, EGL and stb are installed (tools/install-deps.sh installs them).

@@ -13,6 +13,16 @@ inline Key key(int step, glm::dvec3 pos) {
   return k;
 }
 
+// A sphere tool of radius r on `path` (grabbing unless told).
+inline Tool sphere(double r, std::vector<Key> path, bool grab = true) {
+  Tool t;
+  t.shape.kind = ShapeKind::Sphere;
+  t.shape.radius = r;
+  t.path = std::move(path);
+  t.grab = grab;
+  return t;
+}
+
 // A sub-step from step 0 to 1 with every tool a grabber (moving when its pose changes).
 inline SubStep grabbers_of(const std::vector<Tool>& tools) {
   SubStep sub;

@@ -15,15 +15,6 @@
 namespace vclay::test {
 namespace {
 
-Tool sphere(double r, std::vector<Key> path, bool grab = true) {
-  Tool t;
-  t.shape.kind = ShapeKind::Sphere;
-  t.shape.radius = r;
-  t.path = std::move(path);
-  t.grab = grab;
-  return t;
-}
-
 bool same_state(const State& a, const State& b) {
   if (a.density.size() != b.density.size()) return false;
   if (std::memcmp(a.density.data(), b.density.data(), a.density.size() * sizeof(float)) != 0) return false;

@@ -7,15 +7,6 @@
 namespace vclay::test {
 namespace {
 
-Tool sphere(double r, std::vector<Key> path, bool grab = true) {
-  Tool t;
-  t.shape.kind = ShapeKind::Sphere;
-  t.shape.radius = r;
-  t.path = std::move(path);
-  t.grab = grab;
-  return t;
-}
-
 // One material tool on a 3×3×3 grid whose centre cell alone holds clay, one step.
 State material_step(Action action, double rate, std::vector<PropertyValue> props, float rho0) {
   GridSpec g;

@@ -7,15 +7,6 @@
 namespace vclay::test {
 namespace {
 
-Tool sphere(double r, std::vector<Key> path, bool grab = true) {
-  Tool t;
-  t.shape.kind = ShapeKind::Sphere;
-  t.shape.radius = r;
-  t.path = std::move(path);
-  t.grab = grab;
-  return t;
-}
-
 TEST(Tool, CoverageIsFractionalAtTheBorder) {
   Tool t = sphere(2.0, {key(0, {0, 0, 0})});
   Pose p = pose_at(t, 0);
