@@ -1,7 +1,7 @@
 // app/history.h — undo / redo that stores only what an edit changed.
 //
 // The history keeps a mirror of the state at the last commit. Committing an edit compares the
-// candidate blocks (those State::changed named during the edit, plus those edits outside
+// candidate blocks (those Engine::changed_blocks() named during the edit, plus those edits outside
 // step() marked) with the mirror, and keeps the mirror's contents of the blocks that differ:
 // ρ and every property component of the block's cells, bit for bit. Undo swaps those blocks
 // (and the step counter and mass accounting) between the state and the record, so the record
@@ -48,7 +48,7 @@ class History {
 
   // The state must equal the mirror (everything committed). Returns the label undone / redone,
   // or nothing when there is nothing to undo / redo. `tools` is swapped when the edit saved them.
-  // `blocks`, when given, receives the blocks whose cells were swapped (for refresh_occupied),
+  // `blocks`, when given, receives the blocks whose cells were swapped (for Engine::edited),
   // and `whole` whether the whole state was (then every block changed).
   std::optional<std::string> undo(State& s, std::vector<Tool>& tools, std::vector<std::uint32_t>* blocks = nullptr,
                                   bool* whole = nullptr);
