@@ -22,6 +22,15 @@ constexpr float kWetFluidity = 0.9f;
 
 const char* kToolNames[] = {"grab", "press", "paint", "add", "carve", "twist", "pin", "wet", "dry", "smooth"};
 
+// A fixed tool (a base, a holder, a pin) as the session keeps it: placed once, at step 0, for
+// good (the constructor's and replace_state's tools).
+void make_fixed(Tool& t) {
+  t.path.resize(1);
+  t.path.front().step = 0;
+  t.active_from = 0;
+  t.active_to = std::numeric_limits<int>::max();
+}
+
 }  // namespace
 
 const char* tool_name(ToolKind k) { return kToolNames[int(k)]; }
@@ -67,10 +76,7 @@ Sculpt::Sculpt(State state, Params params, std::vector<Tool> fixed_tools, bool a
     bool moves = false;
     for (const Key& k : t.path) moves |= k.pose.pos != t.path.front().pose.pos || k.pose.rot != t.path.front().pose.rot;
     if (!moves && t.is_deform()) {
-      t.path.resize(1);
-      t.path.front().step = 0;
-      t.active_from = 0;
-      t.active_to = std::numeric_limits<int>::max();
+      make_fixed(t);
       if (is_pin(t)) next_pin_ = std::max(next_pin_, std::atoi(t.name.c_str() + 4) + 1);
       tools_.push_back(std::move(t));
     }
@@ -561,10 +567,7 @@ void Sculpt::replace_state(State s, const std::string& label, std::optional<std:
     tools_.clear();
     for (Tool& t : *tools)
       if (t.is_deform()) {
-        t.path.resize(1);
-        t.path.front().step = 0;
-        t.active_from = 0;
-        t.active_to = std::numeric_limits<int>::max();
+        make_fixed(t);
         tools_.push_back(std::move(t));
       }
     selected_.clear();
