@@ -33,12 +33,21 @@ struct GridSpec {
     return {(size.x + kBlock - 1) / kBlock, (size.y + kBlock - 1) / kBlock, (size.z + kBlock - 1) / kBlock};
   }
   std::size_t block_count() const { glm::ivec3 b = blocks(); return std::size_t(b.x) * b.y * b.z; }
+  // the coordinates (bx, by, bz) of block b (block index x-fastest)
+  glm::ivec3 block_coords(std::size_t b) const;
   // the block holding cell (i, j, k)
   std::size_t block_of(int i, int j, int k) const {
     glm::ivec3 b = blocks();
     return std::size_t(i / kBlock) + std::size_t(b.x) * (std::size_t(j / kBlock) + std::size_t(b.y) * std::size_t(k / kBlock));
   }
 };
+
+// The coordinates (bx, by, bz) of block b in a grid of `blocks` blocks per axis (x-fastest).
+inline glm::ivec3 block_coords(const glm::ivec3& blocks, std::size_t b) {
+  const std::size_t nx = std::size_t(blocks.x), ny = std::size_t(blocks.y);
+  return {int(b % nx), int(b / nx % ny), int(b / (nx * ny))};
+}
+inline glm::ivec3 GridSpec::block_coords(std::size_t b) const { return vclay::block_coords(blocks(), b); }
 
 // The cell range [lo, hi) of block b (block index x-fastest).
 struct BlockRange { glm::ivec3 lo, hi; };

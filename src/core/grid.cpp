@@ -11,9 +11,7 @@
 namespace vclay {
 
 BlockRange block_range(const GridSpec& g, std::size_t b) {
-  glm::ivec3 nb = g.blocks();
-  int bx = int(b % nb.x), by = int((b / nb.x) % nb.y), bz = int(b / (std::size_t(nb.x) * nb.y));
-  glm::ivec3 lo{bx * kBlock, by * kBlock, bz * kBlock};
+  const glm::ivec3 lo = g.block_coords(b) * kBlock;
   glm::ivec3 hi = glm::min(lo + kBlock, g.size);
   return {lo, hi};
 }

@@ -38,8 +38,8 @@ void dilate_blocks(const GridSpec& g, std::vector<std::uint8_t>& flag, std::vect
   const glm::ivec3 nb = g.blocks();
   out.assign(flag.size(), 0);
   each_flagged(flag, [&](std::size_t b) {
-    const int x = int(b % std::size_t(nb.x)), y = int((b / std::size_t(nb.x)) % std::size_t(nb.y)),
-              z = int(b / (std::size_t(nb.x) * std::size_t(nb.y)));
+    const glm::ivec3 xyz = block_coords(nb, b);
+    const int x = xyz.x, y = xyz.y, z = xyz.z;
     for (int dz = std::max(z - 1, 0); dz <= std::min(z + 1, nb.z - 1); ++dz)
       for (int dy = std::max(y - 1, 0); dy <= std::min(y + 1, nb.y - 1); ++dy)
         for (int dx = std::max(x - 1, 0); dx <= std::min(x + 1, nb.x - 1); ++dx)

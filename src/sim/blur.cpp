@@ -36,7 +36,7 @@ void blur_density(const Params& p, State& s, Workspace& w) {
     quiet[a + 1] = quiet[a];
     for (std::size_t b = 0; b < nblk; ++b) {
       if (!quiet[a][b]) continue;
-      const int coord = a == 0 ? int(b % bstride[1]) : a == 1 ? int((b / bstride[1]) % std::size_t(nbk.y)) : int(b / bstride[2]);
+      const int coord = block_coords(nbk, b)[a];
       const int nmax = a == 0 ? nbk.x : a == 1 ? nbk.y : nbk.z;
       if ((coord > 0 && !quiet[a][b - bstride[a]]) || (coord + 1 < nmax && !quiet[a][b + bstride[a]])) quiet[a + 1][b] = 0;
     }

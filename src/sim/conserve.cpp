@@ -47,7 +47,8 @@ void narrow_active(const GridSpec& g, Workspace& w) {
 bool near_bits(const Workspace& w, const std::vector<Workspace::CellMask>& bits, std::size_t b, Workspace::CellMask& out) {
   constexpr std::uint64_t kCol0 = Workspace::kMaskCol0, kCol7 = Workspace::kMaskCol7;
   const glm::ivec3 nbk = w.nblocks;
-  const int x = int(b % std::size_t(nbk.x)), y = int((b / std::size_t(nbk.x)) % std::size_t(nbk.y)), z = int(b / (std::size_t(nbk.x) * nbk.y));
+  const glm::ivec3 xyz = block_coords(nbk, b);
+  const int x = xyz.x, y = xyz.y, z = xyz.z;
   static const Workspace::CellMask kEmpty{};
   auto at = [&](int dx, int dy, int dz) -> const Workspace::CellMask& {
     const int X = x + dx, Y = y + dy, Z = z + dz;

@@ -51,8 +51,7 @@ void room_distance(const Params& p, State& s, Workspace& w) {
   const long bstride[3] = {1, long(nbk.x), long(nbk.x) * nbk.y};
   // the active face neighbour of block b along axis a, direction d (−1, +1), as a slot; −1 if none
   auto neighbour_slot = [&](std::size_t b, int a, int d) -> std::int32_t {
-    const long coord = a == 0 ? long(b % std::size_t(nbk.x)) : a == 1 ? long((b / std::size_t(nbk.x)) % std::size_t(nbk.y))
-                                                                  : long(b / (std::size_t(nbk.x) * nbk.y));
+    const long coord = block_coords(nbk, b)[a];
     const long m = coord + d;
     if (m < 0 || m >= (a == 0 ? nbk.x : a == 1 ? nbk.y : nbk.z)) return -1;
     const std::size_t n = std::size_t(long(b) + d * bstride[a]);

@@ -141,9 +141,9 @@ void rebuild_active(const GridSpec& g, Workspace& w) {
   const glm::ivec3 nb = w.nblocks;
   const auto& f = w.active.flag;
   std::fill(w.surrounded.begin(), w.surrounded.end(), 0);
-  (void)g;
   for (std::uint32_t b : w.active.list) {
-    int x = int(b % std::size_t(nb.x)), y = int((b / std::size_t(nb.x)) % std::size_t(nb.y)), z = int(b / (std::size_t(nb.x) * nb.y));
+    const glm::ivec3 at = g.block_coords(b);
+    const int x = at.x, y = at.y, z = at.z;
     bool all = true;
     std::uint32_t around = 0;
     for (int dz = -1; dz <= 1; ++dz)

@@ -46,11 +46,12 @@ inline bool face_active(const GridSpec& g, const Workspace& w, const int ijk[3],
 
 // Whether block b and its six face neighbours hold no clay (ρ = 0 in every cell): then no face
 // of b has clay on either side, so every flux is 0 and b is left as it is.
-inline bool empty_with_faces(const State& s, const Workspace& w, std::size_t b) {
+inline bool empty_with_faces(const Workspace& w, std::size_t b) {
   const glm::ivec3 n = w.nblocks;
   const auto& occ = w.occupied.flag;
   if (occ[b]) return false;
-  const int x = int(b % std::size_t(n.x)), y = int((b / std::size_t(n.x)) % std::size_t(n.y)), z = int(b / (std::size_t(n.x) * n.y));
+  const glm::ivec3 xyz = block_coords(n, b);
+  const int x = xyz.x, y = xyz.y, z = xyz.z;
   const std::size_t sy = std::size_t(n.x), sz = std::size_t(n.x) * std::size_t(n.y);
   return !((x > 0 && occ[b - 1]) || (x + 1 < n.x && occ[b + 1]) || (y > 0 && occ[b - sy]) || (y + 1 < n.y && occ[b + sy]) ||
            (z > 0 && occ[b - sz]) || (z + 1 < n.z && occ[b + sz]));
@@ -98,7 +99,7 @@ bool transport(const Params& p, State& s, Workspace& w) {
   // pass 2: gather — new content = old − outflows + inflows
   wake_spilled(g, w);  // for the next pass; this one keeps its active set
   return gather_commit(s, w, [&](std::size_t b, BlockRange r) {
-    if (empty_with_faces(s, w, b)) {  // no flux: unchanged, and nothing fed
+    if (empty_with_faces(w, b)) {  // no flux: unchanged, and nothing fed
       for (int k = r.lo.z; k < r.hi.z; ++k)
         for (int j = r.lo.y; j < r.hi.y; ++j) std::fill_n(&w.fed[g.index(r.lo.x, j, k)], r.hi.x - r.lo.x, std::uint8_t(0));
       return false;

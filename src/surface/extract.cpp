@@ -81,8 +81,7 @@ BlockGeometry block_geometry(const GridSpec& g, std::size_t b) {
   BlockRange r = block_range(g, b);
   glm::ivec3 nb = g.blocks();
   BlockGeometry geo;
-  geo.block = {int(b % std::size_t(nb.x)), int((b / std::size_t(nb.x)) % std::size_t(nb.y)),
-               int(b / (std::size_t(nb.x) * std::size_t(nb.y)))};
+  geo.block = block_coords(nb, b);
   geo.c0 = r.lo - glm::ivec3(r.lo.x == 0, r.lo.y == 0, r.lo.z == 0);
   geo.c1 = r.hi;
   return geo;
