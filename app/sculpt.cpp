@@ -66,22 +66,33 @@ NewPiece ball_on_base(int n, double cell) { return NewPiece{{n, n, int(std::ceil
 
 std::string default_scene_json() { return new_piece_json(NewPiece{}); }
 
-Sculpt::Sculpt(State state, Params params, std::vector<Tool> fixed_tools, bool at_rest)
-    : engine_(std::move(state), params, fixed_tools) {
-  // a document opened at rest (load_document_full) stays at rest if every one of its tools is
-  // kept, each active and static: the same deform tools by the same indices
-  const std::size_t given = fixed_tools.size();
+Sculpt::Fixed Sculpt::keep_fixed(std::vector<Tool> given) {
   // Keep the tools that never move (bases, holders); a scene's moving tools belong to its run.
-  for (Tool& t : fixed_tools) {
+  Fixed f;
+  for (Tool& t : given) {
     bool moves = false;
     for (const Key& k : t.path) moves |= k.pose.pos != t.path.front().pose.pos || k.pose.rot != t.path.front().pose.rot;
-    if (!moves && t.is_deform()) {
-      make_fixed(t);
-      if (is_pin(t)) next_pin_ = std::max(next_pin_, std::atoi(t.name.c_str() + 4) + 1);
-      tools_.push_back(std::move(t));
+    if (moves || !t.is_deform()) {
+      f.all = false;
+      continue;
     }
+    make_fixed(t);
+    f.tools.push_back(std::move(t));
   }
-  if (at_rest && tools_.size() == given) engine_ = Engine(engine_.release(), params, tools_, Start::AtRest);
+  return f;
+}
+
+Sculpt::Sculpt(State state, Params params, std::vector<Tool> fixed_tools, bool at_rest)
+    : Sculpt(std::move(state), params, keep_fixed(std::move(fixed_tools)), at_rest) {}
+
+// A document opened at rest (load_document_full) stays at rest if every one of its tools is
+// kept, each a static deform tool: then the engine starts at rest under them (one validation
+// of the clay, nothing woken).
+Sculpt::Sculpt(State state, const Params& params, Fixed fixed, bool at_rest)
+    : engine_(std::move(state), params, fixed.tools, at_rest && fixed.all ? Start::AtRest : Start::Wake),
+      tools_(std::move(fixed.tools)) {
+  for (const Tool& t : tools_)
+    if (is_pin(t)) next_pin_ = std::max(next_pin_, std::atoi(t.name.c_str() + 4) + 1);
   history_.reset(engine_.clay());
   dirty_blocks_.assign(engine_.clay().grid.block_count(), 0);
 }

@@ -185,6 +185,15 @@ class Sculpt {
   void begin_edit(const std::string& label, bool save_tools);
   void mark_all_blocks();
 
+  // The tools that never move (bases, holders, pins) as the session keeps them (make_fixed),
+  // and whether every given tool was one.
+  struct Fixed {
+    std::vector<Tool> tools;
+    bool all = true;
+  };
+  static Fixed keep_fixed(std::vector<Tool> given);
+  Sculpt(State state, const Params& params, Fixed fixed, bool at_rest);
+
   Engine engine_;
   std::vector<Tool> tools_;  // bases, then pins
   std::vector<std::size_t> selected_;  // indices into tools_ of selected pins

@@ -130,15 +130,20 @@ void fail_if(const std::optional<SetupProblem>& p) {
   if (p) throw InvalidSetup(p->field, p->expected);
 }
 
+// validate(params) gives "name: expected …": the field and what was expected
+void check_params(const Params& params) {
+  if (std::optional<std::string> bad = validate(params)) {
+    const std::size_t colon = bad->find(':');
+    throw InvalidSetup(bad->substr(0, colon), bad->substr(std::min(bad->size(), colon + std::string(": expected ").size())));
+  }
+}
+
 }  // namespace
 
 // ---- construction, copies, setup ----
 
 void Engine::check_setup(const State& clay, const Params& params, const std::vector<Tool>& tools) const {
-  if (std::optional<std::string> bad = validate(params)) {
-    const std::size_t colon = bad->find(':');
-    throw InvalidSetup(bad->substr(0, colon), bad->substr(std::min(bad->size(), colon + std::string(": expected ").size())));
-  }
+  check_params(params);
   fail_if(validate_clay(clay));
   fail_if(validate_tools(tools, clay.components()));
 }
@@ -181,7 +186,7 @@ Engine& Engine::operator=(const Engine& o) {
 }
 
 void Engine::set_params(const Params& params) {
-  check_setup(clay_, params, tools_);
+  check_params(params);  // the clay and tools were checked when given
   params_ = params;
 }
 
