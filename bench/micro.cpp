@@ -80,7 +80,7 @@ void BM_PseudoDistance(benchmark::State& state) {
   for (auto _ : state) {
     pseudo_distances(p, sub, s, w);
     displacement_field(p, sub, s, w);
-    benchmark::DoNotOptimize(w.disp.x);
+    benchmark::DoNotOptimize(w.layer1.disp.x);
   }
   state.counters["cell_tools"] = benchmark::Counter(double(clay_cells(s)) * count, benchmark::Counter::kIsIterationInvariantRate);
 }
@@ -138,7 +138,7 @@ void BM_ConservePress(benchmark::State& state) {
     s.density = rho;
     s.props = props;
     wake_all(s, w);
-    std::fill(w.wake.begin(), w.wake.end(), 1);  // every block awake, as after a load
+    std::fill(w.blocks.wake.begin(), w.blocks.wake.end(), 1);  // every block awake, as after a load
     state.ResumeTiming();
     const ConserveResult r2 = conserve_volume(p, s, w);
     givers += r2.givers;

@@ -27,8 +27,8 @@ TEST(Blur, IsTheGaussianOfTheClayWhereverTheDilationReadsIt) {
   ready(s, w);
   blur_density(p, s, w);
   for (float& r : s.density) r = u(rng) < 0.3f ? 0.0f : u(rng);
-  w.active.flag.assign(g.block_count(), 0);
-  for (std::size_t b = 0; b < g.block_count(); ++b) w.active.flag[b] = u(rng) < 0.33f;
+  w.blocks.active.flag.assign(g.block_count(), 0);
+  for (std::size_t b = 0; b < g.block_count(); ++b) w.blocks.active.flag[b] = u(rng) < 0.33f;
   rebuild_active(g, w);
   blur_density(p, s, w);
 
@@ -56,7 +56,7 @@ TEST(Blur, IsTheGaussianOfTheClayWhereverTheDilationReadsIt) {
   // every cell of an active block and of the blocks next to one
   std::vector<std::uint8_t> read(g.block_count(), 0);
   const glm::ivec3 nb = g.blocks();
-  for (std::uint32_t blk : w.active.list) {
+  for (std::uint32_t blk : w.blocks.active.list) {
     const int x = int(blk % std::size_t(nb.x)), y = int(blk / std::size_t(nb.x) % std::size_t(nb.y)), z = int(blk / std::size_t(nb.x * nb.y));
     for (int dz = -1; dz <= 1; ++dz)
       for (int dy = -1; dy <= 1; ++dy)
@@ -73,9 +73,9 @@ TEST(Blur, IsTheGaussianOfTheClayWhereverTheDilationReadsIt) {
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
           const std::size_t c = g.index(i, j, k);
-          worst = std::max(worst, std::abs(double(w.blur[c]) - a[c]));
+          worst = std::max(worst, std::abs(double(w.blur.density[c]) - a[c]));
           ++checked;
-          outside_active += !w.active.flag[blk];
+          outside_active += !w.blocks.active.flag[blk];
         }
   }
   EXPECT_GT(outside_active, 1000u);  // the test reaches the blocks beyond the active ones

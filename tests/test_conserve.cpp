@@ -87,8 +87,8 @@ TEST(Conserve, RoomDistanceEqualsBreadthFirstSearch) {
   Workspace w;
   ready(s, w);
   update_tool_fields(p, sub, s, w);
-  w.active.flag.assign(g.block_count(), 0);
-  for (std::size_t b = 0; b < g.block_count(); ++b) w.active.flag[b] = u(rng) < 0.67f;
+  w.blocks.active.flag.assign(g.block_count(), 0);
+  for (std::size_t b = 0; b < g.block_count(); ++b) w.blocks.active.flag[b] = u(rng) < 0.67f;
   rebuild_active(g, w);
   room_distance(p, s, w);
   // the oracle: a queue, level by level from every cell with room, 6-connected, within the
@@ -125,7 +125,7 @@ TEST(Conserve, RoomDistanceEqualsBreadthFirstSearch) {
       for (int i = 0; i < g.size.x; ++i) {
         if (!awake(i, j, k)) continue;
         const std::size_t c = g.index(i, j, k);
-        ASSERT_EQ(w.room_dist[c], want[c]) << "cell " << i << "," << j << "," << k;
+        ASSERT_EQ(w.room.dist[c], want[c]) << "cell " << i << "," << j << "," << k;
         ++checked;
         deep += want[c] >= 3.0f && want[c] != kInf;
         walled += want[c] == kInf;

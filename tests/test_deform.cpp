@@ -21,11 +21,11 @@ TEST(Deform, TwoToolWeightsFollowEquation2) {
   Workspace w;
   ready(s, w);
   pseudo_distances(Params{}, sub, s, w);
-  EXPECT_FLOAT_EQ(w.dist_between[0][1], 8.0f);
+  EXPECT_FLOAT_EQ(w.layer1.dist_between[0][1], 8.0f);
   displacement_field(Params{}, sub, s, w);
-  for (int i = 1; i < 8; ++i) EXPECT_NEAR(w.disp[i].y, 0.4 * (1.0 - i / 8.0), 1e-6) << "cell " << i;
-  EXPECT_NEAR(w.disp[0].y, 0.4, 1e-6);  // the tool's own cell follows it alone
-  EXPECT_FLOAT_EQ(w.disp[8].y, 0.0f);
+  for (int i = 1; i < 8; ++i) EXPECT_NEAR(w.layer1.disp[i].y, 0.4 * (1.0 - i / 8.0), 1e-6) << "cell " << i;
+  EXPECT_NEAR(w.layer1.disp[0].y, 0.4, 1e-6);  // the tool's own cell follows it alone
+  EXPECT_FLOAT_EQ(w.layer1.disp[8].y, 0.0f);
 }
 
 }  // namespace

@@ -28,7 +28,7 @@ TEST(PseudoDistance, PseudoDistanceGrowsWithFluidityAndThinness) {
   const SubStep sub = grabbers_of(tools);
   pseudo_distances(Params{}, sub, s, w);
   const float expected[8] = {0, 1, 2, 3, 4, 6, 10, 11};
-  for (int i = 0; i < 8; ++i) EXPECT_FLOAT_EQ(w.dist[0][i], expected[i]) << "cell " << i;
+  for (int i = 0; i < 8; ++i) EXPECT_FLOAT_EQ(w.layer1.dist[0][i], expected[i]) << "cell " << i;
 }
 
 // The bucket queue gives Dijkstra's distances bit for bit: random densities and fluidities
@@ -60,7 +60,7 @@ TEST(PseudoDistance, BucketQueueEqualsDijkstra) {
   Workspace w;
   ready(s, w);
   pseudo_distances(Params{}, sub, s, w);
-  const std::vector<std::vector<float>> fast(w.dist.begin(), w.dist.begin() + 3);
+  const std::vector<std::vector<float>> fast(w.layer1.dist.begin(), w.layer1.dist.begin() + 3);
   // the oracle's tool cells: coverage ≥ ½ at the start pose
   std::vector<unsigned> owner(g.cells(), 0);  // bit t: a cell of tool t
   for (int t = 0; t < 3; ++t)

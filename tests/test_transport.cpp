@@ -12,7 +12,7 @@ TEST(Transport, TransportIsDonorCellAndCarriesProperties) {
   Workspace w;
   ready(s, w);
   w.prepare_layer1(s);  // layer 1's buffers, as a moving grabber would allocate them
-  w.disp[0] = w.disp[1] = glm::vec3(0.25f, 0.0f, 0.0f);
+  w.layer1.disp[0] = w.layer1.disp[1] = glm::vec3(0.25f, 0.0f, 0.0f);
   EXPECT_TRUE(transport(Params{}, s, w));
   // faces: 0→1 carries ρ0·0.25, 1→2 (an empty cell) ρ1·δ1 = 0.25
   EXPECT_FLOAT_EQ(s.density[0], 0.75f);
@@ -29,7 +29,7 @@ TEST(Transport, TheFrontAdvancesInWholeCells) {
   Workspace w;
   ready(s, w);
   w.prepare_layer1(s);
-  w.disp[0] = w.disp[1] = glm::vec3(0.25f, 0.0f, 0.0f);
+  w.layer1.disp[0] = w.layer1.disp[1] = glm::vec3(0.25f, 0.0f, 0.0f);
   transport(Params{}, s, w);
   EXPECT_FLOAT_EQ(s.density[0], 0.75f);
   EXPECT_FLOAT_EQ(s.density[1], 0.65f);
@@ -57,7 +57,7 @@ TEST(Transport, FullClayTurnedByAGrabbingToolStaysFull) {
   ready(s, w);
   pseudo_distances(Params{}, sub, s, w);
   displacement_field(Params{}, sub, s, w);
-  EXPECT_NEAR(w.disp[g.index(19, 12, 12)].y, 7.5 * glm::radians(2.0), 1e-6);  // the lever arm of the corner cell's row
+  EXPECT_NEAR(w.layer1.disp[g.index(19, 12, 12)].y, 7.5 * glm::radians(2.0), 1e-6);  // the lever arm of the corner cell's row
   ASSERT_TRUE(transport(Params{}, s, w));
   double worst = 0.0;
   for (int k = 6; k < 18; ++k)

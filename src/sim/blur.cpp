@@ -1,6 +1,6 @@
 // ρ̃, the density blurred by a Gaussian of σ = dilation_sigma (cells), over the active blocks
 // and the blocks around them: what orients layer 2's dilation (weights s·(ρ̃_c − ρ̃_n)₊/ℓ).
-// Reads: ρ, occupied blocks. Writes: blur (and limit as its intermediate pass), blur_epoch.
+// Reads: ρ, blocks.active/occupied. Writes: blur (ρ̃ in blur.density, blur.pass between passes).
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -17,7 +17,7 @@ namespace vclay {
 void blur_density(const Params& p, State& s, Workspace& w) {
   const GridSpec& g = s.grid;
   const int R = int(std::ceil(2.0 * p.dilation_sigma));  // ≤ 8 = kBlock
-  std::vector<double>& ker = w.blur_kernel;
+  std::vector<double>& ker = w.blur.kernel;
   ker.assign(std::size_t(2 * R + 1), 0.0);
   double tot = 0.0;
   for (int r = -R; r <= R; ++r) tot += ker[r + R] = std::exp(-0.5 * r * r / (p.dilation_sigma * p.dilation_sigma));
@@ -26,11 +26,11 @@ void blur_density(const Params& p, State& s, Workspace& w) {
   // quiet[a][b]: pass a's result is zero over block b — no clay within R ≤ kBlock cells along
   // the axes blurred so far (the block and its neighbours along them hold none), so every
   // tap reads 0 and the sum is exactly 0
-  const glm::ivec3 nbk = w.nblocks;
+  const glm::ivec3 nbk = w.blocks.nblocks;
   const std::size_t nblk = g.block_count();
-  std::vector<std::uint8_t>* quiet = w.blur_quiet;
+  std::vector<std::uint8_t>* quiet = w.blur.quiet;
   quiet[0].resize(nblk);
-  for (std::size_t b = 0; b < nblk; ++b) quiet[0][b] = !w.occupied.flag[b];
+  for (std::size_t b = 0; b < nblk; ++b) quiet[0][b] = !w.blocks.occupied.flag[b];
   const std::size_t bstride[3] = {1, std::size_t(nbk.x), std::size_t(nbk.x) * std::size_t(nbk.y)};
   for (int a = 0; a < 3; ++a) {
     quiet[a + 1] = quiet[a];
@@ -81,23 +81,23 @@ void blur_density(const Params& p, State& s, Workspace& w) {
   // the active blocks grown by 0 to 3 (copies into kept sets: no allocation once sized). The
   // dilation reads ρ̃ at the 26 neighbours of an active cell, so the last pass covers the
   // active blocks grown by one, and each pass before it one block more.
-  BlockSet* grown = w.blur_sets;
-  grown[0] = w.active;
+  BlockSet* grown = w.blur.sets;
+  grown[0] = w.blocks.active;
   for (int d = 1; d <= 3; ++d) {
     grown[d] = grown[d - 1];
-    dilate_blocks(g, grown[d].flag, w.block_scratch);
+    dilate_blocks(g, grown[d].flag, w.blocks.scratch);
     grown[d].rebuild_list();
   }
-  // w.limit is free until the dilation's pass 2 writes it: it holds the passes in between
-  w.active = grown[3];
-  pass(0, s.density.data(), w.limit);
-  w.active = grown[2];
-  pass(1, w.limit.data(), w.blur);
-  w.active = grown[1];
-  pass(2, w.blur.data(), w.limit);
-  w.active = grown[0];
-  std::swap(w.blur, w.limit);
-  ++w.blur_epoch;  // every block's DropMask is out of date
+  // ρ → pass → ρ̃ → pass, then the two planes trade names: ρ̃ is the last pass's result
+  w.blocks.active = grown[3];
+  pass(0, s.density.data(), w.blur.pass);
+  w.blocks.active = grown[2];
+  pass(1, w.blur.pass.data(), w.blur.density);
+  w.blocks.active = grown[1];
+  pass(2, w.blur.density.data(), w.blur.pass);
+  w.blocks.active = grown[0];
+  std::swap(w.blur.density, w.blur.pass);
+  ++w.blur.epoch;  // every block's DropMask is out of date
 }
 
 }  // namespace vclay

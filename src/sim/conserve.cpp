@@ -15,7 +15,8 @@
 // ≤ volume_tolerance·mass, when nothing changes, or after volume_iterations; what is left
 // waits for the next step.
 //
-// Reads: ρ, ν, cover, phi. Writes: ρ, ν.
+// Reads: ρ, ν, fields.phi (Φ and cover). Writes: ρ, ν, and through its algorithms room, blur,
+// pour, dilation, plan.
 //
 // The algorithms are in their own files: tool_fields.cpp (Φ), room_distance.cpp, blur.cpp,
 // pour.cpp, dilation.cpp; this file holds the iteration loop.
@@ -29,28 +30,28 @@
 
 namespace vclay {
 
-// Grow the blocks marked in w.block_changed by one and make those of them that are active
+// Grow the blocks marked in w.blocks.changed by one and make those of them that are active
 // the active set.
 void narrow_active(const GridSpec& g, Workspace& w) {
-  std::vector<std::uint8_t>& f = w.block_scratch2;
-  f.assign(w.active.flag.size(), 0);
-  for (std::uint32_t b : w.active.list) f[b] = w.block_changed[b];
-  dilate_blocks(g, f, w.block_scratch);
-  for (std::size_t b = 0; b < f.size(); ++b) f[b] &= w.active.flag[b];
-  w.active.flag.swap(f);
+  std::vector<std::uint8_t>& f = w.blocks.scratch2;
+  f.assign(w.blocks.active.flag.size(), 0);
+  for (std::uint32_t b : w.blocks.active.list) f[b] = w.blocks.changed[b];
+  dilate_blocks(g, f, w.blocks.scratch);
+  for (std::size_t b = 0; b < f.size(); ++b) f[b] &= w.blocks.active.flag[b];
+  w.blocks.active.flag.swap(f);
   rebuild_active(g, w);
 }
 
 // The cells of block b that are set in `bits` or have a set cell among their 26 neighbours
 // (in the blocks around it), one bit a cell; returns whether any is. Separable: the layers
 // grown along x, then y, then z, each across the block's faces.
-bool near_bits(const Workspace& w, const std::vector<Workspace::CellMask>& bits, std::size_t b, Workspace::CellMask& out) {
-  constexpr std::uint64_t kCol0 = Workspace::kMaskCol0, kCol7 = Workspace::kMaskCol7;
-  const glm::ivec3 nbk = w.nblocks;
+bool near_bits(const Workspace& w, const std::vector<CellMask>& bits, std::size_t b, CellMask& out) {
+  constexpr std::uint64_t kCol0 = kMaskCol0, kCol7 = kMaskCol7;
+  const glm::ivec3 nbk = w.blocks.nblocks;
   const glm::ivec3 xyz = block_coords(nbk, b);
   const int x = xyz.x, y = xyz.y, z = xyz.z;
-  static const Workspace::CellMask kEmpty{};
-  auto at = [&](int dx, int dy, int dz) -> const Workspace::CellMask& {
+  static const CellMask kEmpty{};
+  auto at = [&](int dx, int dy, int dz) -> const CellMask& {
     const int X = x + dx, Y = y + dy, Z = z + dz;
     if (X < 0 || Y < 0 || Z < 0 || X >= nbk.x || Y >= nbk.y || Z >= nbk.z) return kEmpty;
     return bits[std::size_t(X) + std::size_t(nbk.x) * (std::size_t(Y) + std::size_t(nbk.y) * std::size_t(Z))];
@@ -74,9 +75,9 @@ bool near_bits(const Workspace& w, const std::vector<Workspace::CellMask>& bits,
 
 // The cells flagged in the masks of the active blocks. A block without work since its last
 // plan has an empty mask (its plan found no cell), so the count is the last plans' cells.
-std::int64_t flagged_cells(const Workspace& w, const std::vector<Workspace::CellMask>& bits) {
+std::int64_t flagged_cells(const Workspace& w, const std::vector<CellMask>& bits) {
   std::int64_t n = 0;
-  for (std::uint32_t b : w.active.list)
+  for (std::uint32_t b : w.blocks.active.list)
     for (std::uint64_t word : bits[b]) n += std::popcount(word);
   return n;
 }
@@ -85,7 +86,7 @@ ConserveResult conserve_volume(const Params& p, State& s, Workspace& w) {
   ConserveResult res;
   const double mass = s.initial_mass + s.added - s.removed;
   bool have_room_distance = false, have_blur = false;
-  w.pour_plan.fresh = w.draw_plan.fresh = true;
+  w.pour.plan.fresh = w.dilation.plan.fresh = true;
   for (int it = 0; it < p.volume_iterations; ++it) {
     update_active(s, w);
     if (!have_room_distance) { room_distance(p, s, w); have_room_distance = true; }
@@ -94,14 +95,14 @@ ConserveResult conserve_volume(const Params& p, State& s, Workspace& w) {
     bool settled = max_e <= p.excess_tolerance && total <= p.volume_tolerance * std::max(mass, 1.0);
     bool changed = false;
     if (!settled) {
-      res.givers += flagged_cells(w, w.giver_bits);
+      res.givers += flagged_cells(w, w.pour.givers);
       changed |= pour_excess(s, w);
     }
     if (p.dilation) {
       update_active(s, w);
       if (!have_blur) { blur_density(p, s, w); have_blur = true; }
       const bool drew = draw_void(p, s, w);
-      if (drew) res.drawers += flagged_cells(w, w.drawer_bits);
+      if (drew) res.drawers += flagged_cells(w, w.dilation.drawers);
       changed |= drew;
     }
     wake_spilled(s.grid, w);

@@ -7,7 +7,7 @@
 // tool's rigid motion M_i, whose flow over the step carries x to M_i(x); docs/model.md says why
 // not the chord M_i(x) − x).
 //
-// Reads: dist, dist_between, owners, ρ, f. Writes: disp (cells), reached.
+// Reads: layer1.dist, dist_between, owner_*, ρ, f. Writes: layer1.disp (cells), reached, nearest_other.
 #include <algorithm>
 #include <cmath>
 
@@ -19,11 +19,11 @@ void displacement_field(const Params& p, const SubStep& sub, State& s, Workspace
   const GridSpec& g = s.grid;
   const int n = int(sub.grabbers.size());
   // e_i = min_{j≠i} d_ij
-  std::vector<float>& e = w.nearest_other;
+  std::vector<float>& e = w.layer1.nearest_other;
   e.assign(std::size_t(n), kInf);
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j)
-      if (i != j) e[i] = std::min(e[i], w.dist_between[i][j]);
+      if (i != j) e[i] = std::min(e[i], w.layer1.dist_between[i][j]);
 
   update_active(s, w);
   for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
@@ -32,27 +32,27 @@ void displacement_field(const Params& p, const SubStep& sub, State& s, Workspace
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
           std::size_t c = g.index(i, j, kk);
-          w.reached()[c] = 0;
-          w.disp[c] = glm::vec3(0.0f);
+          w.layer1.reached[c] = 0;
+          w.layer1.disp[c] = glm::vec3(0.0f);
           if (s.density[c] < p.rho_empty) continue;
           // weights
           double ksum = 0.0;
-          if (std::int32_t slot = w.owner_slot[c]; slot != 0) {
+          if (std::int32_t slot = w.layer1.owner_slot[c]; slot != 0) {
             std::fill(k.begin(), k.end(), 0.0);
-            for (int t : w.owner_list[std::size_t(slot - 1)]) k[t] = 1.0;
-            ksum = double(w.owner_list[std::size_t(slot - 1)].size());
+            for (int t : w.layer1.owner_list[std::size_t(slot - 1)]) k[t] = 1.0;
+            ksum = double(w.layer1.owner_list[std::size_t(slot - 1)].size());
           } else {
             // the two smallest distances give m_i for every i
             float d1 = kInf, d2 = kInf;
             int i1 = -1;
             for (int t = 0; t < n; ++t) {
-              float d = w.dist[t][c];
+              float d = w.layer1.dist[t][c];
               if (d < d1) { d2 = d1; d1 = d; i1 = t; }
               else if (d < d2) d2 = d;
             }
             if (i1 < 0) continue;  // no tool reaches this cell
             for (int t = 0; t < n; ++t) {
-              float d = w.dist[t][c];
+              float d = w.layer1.dist[t][c];
               if (d == kInf) { k[t] = 0.0; continue; }
               double m = (t == i1) ? d2 : d1;
               double kt;
@@ -69,8 +69,8 @@ void displacement_field(const Params& p, const SubStep& sub, State& s, Workspace
           for (int t = 0; t < n; ++t)
             if (k[t] > 0.0) delta += k[t] * sub.grabbers[t].motion.velocity(x);
           double dry = 1.0 - double(s.props[kFluidity][c]);
-          w.disp[c] = glm::vec3(delta * (dry / (ksum * g.cell)));
-          w.reached()[c] = 1;
+          w.layer1.disp[c] = glm::vec3(delta * (dry / (ksum * g.cell)));
+          w.layer1.reached[c] = 1;
         }
   });
 }

@@ -1,6 +1,6 @@
 // Layer 2's dilation (MODEL.md's decision): under-full cells inside the surface draw their
-// deficit from their outer neighbours, down the gradient of ρ̃. Reads: ρ, ν, cover, blur.
-// Writes: ρ, ν, drawer_bits, drop_mask, draw_mode.
+// deficit from their outer neighbours, down the gradient of ρ̃. Reads: ρ, ν, fields.phi (cover),
+// blur.density. Writes: ρ, ν, dilation (draws, drawers, drop_mask, plan), plan.give/norm/limiter.
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -17,7 +17,7 @@ namespace {
 [[gnu::always_inline]] inline double draw_weight(const Params& p, const State& s, const Workspace& w, std::size_t c, std::size_t n,
                           const Neighbour& q) {
   if (cover_of(w, n) > 0.0f || s.density[n] < p.rho_empty) return 0.0;
-  double drop = double(w.blur[c]) - double(w.blur[n]);
+  double drop = double(w.blur.density[c]) - double(w.blur.density[n]);
   if (drop <= p.dilation_margin) return 0.0;
   return q.stencil * drop / q.length;
 }
@@ -30,33 +30,33 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
   const Neighbour* nb = neighbours26();
   // pass 1: drawers — their deficit and normaliser
   bool any = false;
-  plan_visit(g, w, w.draw_plan);
-  for (std::uint32_t b : w.active.list) w.block_changed[b] = 0;
+  plan_visit(g, w, w.dilation.plan);
+  for (std::uint32_t b : w.blocks.active.list) w.blocks.changed[b] = 0;
   // whether cell c has a neighbour (any, in the grid) with ρ̃ lower by more than the margin:
   // without one every draw weight is 0 (drop ≤ margin for the lowest neighbour, hence for
   // all), so the cell is no drawer and spills nothing. ρ̃ is fixed for the sub-step, so the
   // answer is kept per block until the next blur.
   auto may_draw = [&](std::size_t b, const BlockRange& r, int i, int j, int k, std::size_t c) {
-    Workspace::DropMask& m = w.drop_mask[b];
-    if (m.epoch != w.blur_epoch) m = Workspace::DropMask{{}, {}, w.blur_epoch};
+    DilationScratch::DropMask& m = w.dilation.drop_mask[b];
+    if (m.epoch != w.blur.epoch) m = DilationScratch::DropMask{{}, {}, w.blur.epoch};
     const int l = mask_index(r, i, j, k);
     const std::uint64_t bit = std::uint64_t(1) << (l & 63);
     if (m.checked[l >> 6] & bit) return (m.drop[l >> 6] & bit) != 0;
     float lowest = kInf;
-    each_neighbour(g, i, j, k, [&](int, std::size_t n) { lowest = std::min(lowest, w.blur[n]); });
-    const bool drop = double(w.blur[c]) - double(lowest) > p.dilation_margin;
+    each_neighbour(g, i, j, k, [&](int, std::size_t n) { lowest = std::min(lowest, w.blur.density[n]); });
+    const bool drop = double(w.blur.density[c]) - double(lowest) > p.dilation_margin;
     m.checked[l >> 6] |= bit;
     if (drop) m.drop[l >> 6] |= bit;
     return drop;
   };
-  for_blocks(g, w.visit, [&](std::size_t b, BlockRange r) {
+  for_blocks(g, w.blocks.visit, [&](std::size_t b, BlockRange r) {
     bool drawers = false, spill = false;
-    Workspace::CellMask bits{};
+    CellMask bits{};
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
           std::size_t c = g.index(i, j, k);
-          w.draw_mode[c] = 0;
+          w.dilation.draws[c] = 0;
           double rho = s.density[c];
           if (cover_of(w, c) > 0.0f || rho < 0.5 || 1.0 - rho <= p.dilation_tolerance) continue;
           if (!may_draw(b, r, i, j, k, c)) continue;
@@ -65,17 +65,17 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
               g, w, i, j, k, [&](int q, std::size_t n) { sum += draw_weight(p, s, w, c, n, nb[q]); },
               [&](int q, std::size_t n) { spill |= draw_weight(p, s, w, c, n, nb[q]) > 0.0; });
           if (sum <= 0.0) continue;
-          w.draw_mode[c] = 1;
-          w.norm[c] = float(sum);
-          w.amount[c] = float(1.0 - rho);
+          w.dilation.draws[c] = 1;
+          w.plan.norm[c] = float(sum);
+          w.plan.give[c] = float(1.0 - rho);
           drawers = true;
           set_cell_bit(bits, r, i, j, k);
         }
-    w.drawer_bits[b] = bits;
-    w.block_changed[b] = w.draw_plan.work[b] = drawers;
-    w.spill[b] |= spill;
+    w.dilation.drawers[b] = bits;
+    w.blocks.changed[b] = w.dilation.plan.work[b] = drawers;
+    w.blocks.spill[b] |= spill;
   });
-  for (std::uint32_t b : w.active.list) any |= w.block_changed[b] != 0;
+  for (std::uint32_t b : w.blocks.active.list) any |= w.blocks.changed[b] != 0;
   if (!any) return false;
   narrow_active(g, w);
 
@@ -83,55 +83,43 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
   auto asked_of = [&](int i, int j, int k, std::size_t n) {
     double req = 0.0;
     each_active_neighbour(g, w, i, j, k, [&](int q, std::size_t c) {
-      if (w.draw_mode[c] == 0 || s.density[c] < 0.5f) return;
+      if (w.dilation.draws[c] == 0 || s.density[c] < 0.5f) return;
       double wt = draw_weight(p, s, w, c, n, nb[25 - q]);
-      if (wt > 0.0) req += double(w.amount[c]) * wt / double(w.norm[c]);
+      if (wt > 0.0) req += double(w.plan.give[c]) * wt / double(w.plan.norm[c]);
     }, [](int, std::size_t) {});
     return req;
   };
   // pass 2: each source's limit, so that it never gives more than it holds
   // (cells with no drawer around are asked nothing: limit 1)
   for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
-    Workspace::CellMask near;
-    near_bits(w, w.drawer_bits, b, near);
+    CellMask near;
+    near_bits(w, w.dilation.drawers, b, near);
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
           std::size_t n = g.index(i, j, k);
           const bool asked = cell_bit(near, r, i, j, k) && s.density[n] >= p.rho_empty;
           double req = asked ? asked_of(i, j, k, n) : 0.0;
-          w.limit[n] = req > double(s.density[n]) ? float(double(s.density[n]) / req) : 1.0f;
+          w.plan.limiter[n] = req > double(s.density[n]) ? float(double(s.density[n]) / req) : 1.0f;
         }
   });
   // pass 3: gather — drawers take, sources give
   return gather_commit(s, w, [&](std::size_t b, BlockRange r) {
-    std::vector<double>& nu = thread_scratch(std::size_t(s.components()));
-    Workspace::CellMask near;
-    if (!near_bits(w, w.drawer_bits, b, near)) return false;  // no drawer near: unchanged
-    for (int k = r.lo.z; k < r.hi.z; ++k)
-      for (int j = r.lo.y; j < r.hi.y; ++j)
-        for (int i = r.lo.x; i < r.hi.x; ++i) {
-          std::size_t c = g.index(i, j, k);
-          double in = 0.0;
-          std::fill(nu.begin(), nu.end(), 0.0);
-          if (!cell_bit(near, r, i, j, k)) {  // no drawer in or around it: unchanged
-            write_cell(s, w, c, w.next_index(b, i, j, k), 0.0, 0.0, nu);
-            continue;
-          }
-          if (w.draw_mode[c] != 0) {
+    CellMask near;
+    if (!near_bits(w, w.dilation.drawers, b, near)) return false;  // no drawer near: unchanged
+    return gather_block(
+        s, w, b, r, [&](int i, int j, int k) { return cell_bit(near, r, i, j, k); },
+        [&](int i, int j, int k, std::size_t c, Inflow& in) {
+          if (w.dilation.draws[c] != 0) {
             each_active_neighbour(g, w, i, j, k, [&](int q, std::size_t n) {
               double wt = draw_weight(p, s, w, c, n, nb[q]);
               if (wt <= 0.0) return;
-              double f = double(w.amount[c]) * wt / double(w.norm[c]) * double(w.limit[n]);
-              in += f;
-              for (std::size_t v = 0; v < nu.size(); ++v) nu[v] += f * s.props[v][n];
+              in.add(double(w.plan.give[c]) * wt / double(w.plan.norm[c]) * double(w.plan.limiter[n]), n);
             }, [](int, std::size_t) {});
           }
-          double out = 0.0;
-          if (s.density[c] >= p.rho_empty && cover_of(w, c) == 0.0f) out = asked_of(i, j, k, c) * double(w.limit[c]);
-          write_cell(s, w, c, w.next_index(b, i, j, k), out, in, nu);
-        }
-    return true;
+          if (s.density[c] >= p.rho_empty && cover_of(w, c) == 0.0f) return asked_of(i, j, k, c) * double(w.plan.limiter[c]);
+          return 0.0;
+        });
   });
 }
 

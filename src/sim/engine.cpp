@@ -27,7 +27,7 @@ struct Engine::Internals {
   // while the deform tools are placed the same (shape, grab flag, pose, in order) and the
   // parameters are the same
   bool settled = false;
-  std::vector<Workspace::Placement> rest_tools, placed;  // placed: scratch for the comparison
+  std::vector<Placement> rest_tools, placed;  // placed: scratch for the comparison
   Params rest_params;
   // edit() was called and not yet narrowed by edited(): at the next step every block holding
   // clay wakes and every block is checked for bad values
@@ -54,7 +54,7 @@ auto timed(double& ms, Fn&& fn) {
 }
 
 // The placements of the deform tools active at step n, in order, at their pose at n.
-void deform_placements(const std::vector<Tool>& tools, int n, std::vector<Workspace::Placement>& out) {
+void deform_placements(const std::vector<Tool>& tools, int n, std::vector<Placement>& out) {
   out.clear();
   for (const Tool& t : tools)
     if (t.active_at(n) && t.is_deform()) out.push_back({t.shape, t.grab, pose_at(t, n)});
@@ -154,14 +154,14 @@ Engine::Engine(State clay, const Params& params, std::vector<Tool> tools, Start 
   params_ = params;
   tools_ = std::move(tools);
   Workspace& w = in_->w;
-  w.occupied.flag.assign(clay_.grid.block_count(), 0);
-  for (std::size_t b = 0; b < w.occupied.flag.size(); ++b) w.occupied.flag[b] = block_holds_clay(clay_, b);
-  w.occupied.rebuild_list();
+  w.blocks.occupied.flag.assign(clay_.grid.block_count(), 0);
+  for (std::size_t b = 0; b < w.blocks.occupied.flag.size(); ++b) w.blocks.occupied.flag[b] = block_holds_clay(clay_, b);
+  w.blocks.occupied.rebuild_list();
   if (start == Start::AtRest) {
     in_->settled = true;
     deform_placements(tools_, clay_.step, in_->rest_tools);
     in_->rest_params = params_;
-    w.stale = false;
+    w.blocks.stale = false;
   }
 }
 
@@ -174,7 +174,7 @@ Engine::Engine(const Engine& o)
   in_->settled = o.in_->settled;
   in_->rest_tools = o.in_->rest_tools;
   in_->rest_params = o.in_->rest_params;
-  in_->w.occupied = o.in_->w.occupied;
+  in_->w.blocks.occupied = o.in_->w.blocks.occupied;
   in_->edit_open = o.in_->edit_open;
   in_->check_all = o.in_->check_all;
   in_->check_blocks = o.in_->check_blocks;
@@ -197,7 +197,7 @@ void Engine::set_tools(std::vector<Tool> tools) {
 
 bool Engine::at_rest() const { return in_->settled; }
 
-const std::vector<std::uint8_t>& Engine::occupied_blocks() const { return in_->w.occupied.flag; }
+const std::vector<std::uint8_t>& Engine::occupied_blocks() const { return in_->w.blocks.occupied.flag; }
 
 // ---- edits ----
 
@@ -214,11 +214,11 @@ void Engine::edited(const std::vector<std::uint32_t>& blocks) {
   in_->edit_open = false;
   for (std::uint32_t b : blocks) {
     if (b >= nb) continue;
-    w.occupied.flag[b] = block_holds_clay(clay_, b);
-    w.woken.push_back(b);
+    w.blocks.occupied.flag[b] = block_holds_clay(clay_, b);
+    w.blocks.woken.push_back(b);
     in_->check_blocks.push_back(b);
   }
-  w.occupied.rebuild_list();
+  w.blocks.occupied.rebuild_list();
   in_->settled = false;
 }
 
@@ -264,14 +264,14 @@ const StepReport& Engine::step() {
   if (in.edit_open) {
     in.edit_open = false;
     in.check_all = true;
-    w.stale = true;
+    w.blocks.stale = true;
   }
   // health: what edits left NaN, infinite or negative is repaired before any stage reads it
   if (in.check_all) {
     for (std::size_t b = 0; b < s.grid.block_count(); ++b) repair_block(s, b, rep.health);
-    w.occupied.flag.assign(s.grid.block_count(), 0);
-    for (std::size_t b = 0; b < w.occupied.flag.size(); ++b) w.occupied.flag[b] = block_holds_clay(s, b);
-    w.occupied.rebuild_list();
+    w.blocks.occupied.flag.assign(s.grid.block_count(), 0);
+    for (std::size_t b = 0; b < w.blocks.occupied.flag.size(); ++b) w.blocks.occupied.flag[b] = block_holds_clay(s, b);
+    w.blocks.occupied.rebuild_list();
   } else {
     for (std::uint32_t b : in.check_blocks) repair_block(s, b, rep.health);
   }
@@ -279,7 +279,7 @@ const StepReport& Engine::step() {
   in.check_blocks.clear();
 
   wake_for_step(s, w);
-  for (std::uint8_t r : w.recent) rep.woken_blocks += r != 0;
+  for (std::uint8_t r : w.blocks.recent) rep.woken_blocks += r != 0;
   bool changed = false;
   rep.substeps = substep_count(params_, tools_, s, w, n, &rep.substeps_capped);
   for (int sub = 0; sub < rep.substeps; ++sub) {
@@ -310,21 +310,21 @@ const StepReport& Engine::step() {
     rep.conserve_givers += cr.givers;
     rep.conserve_drawers += cr.drawers;
     rep.excess_left = cr.excess_left;
-    rep.active_blocks = std::max(rep.active_blocks, int(w.active.list.size()));
+    rep.active_blocks = std::max(rep.active_blocks, int(w.blocks.active.list.size()));
   }
 
   // the blocks that changed stay awake (with their neighbours) for the next step; what a
   // stage left NaN or negative there is repaired and counted
-  w.recent.swap(w.changed_now);
-  std::fill(w.changed_now.begin(), w.changed_now.end(), 0);
+  w.blocks.recent.swap(w.blocks.changed_now);
+  std::fill(w.blocks.changed_now.begin(), w.blocks.changed_now.end(), 0);
   changed_.clear();
-  for (std::size_t b = 0; b < w.recent.size(); ++b)
-    if (w.recent[b]) {
+  for (std::size_t b = 0; b < w.blocks.recent.size(); ++b)
+    if (w.blocks.recent[b]) {
       changed_.push_back(std::uint32_t(b));
       repair_block(s, b, rep.health);
       rep.health.over_capacity += over_capacity(s, w, b);
     }
-  std::fill(w.wake.begin(), w.wake.end(), 0);
+  std::fill(w.blocks.wake.begin(), w.blocks.wake.end(), 0);
 
   in.settled = !changed && step_is_idle(tools_, n);
   if (in.settled) {

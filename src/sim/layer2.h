@@ -25,13 +25,13 @@ bool pour_excess(State& s, Workspace& w);
 // dilation.cpp — one dilation iteration. Returns whether any cell changed.
 bool draw_void(const Params& p, State& s, Workspace& w);
 
-// conserve.cpp — grow the blocks marked in w.block_changed by one and make those of them that
+// conserve.cpp — grow the blocks marked in w.blocks.changed by one and make those of them that
 // are active the active set.
 void narrow_active(const GridSpec& g, Workspace& w);
 // The cells of block b that are set in `bits` or have a set cell among their 26 neighbours
 // (in the blocks around it), one bit a cell; returns whether any is.
-bool near_bits(const Workspace& w, const std::vector<Workspace::CellMask>& bits, std::size_t b, Workspace::CellMask& out);
+bool near_bits(const Workspace& w, const std::vector<CellMask>& bits, std::size_t b, CellMask& out);
 // The cells flagged in the masks of the active blocks.
-std::int64_t flagged_cells(const Workspace& w, const std::vector<Workspace::CellMask>& bits);
+std::int64_t flagged_cells(const Workspace& w, const std::vector<CellMask>& bits);
 
 }  // namespace vclay

@@ -20,8 +20,8 @@ bool apply_material_tools(const Params& p, const SubStep& sub, State& s, Workspa
     CellBox box = cells_near_tool(g, t, f.end, 1.0);
     if (box.empty()) continue;
     // per-z-slice sums, added in slice order: deterministic for any thread count
-    std::vector<double>& slice = w.slice_sum;
-    std::vector<std::uint8_t>& slice_changed = w.slice_changed;
+    std::vector<double>& slice = w.material.slice_sum;
+    std::vector<std::uint8_t>& slice_changed = w.material.slice_changed;
     slice.assign(std::size_t(box.hi.z - box.lo.z), 0.0);
     slice_changed.assign(slice.size(), 0);
     tbb::parallel_for(box.lo.z, box.hi.z, [&](int k) {
@@ -79,11 +79,11 @@ bool apply_material_tools(const Params& p, const SubStep& sub, State& s, Workspa
     if (t.action == Action::Remove) s.removed += total;
     bool tool_changed = false;
     for (auto c : slice_changed) tool_changed |= c != 0;
-    if (tool_changed) flag_blocks(g, box, w.changed_now);
+    if (tool_changed) flag_blocks(g, box, w.blocks.changed_now);
     changed |= tool_changed;
-    if (t.action == Action::Add) flag_blocks(g, box, w.occupied.flag);
+    if (t.action == Action::Add) flag_blocks(g, box, w.blocks.occupied.flag);
   }
-  w.occupied.rebuild_list();
+  w.blocks.occupied.rebuild_list();
   return changed;
 }
 

@@ -1,6 +1,7 @@
 // Layer 2's pour: excess out of tools (away from them, down Φ) and out of full cells (into
 // room, toward the nearest room, or to free neighbours), a plan and a gather per iteration.
-// Reads: ρ, ν, cover, phi, room_dist. Writes: ρ, ν, giver_bits, the pour's plan fields.
+// Reads: ρ, ν, fields.phi (Φ and cover), room.dist. Writes: ρ, ν, pour (mode, givers, plan),
+// plan.give/norm/give2/norm2, blocks.sum/max/changed.
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -23,17 +24,17 @@ struct Receiver {
   bool inside, free;
 };
 [[gnu::always_inline]] inline Receiver receiver(const State& s, const Workspace& w, std::size_t n) {
-  return {double(w.phi[n]), double(w.room_dist[n]), room(s, w, n), std::max(double(s.density[n]), 1e-3),
+  return {double(w.fields.phi[n]), double(w.room.dist[n]), room(s, w, n), std::max(double(s.density[n]), 1e-3),
           s.density[n] >= 0.5f, cover_of(w, n) < 1.0f};
 }
 
 // The weight with which a donor at cell c in mode M pours into receiver r (table entry q).
 template <std::uint8_t M>
 [[gnu::always_inline]] inline double pour_weight(const Workspace& w, std::size_t c, const Receiver& r, const Neighbour& q) {
-  if constexpr (M == kAway) return q.stencil * std::max(0.0, r.phi - double(w.phi[c])) / q.length;
+  if constexpr (M == kAway) return q.stencil * std::max(0.0, r.phi - double(w.fields.phi[c])) / q.length;
   if constexpr (M == kRoomInside) return r.inside ? q.stencil * r.room : 0.0;
   if constexpr (M == kRoom) return q.stencil * r.room * r.density_floor;
-  if constexpr (M == kToward) return q.stencil * std::max(0.0, double(w.room_dist[c]) - r.room_dist) / q.length;
+  if constexpr (M == kToward) return q.stencil * std::max(0.0, double(w.room.dist[c]) - r.room_dist) / q.length;
   if constexpr (M == kFree) return r.free ? q.stencil : 0.0;
   return 0.0;
 }
@@ -57,18 +58,18 @@ using PourMode = std::integral_constant<std::uint8_t, M>;
 void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
   const GridSpec& g = s.grid;
   const Neighbour* nb = neighbours26();
-  plan_visit(g, w, w.pour_plan);
-  for (std::uint32_t b : w.active.list) w.block_changed[b] = 0;
-  for_blocks(g, w.visit, [&](std::size_t b, BlockRange r) {
+  plan_visit(g, w, w.pour.plan);
+  for (std::uint32_t b : w.blocks.active.list) w.blocks.changed[b] = 0;
+  for_blocks(g, w.blocks.visit, [&](std::size_t b, BlockRange r) {
     double mx = 0.0, sum = 0.0;
     bool spill = false;
-    Workspace::CellMask givers{};
+    CellMask givers{};
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
           std::size_t c = g.index(i, j, k);
           double e = double(s.density[c]) - (1.0 - double(cover_of(w, c)));
-          w.mode[c] = kNone;
+          w.pour.mode[c] = kNone;
           if (e <= 0.0) continue;
           mx = std::max(mx, e);
           sum += e;
@@ -105,8 +106,8 @@ void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
           std::uint8_t mode = 0;
           if (first != kNone && primary > 0.0) {
             mode = first;
-            w.norm[c] = float(wsum);
-            w.amount[c] = float(primary);
+            w.plan.norm[c] = float(wsum);
+            w.plan.give[c] = float(primary);
           } else {
             primary = 0.0;
           }
@@ -119,19 +120,19 @@ void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
                 [&](int, std::size_t) { spill = true; });
             if (sum2 <= 0.0) return false;
             mode |= std::uint8_t(m << 4);
-            w.limit[c] = float(sum2);
-            w.amount2[c] = float(rest);
+            w.plan.norm2[c] = float(sum2);
+            w.plan.give2[c] = float(rest);
             return true;
           };
           if (rest > 0.0 && !weigh_rest(PourMode<kToward>{})) weigh_rest(PourMode<kFree>{});
-          w.mode[c] = mode;
+          w.pour.mode[c] = mode;
           if (mode != kNone) set_cell_bit(givers, r, i, j, k);
         }
-    w.giver_bits[b] = givers;
-    w.block_max[b] = mx;
-    w.block_sum[b] = sum;
-    w.block_changed[b] = w.pour_plan.work[b] = sum > 0.0;
-    w.spill[b] = spill;
+    w.pour.givers[b] = givers;
+    w.blocks.max[b] = mx;
+    w.blocks.sum[b] = sum;
+    w.blocks.changed[b] = w.pour.plan.work[b] = sum > 0.0;
+    w.blocks.spill[b] = spill;
   });
   max_e = max_active(w);
   total = sum_active(w);
@@ -143,42 +144,32 @@ bool pour_excess(State& s, Workspace& w) {
   const Neighbour* nb = neighbours26();
   narrow_active(g, w);
   return gather_commit(s, w, [&](std::size_t b, BlockRange r) {
-    std::vector<double>& nu = thread_scratch(std::size_t(s.components()));
-    Workspace::CellMask near;  // cells with a donor in or around them
-    if (!near_bits(w, w.giver_bits, b, near)) return false;  // no donor near
-    for (int k = r.lo.z; k < r.hi.z; ++k)
-      for (int j = r.lo.y; j < r.hi.y; ++j)
-        for (int i = r.lo.x; i < r.hi.x; ++i) {
-          std::size_t c = g.index(i, j, k);
-          double in = 0.0;
-          std::fill(nu.begin(), nu.end(), 0.0);
-          if (!cell_bit(near, r, i, j, k)) {  // no donor around: the cell keeps its content
-            write_cell(s, w, c, w.next_index(b, i, j, k), 0.0, 0.0, nu);
-            continue;
-          }
+    CellMask near;  // cells with a donor in or around them
+    if (!near_bits(w, w.pour.givers, b, near)) return false;  // no donor near
+    return gather_block(
+        s, w, b, r, [&](int i, int j, int k) { return cell_bit(near, r, i, j, k); },
+        [&](int i, int j, int k, std::size_t c, Inflow& in) {
           const Receiver rc = receiver(s, w, c);
           each_active_neighbour(g, w, i, j, k, [&](int q, std::size_t n) {
-            std::uint8_t m = w.mode[n];
+            std::uint8_t m = w.pour.mode[n];
             if (m == kNone) return;
             double f = 0.0;
             if (m & 15) {
               double wt = pour_weight(m & 15, w, n, rc, nb[25 - q]);
-              if (wt > 0.0) f += double(w.amount[n]) * wt / double(w.norm[n]);
+              if (wt > 0.0) f += double(w.plan.give[n]) * wt / double(w.plan.norm[n]);
             }
             if (m >> 4) {
               double wt = pour_weight(m >> 4, w, n, rc, nb[25 - q]);
-              if (wt > 0.0) f += double(w.amount2[n]) * wt / double(w.limit[n]);
+              if (wt > 0.0) f += double(w.plan.give2[n]) * wt / double(w.plan.norm2[n]);
             }
             if (f <= 0.0) return;
-            in += f;
-            for (std::size_t v = 0; v < nu.size(); ++v) nu[v] += f * s.props[v][n];
+            in.add(f, n);
           }, [](int, std::size_t) {});
           double out = 0.0;
-          if (w.mode[c] & 15) out += double(w.amount[c]);
-          if (w.mode[c] >> 4) out += double(w.amount2[c]);
-          write_cell(s, w, c, w.next_index(b, i, j, k), out, in, nu);
-        }
-    return true;
+          if (w.pour.mode[c] & 15) out += double(w.plan.give[c]);
+          if (w.pour.mode[c] >> 4) out += double(w.plan.give2[c]);
+          return out;
+        });
   });
 }
 

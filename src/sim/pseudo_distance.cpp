@@ -6,8 +6,8 @@
 // never entered. The propagation does not pass through other tools' cells but reaches them
 // at cost ℓ_ab, which gives d_ij, floored at one cell.
 //
-// Reads: ρ, f, grabbing tools' start poses. Writes: owner_slot/owner_list, dist, dist_between,
-// and wakes the blocks of the clay it reaches.
+// Reads: ρ, f, grabbing tools' start poses. Writes: layer1 (owner_slot/owner_list/owner_boxes,
+// dist, touched, buckets, far, dist_between), and wakes the blocks of the clay it reaches.
 // Each tool's propagation is serial (Dijkstra with a bucket queue); tools run in parallel.
 #include <algorithm>
 #include <queue>
@@ -22,46 +22,46 @@ namespace {
 // Mark the cells each grabbing tool owns (cov ≥ ½ at its start pose).
 void mark_owners(const SubStep& sub, State& s, Workspace& w) {
   const GridSpec& g = s.grid;
-  for (const CellBox& b : w.owner_boxes)
+  for (const CellBox& b : w.layer1.owner_boxes)
     for (int k = b.lo.z; k < b.hi.z; ++k)
       for (int j = b.lo.y; j < b.hi.y; ++j)
-        for (int i = b.lo.x; i < b.hi.x; ++i) w.owner_slot[g.index(i, j, k)] = 0;
-  w.owner_boxes.clear();
+        for (int i = b.lo.x; i < b.hi.x; ++i) w.layer1.owner_slot[g.index(i, j, k)] = 0;
+  w.layer1.owner_boxes.clear();
   std::size_t lists = 0;  // owner_list entries in use (their memory is kept for the next sub-step)
   for (std::size_t t = 0; t < sub.grabbers.size(); ++t) {
     const ToolFrame& f = sub.grabbers[t];
     CellBox box = cells_near_tool(g, *f.tool, f.start, 1.0);
-    w.owner_boxes.push_back(box);
+    w.layer1.owner_boxes.push_back(box);
     for (int k = box.lo.z; k < box.hi.z; ++k)
       for (int j = box.lo.y; j < box.hi.y; ++j)
         for (int i = box.lo.x; i < box.hi.x; ++i) {
           if (coverage(*f.tool, f.start, g.centre(i, j, k), g.cell) < 0.5) continue;
-          std::int32_t& slot = w.owner_slot[g.index(i, j, k)];
+          std::int32_t& slot = w.layer1.owner_slot[g.index(i, j, k)];
           if (slot == 0) {
-            if (lists == w.owner_list.size()) w.owner_list.emplace_back();
-            w.owner_list[lists++].clear();
+            if (lists == w.layer1.owner_list.size()) w.layer1.owner_list.emplace_back();
+            w.layer1.owner_list[lists++].clear();
             slot = std::int32_t(lists);
           }
-          w.owner_list[std::size_t(slot - 1)].push_back(int(t));
+          w.layer1.owner_list[std::size_t(slot - 1)].push_back(int(t));
         }
   }
 }
 
 bool owns(const Workspace& w, std::size_t c, int tool) {
-  std::int32_t slot = w.owner_slot[c];
+  std::int32_t slot = w.layer1.owner_slot[c];
   if (slot == 0) return false;
-  const auto& l = w.owner_list[std::size_t(slot - 1)];
+  const auto& l = w.layer1.owner_list[std::size_t(slot - 1)];
   return std::find(l.begin(), l.end(), tool) != l.end();
 }
 
-using Entry = Workspace::FarEntry;
+using Entry = Layer1Scratch::FarEntry;
 
 void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w, int tool) {
   const GridSpec& g = s.grid;
-  LazyInfFloats& dist = w.dist[tool];
+  LazyInfFloats& dist = w.layer1.dist[tool];
   // reset the blocks the last propagation set, and mark those this one sets
-  std::vector<std::uint8_t>& seen = w.touched_flag[tool];
-  std::vector<std::uint32_t>& touched = w.touched[tool];
+  std::vector<std::uint8_t>& seen = w.layer1.touched_flag[tool];
+  std::vector<std::uint32_t>& touched = w.layer1.touched[tool];
   seen.resize(g.block_count(), 0);
   for (std::uint32_t b : touched) {
     const BlockRange r = block_range(g, b);
@@ -78,7 +78,7 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
     const std::size_t b = i / kBlock + nbx * (j / kBlock + nby * (k / kBlock));
     if (!seen[b]) { seen[b] = 1; touched.push_back(std::uint32_t(b)); }
   };
-  std::vector<float>& between = w.dist_between[tool];
+  std::vector<float>& between = w.layer1.dist_between[tool];
   between.assign(sub.grabbers.size(), kInf);
 
   // Dial's bucket queue: bucket b holds the cells whose tentative distance d has
@@ -87,10 +87,10 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
   // the distances equal Dijkstra's bit for bit (each is the same minimum of the same sums).
   // Buckets more than kWindow ahead wait in a heap (very wet or thin clay makes steps long).
   constexpr std::size_t kWindow = 1024;
-  ChunkBuckets& ring = w.buckets[std::size_t(tool)];
+  ChunkBuckets& ring = w.layer1.buckets[std::size_t(tool)];
   ring.reset(kWindow);
   // the far heap (a min-heap by distance, then cell), its memory kept between propagations
-  std::vector<Entry>& far = w.far[std::size_t(tool)];
+  std::vector<Entry>& far = w.layer1.far[std::size_t(tool)];
   far.clear();
   const auto later = std::greater<Entry>();
   auto far_push = [&](Entry e) { far.push_back(e); std::push_heap(far.begin(), far.end(), later); };
@@ -105,7 +105,7 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
     else far_push({d, c});
   };
 
-  const CellBox& box = w.owner_boxes[tool];
+  const CellBox& box = w.layer1.owner_boxes[tool];
   for (int k = box.lo.z; k < box.hi.z; ++k)
     for (int j = box.lo.y; j < box.hi.y; ++j)
       for (int i = box.lo.x; i < box.hi.x; ++i) {
@@ -131,7 +131,7 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
     const float db = dist[b];
     const float dl = du + lenf[q];
     if (!(dl < db)) return;
-    if (w.owner_slot[b] != 0) {
+    if (w.layer1.owner_slot[b] != 0) {
       // another tool's cell: reached at cost ℓ, never passed (d_ij is read off these cells
       // after the propagation)
       if (db == kInf) touch(b);
@@ -185,12 +185,12 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
   // own (the same minimum of the same sums as taking it at each step into such a cell)
   for (std::size_t j = 0; j < sub.grabbers.size(); ++j) {
     if (int(j) == tool) continue;
-    const CellBox& bj = w.owner_boxes[j];
+    const CellBox& bj = w.layer1.owner_boxes[j];
     for (int k = bj.lo.z; k < bj.hi.z; ++k)
       for (int jj = bj.lo.y; jj < bj.hi.y; ++jj)
         for (int i = bj.lo.x; i < bj.hi.x; ++i) {
           const std::size_t c = g.index(i, jj, k);
-          if (w.owner_slot[c] == 0) continue;
+          if (w.layer1.owner_slot[c] == 0) continue;
           const float d = dist[c];
           if (d < between[j] && owns(w, c, int(j)) && !owns(w, c, tool)) between[j] = d;
         }
@@ -206,26 +206,26 @@ void pseudo_distances(const Params& p, const SubStep& sub, State& s, Workspace& 
   w.prepare_layer1(s);
   mark_owners(sub, s, w);
   const std::size_t n = sub.grabbers.size();
-  while (w.dist.size() < n) {
-    w.dist.emplace_back();
-    w.dist.back().reset(s.grid.cells());
+  while (w.layer1.dist.size() < n) {
+    w.layer1.dist.emplace_back();
+    w.layer1.dist.back().reset(s.grid.cells());
   }
-  if (w.touched.size() < n) {
-    w.touched.resize(n);
-    w.touched_flag.resize(n);
+  if (w.layer1.touched.size() < n) {
+    w.layer1.touched.resize(n);
+    w.layer1.touched_flag.resize(n);
   }
-  if (w.buckets.size() < n) {
-    w.buckets.resize(n);
-    w.far.resize(n);
+  if (w.layer1.buckets.size() < n) {
+    w.layer1.buckets.resize(n);
+    w.layer1.far.resize(n);
   }
-  w.dist_between.resize(n);
+  w.layer1.dist_between.resize(n);
   tbb::parallel_for(std::size_t(0), n, [&](std::size_t t) { propagate(p, sub, s, w, int(t)); });
   // the clay the tools reach moves: wake its blocks. A block the propagation touched that
   // holds no clay (a static base's floor, seeded whole) has nothing to move; it wakes only if
   // a neighbour does (transport's inflow reaches it through the awake blocks' dilation).
   for (std::size_t t = 0; t < n; ++t)
-    for (std::uint32_t b : w.touched[t])
-      if (w.occupied.flag[b]) w.wake[b] = 1;
+    for (std::uint32_t b : w.layer1.touched[t])
+      if (w.blocks.occupied.flag[b]) w.blocks.wake[b] = 1;
 }
 
 }  // namespace vclay

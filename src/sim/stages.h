@@ -1,47 +1,64 @@
-// Internal: the stages of one sub-step, in pipeline order (see step.cpp and
-// docs/architecture.md for what each reads and writes).
+// Internal: the stages of one sub-step, in pipeline order (engine.cpp runs them; the table of
+// docs/architecture.md says the same). For each: the paper's equations it implements, what it
+// reads and what it writes — ρ, ν are the State's density and properties, f its fluidity; the
+// other names are Workspace members (workspace.h), each written only by the stage named here.
 #pragma once
 #include <cstdint>
+#include "sim/gather.h"
 #include "sim/workspace.h"
 
 namespace vclay {
 
 // substep.cpp — how many sub-steps step n needs so that no tool point or clay a grabbing
 // tool displaces moves more than max_motion in one (MODEL.md §3.0); at most max_substeps,
-// *capped when that is fewer than needed. Reads tool poses, occupied blocks.
+// *capped when that is fewer than needed. Reads: tool poses, blocks.occupied. Writes nothing.
 int substep_count(const Params& p, const std::vector<Tool>& tools, const State& s, const Workspace& w, int n, bool* capped);
 
-// substep.cpp — the blocks around the sub-step's tools (start and end poses) that wake:
-// writes w.tool_region, w.placed_before.
+// substep.cpp — the blocks around the sub-step's tools (start and end poses) that wake.
+// Reads: tool poses, blocks.placed_before. Writes: blocks.tool_region, placed_now, placed_before.
 void set_tool_region(const State& s, const SubStep& sub, Workspace& w);
 
-// material_tools.cpp — add, remove, paint (MODEL.md §2). Reads tool end poses; writes ρ, ν,
-// State::added/removed. Returns whether any cell changed.
+// material_tools.cpp — add, remove, paint (MODEL.md §2; paint mixes by eq. 4). Reads: tool end
+// poses, ρ, ν. Writes: ρ, ν, State::added/removed, blocks.occupied/changed_now, material.
+// Returns whether any cell changed.
 bool apply_material_tools(const Params& p, const SubStep& sub, State& s, Workspace& w);
 
-// conserve.cpp — capacity field: cover (max deform coverage) and phi at the end pose.
+// tool_fields.cpp — the deform tools' field at the sub-step's end pose: fields.phi (Φ, the
+// smallest signed distance to a deform tool; cover_of(w, c) = clamp(½ − Φ, 0, 1) is layer 2's
+// capacity 1 − cover, MODEL.md §3 layer 2). Reads: tool end poses. Writes: fields.
 void update_tool_fields(const Params& p, const SubStep& sub, State& s, Workspace& w);
 
-// pseudo_distance.cpp — layer 1, eq. 3/5: per grabbing tool, distances over the clay from its
-// cells at the start pose; d_ij between tools. Reads ρ, f; writes dist, dist_between, owners.
+// pseudo_distance.cpp — layer 1, eq. 3 with eq. 5's fluidity cost: per grabbing tool, the
+// pseudo-distance over the clay from its cells at the start pose, and d_ij between tools.
+// Reads: ρ, f, grabbing tools' start poses. Writes: layer1.owner_*, dist, touched*, buckets,
+// far, dist_between; blocks.wake.
 void pseudo_distances(const Params& p, const SubStep& sub, State& s, Workspace& w);
 
-// deform.cpp — layer 1, eq. 6/7 and (1 − f): the displacement δ of every reached clay cell.
+// deform.cpp — layer 1, eq. 6 (weights), eq. 7 (rigid displacement) and eq. 1's (1 − f): the
+// displacement δ of every reached clay cell. Reads: layer1.dist, dist_between, owner_*, ρ, f.
+// Writes: layer1.disp, reached, nearest_other.
 void displacement_field(const Params& p, const SubStep& sub, State& s, Workspace& w);
 
-// transport.cpp — layer 1: donor-cell, mass-conserving transport of ρ and ρν by δ.
-// Writes ρ, ν and `fed` (cells whose inflow exceeded their outflow). Returns whether any changed.
+// transport.cpp — layer 1: donor-cell, mass-conserving transport of ρ and ρν by δ (eq. 4 for
+// the properties). Reads: ρ, ν, layer1.disp, reached. Writes: ρ, ν, plan.limiter,
+// transport.fed (cells whose inflow exceeded their outflow), blocks.spill. Returns whether any
+// cell changed.
 bool transport(const Params& p, State& s, Workspace& w);
 
-// tension.cpp — layer 3: clay of cells with ρ < ½ moves to denser neighbours.
+// tension.cpp — layer 3 (MODEL.md §3): clay of cells with ρ < ½ moves to denser neighbours.
+// Reads: ρ, ν, transport.fed, fields.phi (cover). Writes: ρ, ν, tension.mode, plan.give/norm,
+// blocks.spill. Returns whether any cell changed.
 bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed);
 
-// conserve.cpp — layer 2's way out: w.room_dist over the active blocks, the 6-connected
+// room_distance.cpp — layer 2's way out: room.dist over the active blocks, the 6-connected
 // breadth-first distance (cells) from the cells with room, through cells with capacity left.
+// Reads: ρ, fields.phi. Writes: room.
 void room_distance(const Params& p, State& s, Workspace& w);
 
-// conserve.cpp — layer 2: pour excess out of tools and full cells, draw dilation void outward.
-// givers / drawers: the cells that poured excess / drew void, summed over the iterations.
+// conserve.cpp — layer 2 (MODEL.md §3): the loop of the pour (pour.cpp) and the dilation
+// (blur.cpp, dilation.cpp), poured excess and drawn void carrying properties by eq. 4.
+// Reads: ρ, ν, fields.phi. Writes: ρ, ν, room, blur, pour, dilation, plan. givers / drawers:
+// the cells that poured excess / drew void, summed over the iterations.
 struct ConserveResult {
   int iterations = 0;
   double excess_left = 0.0;

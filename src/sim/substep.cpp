@@ -9,7 +9,7 @@
 
 namespace vclay {
 
-bool Workspace::Placement::operator==(const Placement& o) const {
+bool Placement::operator==(const Placement& o) const {
   return shape.kind == o.shape.kind && shape.radius == o.shape.radius && shape.half_length == o.shape.half_length &&
          shape.half == o.shape.half && grab == o.grab && pose.pos == o.pose.pos && pose.rot == o.pose.rot;
 }
@@ -30,9 +30,9 @@ double max_motion_over(const RigidMotion& m, glm::dvec3 lo, glm::dvec3 hi, doubl
 
 // World bounding box of the occupied blocks.
 bool clay_bounds(const State& s, const Workspace& w, glm::dvec3& lo, glm::dvec3& hi) {
-  if (w.occupied.list.empty()) return false;
+  if (w.blocks.occupied.list.empty()) return false;
   glm::ivec3 a(std::numeric_limits<int>::max()), b(0);
-  for (std::uint32_t blk : w.occupied.list) {
+  for (std::uint32_t blk : w.blocks.occupied.list) {
     BlockRange r = block_range(s.grid, blk);
     a = glm::min(a, r.lo);
     b = glm::max(b, r.hi);
@@ -73,22 +73,22 @@ int substep_count(const Params& p, const std::vector<Tool>& tools, const State& 
 // (a base, a pin, a tool at rest) changes no field: its blocks sleep like any clay at rest
 // and wake only when the clay around them changes (docs/model.md, "Static tools sleep").
 void set_tool_region(const State& s, const SubStep& ss, Workspace& w) {
-  w.tool_region.clear();
-  std::vector<Workspace::Placement>& placed = w.placed_now;
+  w.blocks.tool_region.clear();
+  std::vector<Placement>& placed = w.blocks.placed_now;
   placed.clear();
   for (const ToolFrame& f : ss.deform) {
-    Workspace::Placement at{f.tool->shape, f.tool->grab, f.end};
-    const bool kept = !f.moving && std::find(w.placed_before.begin(), w.placed_before.end(), at) != w.placed_before.end();
+    Placement at{f.tool->shape, f.tool->grab, f.end};
+    const bool kept = !f.moving && std::find(w.blocks.placed_before.begin(), w.blocks.placed_before.end(), at) != w.blocks.placed_before.end();
     placed.push_back(at);
     if (kept) continue;
-    w.tool_region.push_back(cells_near_tool(s.grid, *f.tool, f.start, 2.0));
-    w.tool_region.push_back(cells_near_tool(s.grid, *f.tool, f.end, 2.0));
+    w.blocks.tool_region.push_back(cells_near_tool(s.grid, *f.tool, f.start, 2.0));
+    w.blocks.tool_region.push_back(cells_near_tool(s.grid, *f.tool, f.end, 2.0));
   }
   for (const ToolFrame& f : ss.material) {
-    w.tool_region.push_back(cells_near_tool(s.grid, *f.tool, f.start, 2.0));
-    w.tool_region.push_back(cells_near_tool(s.grid, *f.tool, f.end, 2.0));
+    w.blocks.tool_region.push_back(cells_near_tool(s.grid, *f.tool, f.start, 2.0));
+    w.blocks.tool_region.push_back(cells_near_tool(s.grid, *f.tool, f.end, 2.0));
   }
-  w.placed_before.swap(placed);
+  w.blocks.placed_before.swap(placed);
 }
 
 void make_substep(const std::vector<Tool>& tools, int n, int sub, int count, SubStep& ss) {

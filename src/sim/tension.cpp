@@ -18,7 +18,7 @@
 // sub-step (inflow > outflow) and that touch the surface (a neighbour with ρ ≥ ½) are exempt;
 // fed dust away from the surface is not (docs/model.md, "the advancing front").
 //
-// Reads: ρ, ν, fed, cover. Writes: ρ, ν.
+// Reads: ρ, ν, transport.fed, fields.phi (cover). Writes: ρ, ν, tension.mode, plan.give/norm.
 #include <algorithm>
 
 #include "sim/stages.h"
@@ -26,7 +26,7 @@
 namespace vclay {
 
 namespace {
-enum : std::uint8_t { kKeep = 0, kSpread = 1, kSpreadAll = 2, kJoin = 3 };  // w.mode per cell; kJoin + q: join neighbour q
+enum : std::uint8_t { kKeep = 0, kSpread = 1, kSpreadAll = 2, kJoin = 3 };  // w.tension.mode per cell; kJoin + q: join neighbour q
 
 inline bool denser(float rn, std::size_t n, float rc, std::size_t c) {
   return rn > rc || (rn == rc && n > c);
@@ -36,7 +36,6 @@ inline bool denser(float rn, std::size_t n, float rc, std::size_t c) {
 bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
   if (p.tension <= 0.0) return false;
   const GridSpec& g = s.grid;
-  const int P = s.components();
   const Neighbour* nb = neighbours26();
   update_active(s, w);
 
@@ -48,8 +47,8 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
         for (int i = r.lo.x; i < r.hi.x; ++i) {
           std::size_t c = g.index(i, j, k);
           float rc = s.density[c];
-          w.mode[c] = kKeep;
-          w.amount[c] = 0.0f;
+          w.tension.mode[c] = kKeep;
+          w.plan.give[c] = 0.0f;
           if (!(rc > 0.0f && rc < 0.5f)) continue;
           double wsum = 0.0;
           int best = -1;
@@ -71,61 +70,50 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
                 touches_surface |= s.density[n] >= 0.5f;
                 held_back |= s.density[n] > rc;
               });
-          if (exempt_fed && w.fed[c] && touches_surface) continue;  // the advancing front
+          if (exempt_fed && w.transport.fed[c] && touches_surface) continue;  // the advancing front
           spill |= held_back;
           double give = p.tension * rc;
           if (double(rc) - give < p.rho_empty) give = rc;
-          if (wsum > 0.0) { w.mode[c] = kSpread; w.norm[c] = float(wsum); }
+          if (wsum > 0.0) { w.tension.mode[c] = kSpread; w.plan.norm[c] = float(wsum); }
           else if (touches_surface) continue;  // the fringe of full clay: nothing can take it
-          else if (wall > 0.0) { w.mode[c] = kSpreadAll; w.norm[c] = float(wall); }
-          else if (best >= 0) w.mode[c] = std::uint8_t(kJoin + best);
+          else if (wall > 0.0) { w.tension.mode[c] = kSpreadAll; w.plan.norm[c] = float(wall); }
+          else if (best >= 0) w.tension.mode[c] = std::uint8_t(kJoin + best);
           else continue;
-          w.amount[c] = float(give);
+          w.plan.give[c] = float(give);
         }
-    w.spill[b] = spill;
+    w.blocks.spill[b] = spill;
   });
 
   // pass 2: gather
   wake_spilled(g, w);  // for the next pass; this one keeps its active set
   return gather_commit(s, w, [&](std::size_t b, BlockRange r) {
-    std::vector<double>& nu = thread_scratch(std::size_t(P));
     BlockMask near;  // cells with a giver in or around them
-    if (!near_flagged(g, r, [&](std::size_t n) { return w.mode[n] != kKeep; }, near)) return false;  // nothing moves
-    for (int k = r.lo.z; k < r.hi.z; ++k)
-      for (int j = r.lo.y; j < r.hi.y; ++j)
-        for (int i = r.lo.x; i < r.hi.x; ++i) {
-          std::size_t c = g.index(i, j, k);
+    if (!near_flagged(g, r, [&](std::size_t n) { return w.tension.mode[n] != kKeep; }, near)) return false;  // nothing moves
+    return gather_block(
+        s, w, b, r, [&](int i, int j, int k) { return near[mask_index(r, i, j, k)] != 0; },
+        [&](int i, int j, int k, std::size_t c, Inflow& in) {
           const float rc = s.density[c];
-          double in = 0.0;
-          std::fill(nu.begin(), nu.end(), 0.0);
-          if (!near[mask_index(r, i, j, k)]) {  // nothing gives here, this cell gives nothing
-            write_cell(s, w, c, w.next_index(b, i, j, k), 0.0, 0.0, nu);
-            continue;
-          }
           if (cover_of(w, c) == 0.0f)
             each_active_neighbour(
                 g, w, i, j, k,
                 [&](int q, std::size_t n) {
-                  std::uint8_t m = w.mode[n];
+                  std::uint8_t m = w.tension.mode[n];
                   if (m == kKeep) return;
                   double f;
                   if (m == kSpread || m == kSpreadAll) {
                     float rn = s.density[n];
                     if (!(rc > rn) || (m == kSpread && !(rc < 1.0f))) return;
                     // the neighbour q of c sees c as its neighbour 25 − q (the table is symmetric)
-                    f = double(w.amount[n]) * (nb[25 - q].stencil * (double(rc) - rn)) / double(w.norm[n]);
+                    f = double(w.plan.give[n]) * (nb[25 - q].stencil * (double(rc) - rn)) / double(w.plan.norm[n]);
                   } else {
                     if (m - kJoin != 25 - q) return;
-                    f = w.amount[n];
+                    f = w.plan.give[n];
                   }
-                  in += f;
-                  for (int v = 0; v < P; ++v) nu[v] += f * s.props[v][n];
+                  in.add(f, n);
                 },
                 [](int, std::size_t) {});
-          double out = w.mode[c] == kKeep ? 0.0 : double(w.amount[c]);
-          write_cell(s, w, c, w.next_index(b, i, j, k), out, in, nu);
-        }
-    return true;
+          return w.tension.mode[c] == kKeep ? 0.0 : double(w.plan.give[c]);
+        });
   });
 }
 

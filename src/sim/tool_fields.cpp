@@ -33,36 +33,36 @@ void update_tool_fields(const Params& p, const SubStep& sub, State& s, Workspace
       field.set(c, std::min(field[c], float(d)));
     });
   };
-  std::vector<Workspace::Placement>& key = w.static_now;
-  std::vector<const ToolFrame*>& moving = w.moving_now;
+  std::vector<Placement>& key = w.fields.static_now;
+  std::vector<const ToolFrame*>& moving = w.fields.moving_now;
   key.clear();
   moving.clear();
   for (const ToolFrame& f : sub.deform) {
     if (f.moving) moving.push_back(&f);
     else key.push_back({f.tool->shape, f.tool->grab, f.end});
   }
-  if (key != w.static_key) {  // the static tools changed: rebuild static_phi and all of phi
-    for (const auto* boxes : {&w.static_boxes, &w.tool_boxes})
-      for (const CellBox& b : *boxes) each_cell(b, [&](std::size_t c, int, int, int) { w.phi.set(c, kInf); });
-    for (const CellBox& b : w.static_boxes) each_cell(b, [&](std::size_t c, int, int, int) { w.static_phi.set(c, kInf); });
-    w.static_boxes.clear();
-    w.tool_boxes.clear();
+  if (key != w.fields.static_key) {  // the static tools changed: rebuild static_phi and all of phi
+    for (const auto* boxes : {&w.fields.static_boxes, &w.fields.boxes})
+      for (const CellBox& b : *boxes) each_cell(b, [&](std::size_t c, int, int, int) { w.fields.phi.set(c, kInf); });
+    for (const CellBox& b : w.fields.static_boxes) each_cell(b, [&](std::size_t c, int, int, int) { w.fields.static_phi.set(c, kInf); });
+    w.fields.static_boxes.clear();
+    w.fields.boxes.clear();
     for (const ToolFrame& f : sub.deform) {
       if (f.moving) continue;
       CellBox box = cells_near_tool(g, *f.tool, f.end, 2.0);
-      w.static_boxes.push_back(box);
-      take_in(w.static_phi, f, box);
+      w.fields.static_boxes.push_back(box);
+      take_in(w.fields.static_phi, f, box);
     }
-    for (const CellBox& b : w.static_boxes) each_cell(b, [&](std::size_t c, int, int, int) { w.phi.set(c, w.static_phi[c]); });
-    w.static_key = key;
+    for (const CellBox& b : w.fields.static_boxes) each_cell(b, [&](std::size_t c, int, int, int) { w.fields.phi.set(c, w.fields.static_phi[c]); });
+    w.fields.static_key = key;
   } else {  // undo the moving tools' last boxes: the static tools' Φ there (+∞ elsewhere)
-    for (const CellBox& b : w.tool_boxes) each_cell(b, [&](std::size_t c, int, int, int) { w.phi.set(c, w.static_phi[c]); });
-    w.tool_boxes.clear();
+    for (const CellBox& b : w.fields.boxes) each_cell(b, [&](std::size_t c, int, int, int) { w.fields.phi.set(c, w.fields.static_phi[c]); });
+    w.fields.boxes.clear();
   }
   for (const ToolFrame* f : moving) {
     CellBox box = cells_near_tool(g, *f->tool, f->end, 2.0);
-    w.tool_boxes.push_back(box);
-    take_in(w.phi, *f, box);
+    w.fields.boxes.push_back(box);
+    take_in(w.fields.phi, *f, box);
   }
 }
 

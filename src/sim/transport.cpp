@@ -7,7 +7,7 @@
 // The grid boundary is a wall: no flux crosses it. Clay enters an empty cell only from a
 // cell inside the surface (ρ ≥ ½): the front advances in whole cells (docs/model.md).
 //
-// Reads: ρ, ν, disp. Writes: ρ, ν, fed.
+// Reads: ρ, ν, layer1.disp, layer1.reached. Writes: ρ, ν, plan.limiter, transport.fed.
 #include <algorithm>
 
 #include "sim/stages.h"
@@ -24,7 +24,7 @@ inline double face_out(const State& s, const Workspace& w, double empty, std::si
   double sign = (q & 1) ? -1.0 : 1.0;
   bool fc = s.density[c] >= empty, fn = s.density[n] >= empty;
   double u;
-  const float* d = axis == 0 ? w.disp.x : axis == 1 ? w.disp.y : w.disp.z;
+  const float* d = w.layer1.disp.plane(axis);
   if (fc && fn) u = 0.5 * (double(d[c]) + double(d[n]));
   else if (fc) u = d[c];
   else if (fn) u = d[n];
@@ -47,8 +47,8 @@ inline bool face_active(const GridSpec& g, const Workspace& w, const int ijk[3],
 // Whether block b and its six face neighbours hold no clay (ρ = 0 in every cell): then no face
 // of b has clay on either side, so every flux is 0 and b is left as it is.
 inline bool empty_with_faces(const Workspace& w, std::size_t b) {
-  const glm::ivec3 n = w.nblocks;
-  const auto& occ = w.occupied.flag;
+  const glm::ivec3 n = w.blocks.nblocks;
+  const auto& occ = w.blocks.occupied.flag;
   if (occ[b]) return false;
   const glm::ivec3 xyz = block_coords(n, b);
   const int x = xyz.x, y = xyz.y, z = xyz.z;
@@ -61,19 +61,18 @@ inline bool empty_with_faces(const Workspace& w, std::size_t b) {
 
 bool transport(const Params& p, State& s, Workspace& w) {
   const GridSpec& g = s.grid;
-  const int P = s.components();
   const double empty = p.rho_empty;
   const long stride[3] = {1, long(g.size.x), long(g.size.x) * g.size.y};
   update_active(s, w);
-  const LazyArray<std::uint8_t>& reached = w.reached();
+  const LazyArray<std::uint8_t>& reached = w.layer1.reached;
 
   // pass 1: each cell's limiter, so that it never gives more than it holds
   for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
     bool spill = false;
-    if (!w.occupied.flag[b]) {  // no clay: no cell gives anything
+    if (!w.blocks.occupied.flag[b]) {  // no clay: no cell gives anything
       for (int k = r.lo.z; k < r.hi.z; ++k)
-        for (int j = r.lo.y; j < r.hi.y; ++j) std::fill_n(&w.norm[g.index(r.lo.x, j, k)], r.hi.x - r.lo.x, 1.0f);
-      w.spill[b] = false;
+        for (int j = r.lo.y; j < r.hi.y; ++j) std::fill_n(&w.plan.limiter[g.index(r.lo.x, j, k)], r.hi.x - r.lo.x, 1.0f);
+      w.blocks.spill[b] = false;
       return;
     }
     for (int k = r.lo.z; k < r.hi.z; ++k)
@@ -91,9 +90,9 @@ bool transport(const Params& p, State& s, Workspace& w) {
               out += std::max(0.0, face_out(s, w, empty, c, std::size_t(long(c) + d * stride[a]), q));
             }
           }
-          w.norm[c] = out > 1.0 ? float(1.0 / out) : 1.0f;
+          w.plan.limiter[c] = out > 1.0 ? float(1.0 / out) : 1.0f;
         }
-    w.spill[b] = spill;
+    w.blocks.spill[b] = spill;
   });
 
   // pass 2: gather — new content = old − outflows + inflows
@@ -101,17 +100,14 @@ bool transport(const Params& p, State& s, Workspace& w) {
   return gather_commit(s, w, [&](std::size_t b, BlockRange r) {
     if (empty_with_faces(w, b)) {  // no flux: unchanged, and nothing fed
       for (int k = r.lo.z; k < r.hi.z; ++k)
-        for (int j = r.lo.y; j < r.hi.y; ++j) std::fill_n(&w.fed[g.index(r.lo.x, j, k)], r.hi.x - r.lo.x, std::uint8_t(0));
+        for (int j = r.lo.y; j < r.hi.y; ++j) std::fill_n(&w.transport.fed[g.index(r.lo.x, j, k)], r.hi.x - r.lo.x, std::uint8_t(0));
       return false;
     }
-    std::vector<double>& nu = thread_scratch(std::size_t(P));
-    for (int k = r.lo.z; k < r.hi.z; ++k)
-      for (int j = r.lo.y; j < r.hi.y; ++j)
-        for (int i = r.lo.x; i < r.hi.x; ++i) {
-          std::size_t c = g.index(i, j, k);
+    return gather_block(
+        s, w, b, r, [](int, int, int) { return true; },
+        [&](int i, int j, int k, std::size_t c, Inflow& in) {
           const double rho = s.density[c];
-          double out = 0.0, in = 0.0;
-          std::fill(nu.begin(), nu.end(), 0.0);
+          double out = 0.0;
           const int ijk[3] = {i, j, k};
           for (int q = 0; q < 6; ++q) {
             int a = q / 2, d = kFace[q][a];
@@ -120,18 +116,16 @@ bool transport(const Params& p, State& s, Workspace& w) {
             std::size_t n = std::size_t(long(c) + d * stride[a]);
             double u = face_out(s, w, empty, c, n, q);
             if (u > 0.0) {
-              out += rho * double(w.norm[c]) * u;
+              out += rho * double(w.plan.limiter[c]) * u;
             } else if (u < 0.0) {
-              double f = double(s.density[n]) * double(w.norm[n]) * -u;
+              double f = double(s.density[n]) * double(w.plan.limiter[n]) * -u;
               if (f <= 0.0) continue;
-              in += f;
-              for (int v = 0; v < P; ++v) nu[v] += f * s.props[v][n];
+              in.add(f, n);
             }
           }
-          w.fed[c] = in > out;
-          write_cell(s, w, c, w.next_index(b, i, j, k), out, in, nu);
-        }
-    return true;
+          w.transport.fed[c] = in.total() > out;
+          return out;
+        });
   });
 }
 
