@@ -87,6 +87,7 @@ add_library(vclay_surface
   src/surface/extract.cpp
   src/surface/topology.cpp
   src/surface/simplify.cpp
+  src/surface/roughness.cpp
 )
 target_include_directories(vclay_surface PUBLIC include PRIVATE src)
 target_link_libraries(vclay_surface PUBLIC vclay_core PRIVATE meshoptimizer::meshoptimizer)

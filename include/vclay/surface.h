@@ -100,6 +100,18 @@ long euler_characteristic(const SurfaceMesh& m);
 // uniform grid of cells two mean edges wide); src/surface/simplify.cpp.
 std::vector<std::pair<std::uint32_t, std::uint32_t>> self_intersections(const SurfaceMesh& m, std::size_t max_pairs = SIZE_MAX);
 
+// ---- roughness (src/surface/roughness.cpp; docs/surface.md, "Roughness") ----
+
+// The mean over the mesh's vertices of the angle, in degrees, between a vertex's
+// area-weighted normal n (the sum of its triangles' un-normalised cross products, not the
+// mesh's gradient normals) and the sum of the unit n of the vertices within two edge rings
+// of it, itself included. Low (a few degrees) for smooth shapes, high for lumps, ripples and
+// staircases. Vertices whose n is zero are left out (neither measured nor summed); 0 for a
+// mesh with no vertex measured. Deterministic, serial, linear in the mesh's size.
+double roughness(const SurfaceMesh& m);
+// The roughness of the ½ iso-surface of `s` by marching cubes: roughness(extract_surface(s)).
+double surface_roughness(const State& s);
+
 // ---- simplification (meshoptimizer) ----
 
 struct SimplifyReport {
