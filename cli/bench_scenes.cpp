@@ -2,8 +2,10 @@
 // child process of its own (so its peak memory is its own), reporting per scene the frames per
 // second — a frame is one step plus the incremental surface update — as the median over the
 // frames after a warm-up (by default the scene's remaining steps, or as many as --budget
-// seconds of measuring allow, which it says), with min and max, the median milliseconds of each stage, and the
-// peak resident memory (docs/performance.md). Each scene starts from settled clay: its
+// seconds of measuring allow, which it says), with min and max, the median milliseconds of each stage, the
+// peak resident memory (docs/performance.md), and the roughness of the clay's surface
+// (docs/surface.md) when the frames start and after the last one, measured once each on
+// the mesh the frames keep, untimed. Each scene starts from settled clay: its
 // tools are held at their first pose until the clay is at rest (untimed, at most
 // --settle steps).
 #include <sys/resource.h>
@@ -79,6 +81,7 @@ int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
   const State& s = o.child_reference ? ref : engine.clay();
   Mesher mesher;
   mesher.update(s);
+  const double roughness_start = roughness(mesher.mesh());
   std::vector<double> frame, materials, pseudo, transport, conserve, tension, surface, substeps, iterations, awake, givers, drawers, excess;
   const int want = o.frames > 0 ? o.frames : std::max(1, sc.steps - o.warmup);
   const int total = o.warmup + want;
@@ -143,6 +146,10 @@ int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
            {"tension", median(tension)},
            {"surface", median(surface)}}},
          {"triangles", mesher.mesh().triangle_count()},
+         // degrees, of the marching-cubes surface: the settled clay before the warm-up,
+         // and the clay after the last measured one (the scene's end unless cut)
+         {"roughness_start_deg", roughness_start},
+         {"roughness_deg", roughness(mesher.mesh())},
          // how much work a frame is (medians over the frames): sub-steps, layer 2's
          // iterations summed over them, and the most blocks awake in a sub-step (8³ cells each)
          {"substeps", median(substeps)},
@@ -234,12 +241,13 @@ void print_row(const std::string& name, const json& r) {
   const json& ms = r["ms"];
   std::printf("%-12s %8.1f fps  [%6.1f … %6.1f]  frame %8.1f ms | materials %6.2f  pseudo %8.2f  transport %7.2f  "
               "conserve %8.2f  tension %7.2f  surface %7.2f ms | %7.0f MiB | %4.0f sub-steps %4.0f iterations %8.0f givers %8.0f drawers %6.0f blocks awake"
-              " | steps %d–%d of %d%s\n",
+              " | roughness %4.1f° → %4.1f° | steps %d–%d of %d%s\n",
               name.c_str(), r["fps"].get<double>(), r["fps_min"].get<double>(), r["fps_max"].get<double>(),
               r["frame_ms"].get<double>(), ms["materials"].get<double>(), ms["pseudo_distance"].get<double>(),
               ms["transport"].get<double>(), ms["conserve"].get<double>(), ms["tension"].get<double>(),
               ms["surface"].get<double>(), r["peak_mb"].get<double>(), r.value("substeps", 0.0), r.value("conserve_iterations", 0.0),
-              r.value("conserve_givers", 0.0), r.value("conserve_drawers", 0.0), r.value("awake_blocks", 0.0), r.value("first_step", 0), r.value("last_step", 0), r.value("scene_steps", 0),
+              r.value("conserve_givers", 0.0), r.value("conserve_drawers", 0.0), r.value("awake_blocks", 0.0),
+              r.value("roughness_start_deg", 0.0), r.value("roughness_deg", 0.0), r.value("first_step", 0), r.value("last_step", 0), r.value("scene_steps", 0),
               r.value("cut_by_budget", false) ? " (budget)" : "");
   std::fflush(stdout);
 }

@@ -1,6 +1,6 @@
 // `vclay info FILE.vdb [--json]`: what a document holds — grid, cell, step, mass accounting,
-// channels, the scene's parameters and tools, the clay's bounding box, an import's scale,
-// whether it opens at rest.
+// channels, the scene's parameters and tools, the clay's bounding box and the roughness of its
+// surface, an import's scale, whether it opens at rest.
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -9,6 +9,7 @@
 #include "commands.h"
 #include "vclay/document.h"
 #include "vclay/measure.h"
+#include "vclay/surface.h"
 
 namespace vclay::cli {
 namespace {
@@ -54,6 +55,8 @@ ojson describe(const Document& d, const std::string& path) {
                  {"cells_min", {lo.x, lo.y, lo.z}}, {"cells_max", {hi.x, hi.y, hi.z}}};
   else
     j["bbox"] = nullptr;
+  // of the ½ surface by marching cubes, degrees (docs/surface.md, "Roughness"); 0 without clay
+  j["roughness_deg"] = surface_roughness(s);
   if (d.extras.params) {
     Scene scene;
     scene.grid = s.grid;
@@ -89,6 +92,7 @@ void print_text(const ojson& j) {
   std::printf("channels:  %s\n", channels.c_str());
   if (j["bbox"].is_null()) std::printf("clay:      none\n");
   else std::printf("clay box:  %s – %s (world units)\n", num(j["bbox"]["min"]).c_str(), num(j["bbox"]["max"]).c_str());
+  if (!j["bbox"].is_null()) std::printf("roughness: %.2f° (the ½ surface, marching cubes)\n", j["roughness_deg"].get<double>());
   if (j["tools"].is_null()) {
     std::printf("scene:     no parameters or tools stored\n");
   } else {
@@ -118,7 +122,7 @@ int info(const InfoOptions& o) {
 
 void add_info_command(CLI::App& app) {
   auto o = std::make_shared<InfoOptions>();
-  CLI::App* sub = add_command(app, "info", "Describe a document: grid, cell, step, mass, channels, tools, bounding box",
+  CLI::App* sub = add_command(app, "info", "Describe a document: grid, cell, step, mass, channels, tools, bounding box, roughness",
                               [o] { return info(*o); });
   sub->add_option("document", o->in, "document (OpenVDB)")->required()->type_name("FILE.vdb");
   sub->add_flag("--json", o->json, "print one JSON object instead of text");

@@ -1,5 +1,6 @@
 // `vclay mesh IN.vdb -o OUT.(ply|obj|stl|glb) [--simplify RATIO] [--stats]`: the surface of a
-// document as a mesh file (docs/surface.md, "Commands").
+// document as a mesh file, and with --stats its size, extraction time and roughness
+// (docs/surface.md, "Commands").
 #include <chrono>
 #include <cstdio>
 #include <memory>
@@ -39,6 +40,10 @@ int mesh(const MeshOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   SurfaceMesh m = extract_surface(state, options);
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  // the clay's roughness: always of its marching-cubes surface before any simplification, so
+  // the figure does not depend on --method or --simplify
+  std::optional<double> rough;
+  if (o.stats) rough = options.method == SurfaceMethod::MarchingCubes ? roughness(m) : surface_roughness(state);
 
   if (o.simplify) {
     SimplifyReport rep;
@@ -52,7 +57,8 @@ int mesh(const MeshOptions& o) {
     return kExitFailure;
   }
   if (o.stats) {
-    nlohmann::ordered_json line = {{"vertices", m.vertex_count()}, {"triangles", m.triangle_count()}, {"ms", ms}};
+    nlohmann::ordered_json line = {{"vertices", m.vertex_count()}, {"triangles", m.triangle_count()}, {"ms", ms},
+                                   {"roughness_deg", *rough}};
     std::printf("%s\n", line.dump().c_str());
   }
   return kExitOk;
@@ -68,7 +74,7 @@ void add_mesh_command(CLI::App& app) {
   sub->add_option("-o,--output", o->out, "mesh file; the extension picks the format")->required()->type_name("OUT.(ply|obj|stl|glb)");
   sub->add_option("--simplify", o->simplify, "keep about RATIO of the triangles (meshoptimizer), the mesh staying closed")
       ->type_name("RATIO")->check(CLI::Range(0.0, 1.0));
-  sub->add_flag("--stats", o->stats, R"(print {"vertices": V, "triangles": T, "ms": X}, X the extraction time)");
+  sub->add_flag("--stats", o->stats, R"(print {"vertices": V, "triangles": T, "ms": X, "roughness_deg": R}, X the extraction time, R the roughness of the marching-cubes surface)");
   sub->add_option("--method", o->method, "cubes (default) or tetrahedra")->check(CLI::IsMember({"cubes", "tetrahedra"}));
 }
 

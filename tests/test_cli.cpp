@@ -16,6 +16,7 @@
 #include "temp_dir.h"
 #include "vclay/document.h"
 #include "vclay/scene.h"
+#include "vclay/surface.h"
 
 namespace vclay {
 namespace {
@@ -205,6 +206,8 @@ TEST(CliRun, ContinuesFromADocument) {
   EXPECT_EQ(j["channels"].size(), 3u);
   EXPECT_TRUE(j["import_scale"].is_null());
   EXPECT_EQ(j["at_rest"], false);  // the clay still moves after the finger's last step
+  EXPECT_EQ(j["roughness_deg"].get<double>(), surface_roughness(a));
+  EXPECT_GT(j["roughness_deg"].get<double>(), 0.0);
 }
 
 // `vclay info` says whether a document opens at rest: a run that ends with the clay at rest
@@ -219,11 +222,31 @@ TEST(CliInfo, SaysWhetherADocumentOpensAtRest) {
   EXPECT_EQ(nlohmann::json::parse(info.out)["at_rest"], true);
   Outcome text = vclay(dir, "info '" + (dir / "rest.vdb") + "'");
   EXPECT_NE(text.out.find("opens at rest"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("roughness: "), std::string::npos) << text.out;
   State s = std::get<State>(load_document(dir / "rest.vdb"));  // opened without its rest
   ASSERT_EQ(save_document(s, dir / "plain.vdb"), "");
   Outcome plain = vclay(dir, "info '" + (dir / "plain.vdb") + "' --json");
   ASSERT_EQ(plain.status, 0) << plain.err;
   EXPECT_EQ(nlohmann::json::parse(plain.out)["at_rest"], false);
+}
+
+// `vclay bench` reports each scene's roughness, before the warm-up and at the end, in its row
+// and its JSON.
+TEST(CliBench, ScenesReportTheirRoughness) {
+  test::TempDir dir;
+  std::filesystem::create_directories(dir / "scenes");
+  test::write_text(dir / "scenes/tiny.json", kTinyScene);
+  Outcome r = vclay(dir, "bench --dir '" + (dir / "scenes") + "' --frames 2 --warmup 0 --budget 0 --threads 1 --json '" +
+                             (dir / "bench.json") + "'");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("roughness "), std::string::npos) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(test::read_text(dir / "bench.json"));
+  const nlohmann::json& tiny = j["scenes"]["tiny"];
+  // a ball of radius 4 cells, settled (today's rest rules terrace it: about 9°, issue 14)
+  for (const char* key : {"roughness_start_deg", "roughness_deg"}) {
+    EXPECT_GT(tiny[key].get<double>(), 0.5) << key;
+    EXPECT_LT(tiny[key].get<double>(), 30.0) << key;
+  }
 }
 
 }  // namespace

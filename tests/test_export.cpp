@@ -250,16 +250,22 @@ TEST(ExportCli, MeshCommandWritesEveryFormatAndStats) {
     ASSERT_EQ(r.status, 0) << r.err;
     EXPECT_EQ(r.err, "");
     nlohmann::json stats = nlohmann::json::parse(r.out);
-    EXPECT_EQ(stats.size(), 3u);
+    EXPECT_EQ(stats.size(), 4u);
     EXPECT_EQ(stats["vertices"], m.vertex_count());
     EXPECT_EQ(stats["triangles"], m.triangle_count());
     EXPECT_GE(stats["ms"].get<double>(), 0.0);
+    EXPECT_EQ(stats["roughness_deg"].get<double>(), roughness(m));
     EXPECT_GT(std::filesystem::file_size(out), 84u);
   }
   EXPECT_EQ(test::read_text(dir / "m.ply"), final_ply);
   r = vclay(dir, "mesh '" + (dir / "s.vdb") + "' -o '" + (dir / "small.ply") + "' --simplify 0.5 --stats");
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_LT(nlohmann::json::parse(r.out)["triangles"].get<std::size_t>(), m.triangle_count() * 3 / 4);
+  // the roughness is the clay's (its marching-cubes surface), whatever is written
+  EXPECT_EQ(nlohmann::json::parse(r.out)["roughness_deg"].get<double>(), roughness(m));
+  r = vclay(dir, "mesh '" + (dir / "s.vdb") + "' -o '" + (dir / "tets.ply") + "' --method tetrahedra --stats");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["roughness_deg"].get<double>(), roughness(m));
   r = vclay(dir, "mesh '" + (dir / "s.vdb") + "' -o '" + (dir / "quiet.obj") + "'");
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(r.out, "");
