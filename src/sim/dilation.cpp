@@ -22,10 +22,20 @@ namespace {
   return q.stencil * drop / q.length;
 }
 
+// Whether cell (i,j,k) lies on the surface band: a face neighbour (inside the grid; the grid's
+// faces are walls) is outside the surface (ρ < ½). Its fraction places the surface between cell
+// centres.
+inline bool on_band(const GridSpec& g, const State& s, int i, int j, int k) {
+  const std::size_t c = g.index(i, j, k), sy = std::size_t(g.size.x), sz = sy * std::size_t(g.size.y);
+  return (i > 0 && s.density[c - 1] < 0.5f) || (i + 1 < g.size.x && s.density[c + 1] < 0.5f) ||
+         (j > 0 && s.density[c - sy] < 0.5f) || (j + 1 < g.size.y && s.density[c + sy] < 0.5f) ||
+         (k > 0 && s.density[c - sz] < 0.5f) || (k + 1 < g.size.z && s.density[c + sz] < 0.5f);
+}
+
 }  // namespace
 
 // One dilation iteration. Returns whether any cell changed.
-bool draw_void(const Params& p, State& s, Workspace& w) {
+bool draw_void(const Params& p, State& s, Workspace& w, bool transported) {
   const GridSpec& g = s.grid;
   const Neighbour* nb = neighbours26();
   // pass 1: drawers — their deficit and normaliser
@@ -59,6 +69,8 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
           w.dilation.draws[c] = 0;
           double rho = s.density[c];
           if (cover_of(w, c) > 0.0f || rho < 0.5 || 1.0 - rho <= p.dilation_tolerance) continue;
+          // the surface band keeps its fractions where transport did not move clay (MODEL.md §5)
+          if (!(transported && (w.transport.fed[c] & TransportScratch::kMoved)) && on_band(g, s, i, j, k)) continue;
           if (!may_draw(b, r, i, j, k, c)) continue;
           double sum = 0.0;
           each_active_neighbour(

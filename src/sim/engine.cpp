@@ -301,10 +301,10 @@ const StepReport& Engine::step() {
     timed(rep.ms.tool_fields, [&] { update_tool_fields(params_, ss, s, w); });
 
     // layer 3: surface tension; the front that transport is advancing is not fog
-    changed |= timed(rep.ms.tension, [&] { return surface_tension(params_, s, w, moved); });
+    changed |= timed(rep.ms.tension, [&] { return surface_tension(params_, s, w, moved ? TensionPass::AfterTransport : TensionPass::NoTransport); });
 
     // layer 2: volume conservation
-    const ConserveResult cr = timed(rep.ms.conserve, [&] { return conserve_volume(params_, s, w); });
+    const ConserveResult cr = timed(rep.ms.conserve, [&] { return conserve_volume(params_, s, w, moved); });
     changed |= cr.changed;
     rep.conserve_iterations += cr.iterations;
     rep.conserve_givers += cr.givers;

@@ -48,7 +48,10 @@ bool transport(const Params& p, State& s, Workspace& w);
 // tension.cpp — layer 3 (MODEL.md §3): clay of cells with ρ < ½ moves to denser neighbours.
 // Reads: ρ, ν, transport.fed, fields.phi (cover). Writes: ρ, ν, tension.mode, plan.give/norm,
 // blocks.spill. Returns whether any cell changed.
-bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed);
+// Which pass of layer 3: after transport moved clay this sub-step (its flags are read), with no
+// transport, or the pass on fog alone after layer 2 (every cell touching the surface stays).
+enum class TensionPass { AfterTransport, NoTransport, FogOnly };
+bool surface_tension(const Params& p, State& s, Workspace& w, TensionPass pass);
 
 // room_distance.cpp — layer 2's way out: room.dist over the active blocks, the 6-connected
 // breadth-first distance (cells) from the cells with room, through cells with capacity left.
@@ -65,6 +68,6 @@ struct ConserveResult {
   bool changed = false;
   std::int64_t givers = 0, drawers = 0;
 };
-ConserveResult conserve_volume(const Params& p, State& s, Workspace& w);
+ConserveResult conserve_volume(const Params& p, State& s, Workspace& w, bool transported);
 
 }  // namespace vclay

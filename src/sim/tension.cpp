@@ -28,12 +28,16 @@ namespace vclay {
 namespace {
 enum : std::uint8_t { kKeep = 0, kSpread = 1, kSpreadAll = 2, kJoin = 3 };  // w.tension.mode per cell; kJoin + q: join neighbour q
 
+// The band within this distance (cells) of a deform tool is gathered as before: a tool pushing
+// through the surface would otherwise strand its band cells as lone fog.
+constexpr float kNearTool = 3.0f;
+
 inline bool denser(float rn, std::size_t n, float rc, std::size_t c) {
   return rn > rc || (rn == rc && n > c);
 }
 }  // namespace
 
-bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
+bool surface_tension(const Params& p, State& s, Workspace& w, TensionPass pass) {
   if (p.tension <= 0.0) return false;
   const GridSpec& g = s.grid;
   const Neighbour* nb = neighbours26();
@@ -54,13 +58,16 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
           int best = -1;
           float best_rho = rc;
           std::size_t best_idx = c;
-          bool touches_surface = false, held_back = false;
+          bool touches_surface = false, touches_tool = false, held_back = false;
           double wall = 0.0;  // weights over all denser neighbours, full or not
           each_active_neighbour(
               g, w, i, j, k,
               [&](int q, std::size_t n) {
                 touches_surface |= s.density[n] >= 0.5f;
-                if (cover_of(w, n) > 0.0f) return;  // layer 2 would pour it straight back out of the tool
+                if (cover_of(w, n) > 0.0f) {  // layer 2 would pour it straight back out of the tool
+                  touches_tool = true;
+                  return;
+                }
                 float rn = s.density[n];
                 if (rn > rc && rn < 1.0f) wsum += nb[q].stencil * (double(rn) - rc);
                 if (rn > rc) wall += nb[q].stencil * (double(rn) - rc);
@@ -70,7 +77,14 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
                 touches_surface |= s.density[n] >= 0.5f;
                 held_back |= s.density[n] > rc;
               });
-          if (exempt_fed && w.transport.fed[c] && touches_surface) continue;  // the advancing front
+          // the surface band keeps its fractions (MODEL.md §5) where neither transport nor a tool
+          // moves it, and the advancing front is not fog
+          if (touches_surface) {
+            if (pass == TensionPass::FogOnly) continue;
+            const std::uint8_t flow = pass == TensionPass::AfterTransport ? w.transport.fed[c] : 0;
+            const bool near_tool = touches_tool || w.fields.phi[c] < kNearTool;
+            if ((!(flow & TransportScratch::kMoved) && !near_tool) || (flow & TransportScratch::kFed)) continue;
+          }
           spill |= held_back;
           double give = p.tension * rc;
           if (double(rc) - give < p.rho_empty) give = rc;

@@ -123,7 +123,8 @@ bool transport(const Params& p, State& s, Workspace& w) {
               in.add(f, n);
             }
           }
-          w.transport.fed[c] = in.total() > out;
+          w.transport.fed[c] = std::uint8_t((in.total() > 0.0 || out > 0.0 ? TransportScratch::kMoved : 0) |
+                                            (in.total() > out ? TransportScratch::kFed : 0));
           return out;
         });
   });

@@ -192,7 +192,10 @@ struct Layer1Scratch {
 
 // ---- transport.cpp ----
 struct TransportScratch {
-  LazyArray<std::uint8_t> fed;  // 1 where transport brought in more than it took out (read by tension)
+  // per cell, what transport did to it this sub-step (read by tension and the dilation):
+  // kMoved, clay flowed in or out; kFed, more in than out
+  static constexpr std::uint8_t kMoved = 1, kFed = 2;
+  LazyArray<std::uint8_t> fed;
 };
 
 // ---- tension.cpp: layer 3 ----

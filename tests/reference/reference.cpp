@@ -436,7 +436,7 @@ bool layer1(const Params& p, const Sub& ss, State& s, std::vector<char>& fed, Ne
         for (int v = 0; v < P; ++v) nu[std::size_t(v)] += f * double(s.props[std::size_t(v)][n]);
       }
     });
-    fed[c] = in > out;
+    fed[c] = char((in > 0.0 || out > 0.0 ? 1 : 0) | (in > out ? 2 : 0));  // 1: moved, 2: fed
     next.put(s, c, out, in, nu);
   });
   return next.commit(s);
@@ -466,7 +466,8 @@ ToolFields tool_fields(const Sub& ss, const State& s) {
 
 enum class Fog : std::uint8_t { Keep, Spread, SpreadAll, Join };
 
-bool tension(const Params& p, const ToolFields& tf, const std::vector<char>& fed, bool exempt_fed, State& s, Next& next) {
+// fog_only: the pass after layer 2, on fog alone (every cell touching the surface stays)
+bool tension(const Params& p, const ToolFields& tf, const std::vector<char>& fed, bool exempt_fed, State& s, Next& next, bool fog_only) {
   if (p.tension <= 0.0) return false;
   const Cells g(s.grid);
   std::vector<Fog> mode(g.count, Fog::Keep);
@@ -477,14 +478,17 @@ bool tension(const Params& p, const ToolFields& tf, const std::vector<char>& fed
     const float rc = s.density[c];
     if (!(rc > 0.0f && rc < 0.5f)) return;
     double room_weights = 0.0, all_weights = 0.0;
-    bool touches_surface = false;
+    bool touches_surface = false, touches_tool = false;
     float best_rho = rc;
     std::size_t best = c;
     bool has_best = false;
     each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t n) {
       const float rn = s.density[n];
       touches_surface |= rn >= 0.5f;
-      if (tf.cover[n] > 0.0f) return;  // a tool's cell takes nothing: layer 2 would pour it back
+      if (tf.cover[n] > 0.0f) {  // a tool's cell takes nothing: layer 2 would pour it back
+        touches_tool = true;
+        return;
+      }
       if (rn > rc && rn < 1.0f) room_weights += o.stencil * (double(rn) - double(rc));
       if (rn > rc) all_weights += o.stencil * (double(rn) - double(rc));
       // the densest neighbour, ties by (ρ, index): two equal cells never trade forever
@@ -494,7 +498,11 @@ bool tension(const Params& p, const ToolFields& tf, const std::vector<char>& fed
         has_best = true;
       }
     });
-    if (exempt_fed && fed[c] && touches_surface) return;  // the advancing front is not fog
+    // the surface band keeps its fractions where transport moved no clay (MODEL.md §5); the
+    // advancing front is not fog
+    const char flow = exempt_fed ? fed[c] : 0;
+    const bool near_tool = touches_tool || tf.phi[c] < 3.0f;  // as tension.cpp's kNearTool
+    if (touches_surface && (fog_only || (!(flow & 1) && !near_tool) || (flow & 2))) return;
     double give = p.tension * double(rc);
     if (double(rc) - give < p.rho_empty) give = rc;  // no remainder below ρ_empty
     if (room_weights > 0.0) {
@@ -556,13 +564,15 @@ struct Conserve {
   const ToolFields& tf;
   State& s;
   Next& next;
+  const std::vector<char>* moved;  // transport's flags this sub-step (bit 1: moved), or none
   Cells g;
   std::vector<float> room_dist, blur;
   // the pour's plan: a first share (amount / norm) and the rest (amount2 / norm2)
   std::vector<std::uint8_t> mode1, mode2;
   std::vector<float> amount, norm, amount2, norm2;
 
-  Conserve(const Params& p_, const ToolFields& tf_, State& s_, Next& next_) : p(p_), tf(tf_), s(s_), next(next_), g(s_.grid) {}
+  Conserve(const Params& p_, const ToolFields& tf_, State& s_, Next& next_, const std::vector<char>* moved_)
+      : p(p_), tf(tf_), s(s_), next(next_), moved(moved_), g(s_.grid) {}
 
   double room(std::size_t n) const { return tf.cover[n] > 0.0f ? 0.0 : std::max(0.0, 1.0 - double(s.density[n])); }
 
@@ -740,6 +750,19 @@ struct Conserve {
     each_cell(g, [&](int i, int j, int k, std::size_t c) {
       const double rho = s.density[c];
       if (tf.cover[c] > 0.0f || rho < 0.5 || 1.0 - rho <= p.dilation_tolerance) return;
+      // the surface band (a face neighbour in the grid below ½) keeps its fractions where
+      // transport moved no clay (MODEL.md §5)
+      if (!(moved && ((*moved)[c] & 1))) {
+        bool band = false;
+        const int ijk[3] = {i, j, k};
+        for (int a = 0; a < 3; ++a)
+          for (int d = -1; d <= 1; d += 2) {
+            int x[3] = {ijk[0], ijk[1], ijk[2]};
+            x[a] += d;
+            if (g.inside(x[0], x[1], x[2]) && s.density[g.at(x[0], x[1], x[2])] < 0.5f) band = true;
+          }
+        if (band) return;
+      }
       double sum = 0.0;
       each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t n) { sum += draw_weight(c, n, o); });
       if (sum <= 0.0) return;
@@ -829,8 +852,8 @@ Report step(const Params& p, const std::vector<Tool>& tools, State& s) {
     bool moved = false;
     if (ss.grabber_moves) moved = layer1(p, ss, s, fed, next);
     const ToolFields tf = tool_fields(ss, s);
-    tension(p, tf, fed, moved, s, next);
-    Conserve layer2(p, tf, s, next);
+    tension(p, tf, fed, moved, s, next, false);
+    Conserve layer2(p, tf, s, next, moved ? &fed : nullptr);
     int iterations = 0;
     layer2.run(iterations, rep.excess_left);
     rep.conserve_iterations += iterations;
