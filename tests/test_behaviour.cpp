@@ -3,9 +3,11 @@
 #include <gtest/gtest.h>
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <map>
 
 #include "support.h"
+#include "vclay/surface.h"
 
 namespace vclay::test {
 namespace {
@@ -195,6 +197,65 @@ TEST(Behaviour, StretchedBarGetsThinner) {
   EXPECT_LT(area1, 0.85 * area0) << "middle cross-section should shrink";
   EXPECT_EQ(piece_count(r.final, 27), 1);
   EXPECT_NEAR(enclosed_volume(r.final) / total_mass(r.final), 1.0, 0.03);
+}
+
+// MODEL.md §5, issue 14: clay at rest keeps its shape. Each shape is made by coverage,
+// ρ = clamp(½ − sdf/h, 0, 1), and left alone for 60 steps with no tool: its roughness rises by
+// at most 0.5°, its surface stays where it was (the largest distance of a mesh vertex from the
+// ideal surface grows by at most 0.1 cell) and at least half of its partly filled cells stay
+// partly filled. Before the band rule the ball went from 1.6° to 11.4° (voxel terraces).
+TEST(Behaviour, RestKeepsShape) {
+  struct Case {
+    const char* name;
+    glm::ivec3 size;
+    std::function<double(const glm::dvec3&)> sdf;  // cells
+  };
+  const glm::dvec3 axis = glm::normalize(glm::dvec3(1.0, 0.6, 0.3));  // a capsule off the grid's axes
+  auto capsule = [axis](const glm::dvec3& x) {
+    const glm::dvec3 c(24.0, 20.0, 18.0), d = x - c;
+    const double t = std::clamp(glm::dot(d, axis), -10.0, 10.0);
+    return glm::length(d - t * axis) - 6.5;
+  };
+  auto peanut = [](const glm::dvec3& x) {  // two overlapping balls
+    return std::min(glm::length(x - glm::dvec3(15.0, 18.0, 18.0)) - 8.0, glm::length(x - glm::dvec3(27.0, 18.0, 18.0)) - 9.0);
+  };
+  const Case cases[] = {
+      {"ball", {48, 48, 48}, [](const glm::dvec3& x) { return glm::length(x - glm::dvec3(24.0)) - 14.0; }},
+      {"capsule", {48, 40, 36}, capsule},
+      {"peanut", {44, 36, 36}, peanut},
+  };
+  for (const Case& cs : cases) {
+    SCOPED_TRACE(cs.name);
+    GridSpec g;
+    g.size = cs.size;
+    State s = make_state(g);
+    for (int k = 0; k < g.size.z; ++k)
+      for (int j = 0; j < g.size.y; ++j)
+        for (int i = 0; i < g.size.x; ++i)
+          s.density[g.index(i, j, k)] = float(std::clamp(0.5 - cs.sdf(g.centre(i, j, k)), 0.0, 1.0));
+    s.initial_mass = total_mass(s);
+    auto partly = [](const State& st) {
+      return std::count_if(st.density.begin(), st.density.end(), [](float r) { return r > 0.02f && r < 0.98f; });
+    };
+    auto farthest = [&](const State& st) {
+      double d = 0.0;
+      for (const glm::vec3& v : extract_surface(st).positions) d = std::max(d, std::abs(cs.sdf(glm::dvec3(v) / g.cell)));
+      return d;
+    };
+    const double rough0 = surface_roughness(s), far0 = farthest(s);
+    const auto partly0 = partly(s);
+    Engine e(s);
+    for (int n = 0; n < 60; ++n) e.step();
+    const State& end = e.clay();
+    const double rough1 = surface_roughness(end), far1 = farthest(end);
+    const auto partly1 = partly(end);
+    std::printf("%-8s roughness %.2f° → %.2f°, farthest vertex %.3f → %.3f cells, partly filled %ld → %ld\n", cs.name, rough0,
+                rough1, far0, far1, long(partly0), long(partly1));
+    EXPECT_LE(rough1, rough0 + 0.5);
+    EXPECT_LE(far1, far0 + 0.1);
+    EXPECT_GE(2 * partly1, partly0);
+    EXPECT_NEAR(total_mass(end), total_mass(s), 1e-5 * total_mass(s));
+  }
 }
 
 }  // namespace

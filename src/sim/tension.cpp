@@ -13,10 +13,21 @@
 // surface goes to its denser neighbours full or not (layer 2, which runs next, pours any
 // excess). Cells a deform tool touches receive nothing: layer 2 would pour it back out.
 //
+// The surface band (MODEL.md §5): a cell touching the surface (a neighbour with ρ ≥ ½) holds
+// the fraction that places the surface between cell centres, so it keeps it unless clay is
+// moving there: transport moved clay through it this sub-step, or a deform tool's cell is
+// next to it. Clay at rest therefore keeps its shape (a coverage ball stays as smooth as it
+// was made); where clay moves, the band is gathered as before, which is what keeps the front
+// that first-order transport smears one cell thick.
+//
 // The advancing front: while transport is carrying clay into empty space, the partly
 // filled cells at the front are not fog but clay on its way. Cells that transport fed this
-// sub-step (inflow > outflow) and that touch the surface (a neighbour with ρ ≥ ½) are exempt;
-// fed dust away from the surface is not (docs/model.md, "the advancing front").
+// sub-step (inflow > outflow) and that touch the surface are exempt; fed dust away from the
+// surface is not (docs/model.md, "the advancing front").
+//
+// Three passes (TensionPass): after transport, with no transport, and on fog alone after
+// layer 2 (every band cell stays; what layer 2 stranded goes, and the engine pours again
+// what that overfilled).
 //
 // Reads: ρ, ν, transport.fed, fields.phi (cover). Writes: ρ, ν, tension.mode, plan.give/norm.
 #include <algorithm>
@@ -27,10 +38,6 @@ namespace vclay {
 
 namespace {
 enum : std::uint8_t { kKeep = 0, kSpread = 1, kSpreadAll = 2, kJoin = 3 };  // w.tension.mode per cell; kJoin + q: join neighbour q
-
-// The band within this distance (cells) of a deform tool is gathered as before: a tool pushing
-// through the surface would otherwise strand its band cells as lone fog.
-constexpr float kNearTool = 3.0f;
 
 inline bool denser(float rn, std::size_t n, float rc, std::size_t c) {
   return rn > rc || (rn == rc && n > c);
@@ -82,8 +89,7 @@ bool surface_tension(const Params& p, State& s, Workspace& w, TensionPass pass) 
           if (touches_surface) {
             if (pass == TensionPass::FogOnly) continue;
             const std::uint8_t flow = pass == TensionPass::AfterTransport ? w.transport.fed[c] : 0;
-            const bool near_tool = touches_tool || w.fields.phi[c] < kNearTool;
-            if ((!(flow & TransportScratch::kMoved) && !near_tool) || (flow & TransportScratch::kFed)) continue;
+            if ((!(flow & TransportScratch::kMoved) && !touches_tool) || (flow & TransportScratch::kFed)) continue;
           }
           spill |= held_back;
           double give = p.tension * rc;

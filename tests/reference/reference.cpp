@@ -501,8 +501,7 @@ bool tension(const Params& p, const ToolFields& tf, const std::vector<char>& fed
     // the surface band keeps its fractions where transport moved no clay (MODEL.md §5); the
     // advancing front is not fog
     const char flow = exempt_fed ? fed[c] : 0;
-    const bool near_tool = touches_tool || tf.phi[c] < 3.0f;  // as tension.cpp's kNearTool
-    if (touches_surface && (fog_only || (!(flow & 1) && !near_tool) || (flow & 2))) return;
+    if (touches_surface && (fog_only || (!(flow & 1) && !touches_tool) || (flow & 2))) return;
     double give = p.tension * double(rc);
     if (double(rc) - give < p.rho_empty) give = rc;  // no remainder below ρ_empty
     if (room_weights > 0.0) {
@@ -856,6 +855,12 @@ Report step(const Params& p, const std::vector<Tool>& tools, State& s) {
     Conserve layer2(p, tf, s, next, moved ? &fed : nullptr);
     int iterations = 0;
     layer2.run(iterations, rep.excess_left);
+    if (tension(p, tf, fed, false, s, next, true)) {  // the fog layer 2 stranded, then pour again
+      Conserve again(p, tf, s, next, nullptr);
+      int more = 0;
+      again.run(more, rep.excess_left);
+      iterations += more;
+    }
     rep.conserve_iterations += iterations;
   }
   ++s.step;
