@@ -13,10 +13,21 @@
 // surface goes to its denser neighbours full or not (layer 2, which runs next, pours any
 // excess). Cells a deform tool touches receive nothing: layer 2 would pour it back out.
 //
+// The surface band (MODEL.md §5): a cell touching the surface (a neighbour with ρ ≥ ½) holds
+// the fraction that places the surface between cell centres, so it keeps it unless clay is
+// moving there: transport moved clay through it this sub-step, or a deform tool's cell is
+// next to it. Clay at rest therefore keeps its shape (a coverage ball stays as smooth as it
+// was made); where clay moves, the band is gathered as before, which is what keeps the front
+// that first-order transport smears one cell thick.
+//
 // The advancing front: while transport is carrying clay into empty space, the partly
 // filled cells at the front are not fog but clay on its way. Cells that transport fed this
-// sub-step (inflow > outflow) and that touch the surface (a neighbour with ρ ≥ ½) are exempt;
-// fed dust away from the surface is not (docs/model.md, "the advancing front").
+// sub-step (inflow > outflow) and that touch the surface are exempt; fed dust away from the
+// surface is not (docs/model.md, "the advancing front").
+//
+// Three passes (TensionPass): after transport, with no transport, and on fog alone after
+// layer 2 (every band cell stays; what layer 2 stranded goes, and the engine pours again
+// what that overfilled).
 //
 // Reads: ρ, ν, transport.fed, fields.phi (cover). Writes: ρ, ν, tension.mode, plan.give/norm.
 #include <algorithm>
@@ -33,7 +44,7 @@ inline bool denser(float rn, std::size_t n, float rc, std::size_t c) {
 }
 }  // namespace
 
-bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
+bool surface_tension(const Params& p, State& s, Workspace& w, TensionPass pass) {
   if (p.tension <= 0.0) return false;
   const GridSpec& g = s.grid;
   const Neighbour* nb = neighbours26();
@@ -54,13 +65,16 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
           int best = -1;
           float best_rho = rc;
           std::size_t best_idx = c;
-          bool touches_surface = false, held_back = false;
+          bool touches_surface = false, touches_tool = false, held_back = false;
           double wall = 0.0;  // weights over all denser neighbours, full or not
           each_active_neighbour(
               g, w, i, j, k,
               [&](int q, std::size_t n) {
                 touches_surface |= s.density[n] >= 0.5f;
-                if (cover_of(w, n) > 0.0f) return;  // layer 2 would pour it straight back out of the tool
+                if (cover_of(w, n) > 0.0f) {  // layer 2 would pour it straight back out of the tool
+                  touches_tool = true;
+                  return;
+                }
                 float rn = s.density[n];
                 if (rn > rc && rn < 1.0f) wsum += nb[q].stencil * (double(rn) - rc);
                 if (rn > rc) wall += nb[q].stencil * (double(rn) - rc);
@@ -70,7 +84,13 @@ bool surface_tension(const Params& p, State& s, Workspace& w, bool exempt_fed) {
                 touches_surface |= s.density[n] >= 0.5f;
                 held_back |= s.density[n] > rc;
               });
-          if (exempt_fed && w.transport.fed[c] && touches_surface) continue;  // the advancing front
+          // the surface band keeps its fractions (MODEL.md §5) where neither transport nor a tool
+          // moves it, and the advancing front is not fog
+          if (touches_surface) {
+            if (pass == TensionPass::FogOnly) continue;
+            const std::uint8_t flow = pass == TensionPass::AfterTransport ? w.transport.fed[c] : 0;
+            if ((!(flow & TransportScratch::kMoved) && !touches_tool) || (flow & TransportScratch::kFed)) continue;
+          }
           spill |= held_back;
           double give = p.tension * rc;
           if (double(rc) - give < p.rho_empty) give = rc;
