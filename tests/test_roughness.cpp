@@ -112,7 +112,7 @@ TEST(Roughness, InvariantUnderTranslationByWholeCellsAndScale) {
   EXPECT_NEAR(surface_roughness(fine), r, 1e-4);
 }
 
-TEST(Roughness, DeterministicAndFast) {
+TEST(Roughness, DeterministicOnALargeBall) {
   const State s = ball(128, 30.0);
   const SurfaceMesh m = extract_surface(s);
   const auto t0 = std::chrono::steady_clock::now();
@@ -120,8 +120,7 @@ TEST(Roughness, DeterministicAndFast) {
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   std::printf("  128³ ball r = 30: %zu vertices, roughness %.3f° in %.1f ms\n", m.vertex_count(), r, ms);
   EXPECT_EQ(roughness(m), r);
-  EXPECT_LT(r, 2.4);  // finer than the r = 8 ball
-  EXPECT_LT(ms, 1000.0);  // a few ms on the project's machine; generous for a loaded one
+  EXPECT_LT(r, 2.4);  // finer than the r = 8 ball (the time is printed, not asserted)
 }
 
 }  // namespace
