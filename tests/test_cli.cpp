@@ -242,7 +242,7 @@ TEST(CliBench, ScenesReportTheirRoughness) {
   EXPECT_NE(r.out.find("roughness "), std::string::npos) << r.out;
   const nlohmann::json j = nlohmann::json::parse(test::read_text(dir / "bench.json"));
   const nlohmann::json& tiny = j["scenes"]["tiny"];
-  // a ball of radius 4 cells, settled (today's rest rules terrace it: about 9°, issue 14)
+  // a ball of radius 4 cells, settled: a plausible surface, neither flat nor a staircase
   for (const char* key : {"roughness_start_deg", "roughness_deg"}) {
     EXPECT_GT(tiny[key].get<double>(), 0.5) << key;
     EXPECT_LT(tiny[key].get<double>(), 30.0) << key;
