@@ -137,8 +137,9 @@ TEST(SimplifyClosed, WatertightManifoldOrientedAndFreeOfSelfIntersections) {
       test::expect_closed_manifold(s, what);
       EXPECT_EQ(euler_characteristic(s), euler_characteristic(mesh));
       // within 5 % at 0.5, 8 % at 0.2; the bent bar, 8 cells thick, loses its corners at a
-      // fifth of its triangles (measured −13.8 %: docs/surface.md)
-      const double dv = ratio == 0.5 ? 0.05 : name == "bend" ? 0.15 : 0.08;
+      // fifth of its triangles (measured −10.4 % before the band rule of issue 14, −0.02 %
+      // since: docs/surface.md)
+      const double dv = ratio == 0.5 ? 0.05 : name == "bend" ? 0.12 : 0.08;
       EXPECT_NEAR(mesh_volume(s), mesh_volume(mesh), dv * mesh_volume(mesh));
       EXPECT_EQ(double(s.triangle_count()) / double(mesh.triangle_count()), rep.ratio);
       // it still simplifies: under 3/4 of the triangles at 0.5, 1/2 at 0.2; the checks stop

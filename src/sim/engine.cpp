@@ -304,18 +304,11 @@ const StepReport& Engine::step() {
     changed |= timed(rep.ms.tension, [&] { return surface_tension(params_, s, w, moved ? TensionPass::AfterTransport : TensionPass::NoTransport); });
 
     // layer 2: volume conservation
-    ConserveResult cr = timed(rep.ms.conserve, [&] { return conserve_volume(params_, s, w, moved); });
+    const ConserveResult cr = timed(rep.ms.conserve, [&] { return conserve_volume(params_, s, w, moved); });
     changed |= cr.changed;
-    // the fog layer 2 stranded (band cells whose surface it moved away) goes now, and what that
-    // overfilled is poured
-    if (timed(rep.ms.tension, [&] { return surface_tension(params_, s, w, TensionPass::FogOnly); })) {
-      changed = true;
-      const ConserveResult again = timed(rep.ms.conserve, [&] { return conserve_volume(params_, s, w, false); });
-      cr.iterations += again.iterations;
-      cr.givers += again.givers;
-      cr.drawers += again.drawers;
-      cr.excess_left = again.excess_left;
-    }
+    // the fog layer 2 stranded (band cells whose surface it moved away) goes now, each cell
+    // taking no more than its room
+    changed |= timed(rep.ms.tension, [&] { return surface_tension(params_, s, w, TensionPass::FogOnly); });
     rep.conserve_iterations += cr.iterations;
     rep.conserve_givers += cr.givers;
     rep.conserve_drawers += cr.drawers;

@@ -49,7 +49,8 @@ bool transport(const Params& p, State& s, Workspace& w);
 // Reads: ρ, ν, transport.fed, fields.phi (cover). Writes: ρ, ν, tension.mode, plan.give/norm,
 // blocks.spill. Returns whether any cell changed.
 // Which pass of layer 3: after transport moved clay this sub-step (its flags are read), with no
-// transport, or the pass on fog alone after layer 2 (every cell touching the surface stays).
+// transport, or the pass on fog alone after layer 2 (every cell touching the surface stays, and
+// each cell takes no more than its room: nothing pours after it).
 enum class TensionPass { AfterTransport, NoTransport, FogOnly };
 bool surface_tension(const Params& p, State& s, Workspace& w, TensionPass pass);
 

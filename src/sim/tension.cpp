@@ -26,10 +26,11 @@
 // surface is not (docs/model.md, "the advancing front").
 //
 // Three passes (TensionPass): after transport, with no transport, and on fog alone after
-// layer 2 (every band cell stays; what layer 2 stranded goes, and the engine pours again
-// what that overfilled).
+// layer 2 (every band cell stays; what layer 2 stranded goes). Nothing pours after the last,
+// so there each cell takes no more than its room (plan.limiter: its share of what its givers
+// plan; what it does not take stays with them).
 //
-// Reads: ρ, ν, transport.fed, fields.phi (cover). Writes: ρ, ν, tension.mode, plan.give/norm.
+// Reads: ρ, ν, transport.fed, fields.phi (cover). Writes: ρ, ν, tension.mode, plan.give/norm/limiter.
 #include <algorithm>
 
 #include "sim/stages.h"
@@ -104,6 +105,47 @@ bool surface_tension(const Params& p, State& s, Workspace& w, TensionPass pass) 
     w.blocks.spill[b] = spill;
   });
 
+  // what giver n plans to give cell c (c its neighbour q seen from c): the same arithmetic
+  // wherever it is computed, so that what one cell gives is exactly what the other takes
+  auto planned = [&](std::size_t n, std::size_t c, int q) -> double {
+    const std::uint8_t m = w.tension.mode[n];
+    if (m == kKeep) return 0.0;
+    if (m == kSpread || m == kSpreadAll) {
+      const float rc = s.density[c], rn = s.density[n];
+      if (!(rc > rn) || (m == kSpread && !(rc < 1.0f))) return 0.0;
+      // the neighbour q of c sees c as its neighbour 25 − q (the table is symmetric)
+      return double(w.plan.give[n]) * (nb[25 - q].stencil * (double(rc) - rn)) / double(w.plan.norm[n]);
+    }
+    return m - kJoin == 25 - q ? double(w.plan.give[n]) : 0.0;
+  };
+  // fn(n, f) for every giver n around cell c and what it plans to give c
+  auto each_inflow = [&](int i, int j, int k, std::size_t c, auto&& fn) {
+    if (cover_of(w, c) != 0.0f) return;  // a tool's cell takes nothing
+    each_active_neighbour(
+        g, w, i, j, k,
+        [&](int q, std::size_t n) {
+          const double f = planned(n, c, q);
+          if (f > 0.0) fn(n, f);
+        },
+        [](int, std::size_t) {});
+  };
+  const bool limited = pass == TensionPass::FogOnly;
+  if (limited) {
+    // nothing pours after this pass: each cell takes no more than its room, a share
+    // plan.limiter of what its givers plan (the rest stays with them)
+    for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
+      for (int k = r.lo.z; k < r.hi.z; ++k)
+        for (int j = r.lo.y; j < r.hi.y; ++j)
+          for (int i = r.lo.x; i < r.hi.x; ++i) {
+            const std::size_t c = g.index(i, j, k);
+            double asked = 0.0;
+            each_inflow(i, j, k, c, [&](std::size_t, double f) { asked += f; });
+            const double room = std::max(0.0, 1.0 - double(s.density[c]));
+            w.plan.limiter[c] = asked > room ? float(room / asked) : 1.0f;
+          }
+    });
+  }
+
   // pass 2: gather
   wake_spilled(g, w);  // for the next pass; this one keeps its active set
   return gather_commit(s, w, [&](std::size_t b, BlockRange r) {
@@ -112,27 +154,26 @@ bool surface_tension(const Params& p, State& s, Workspace& w, TensionPass pass) 
     return gather_block(
         s, w, b, r, [&](int i, int j, int k) { return near[mask_index(r, i, j, k)] != 0; },
         [&](int i, int j, int k, std::size_t c, Inflow& in) {
-          const float rc = s.density[c];
-          if (cover_of(w, c) == 0.0f)
-            each_active_neighbour(
-                g, w, i, j, k,
-                [&](int q, std::size_t n) {
-                  std::uint8_t m = w.tension.mode[n];
-                  if (m == kKeep) return;
-                  double f;
-                  if (m == kSpread || m == kSpreadAll) {
-                    float rn = s.density[n];
-                    if (!(rc > rn) || (m == kSpread && !(rc < 1.0f))) return;
-                    // the neighbour q of c sees c as its neighbour 25 − q (the table is symmetric)
-                    f = double(w.plan.give[n]) * (nb[25 - q].stencil * (double(rc) - rn)) / double(w.plan.norm[n]);
-                  } else {
-                    if (m - kJoin != 25 - q) return;
-                    f = w.plan.give[n];
-                  }
-                  in.add(f, n);
-                },
-                [](int, std::size_t) {});
-          return w.tension.mode[c] == kKeep ? 0.0 : double(w.plan.give[c]);
+          if (!limited) {
+            each_inflow(i, j, k, c, [&](std::size_t n, double f) { in.add(f, n); });
+            return w.tension.mode[c] == kKeep ? 0.0 : double(w.plan.give[c]);
+          }
+          const double take = double(w.plan.limiter[c]);
+          each_inflow(i, j, k, c, [&](std::size_t n, double f) { in.add(f * take, n); });
+          if (w.tension.mode[c] == kKeep) return 0.0;
+          // what this giver's receivers take of it, each computed as the receiver computes it
+          double out = 0.0;
+          each_active_neighbour(
+              g, w, i, j, k,
+              [&](int q, std::size_t n) {
+                if (cover_of(w, n) != 0.0f) return;
+                const double f = planned(c, n, 25 - q);
+                if (f > 0.0) out += f * double(w.plan.limiter[n]);
+              },
+              [](int, std::size_t) {});
+          // never more than it planned to give (its weights' sum is stored in float: the shares
+          // can add up to a little more), so it keeps ≥ 0 and its properties stay a blend
+          return std::min(out, double(w.plan.give[c]));
         });
   });
 }

@@ -527,28 +527,48 @@ bool tension(const Params& p, const ToolFields& tf, const std::vector<char>& fed
   next.from(s);
   const int P = s.components();
   std::vector<double> nu(static_cast<std::size_t>(P));
+  // what giver n plans to give its neighbour c (stencil: their table entry)
+  auto planned = [&](std::size_t n, std::size_t c, double stencil) -> double {
+    const Fog m = mode[n];
+    if (m == Fog::Keep) return 0.0;
+    if (m == Fog::Join) return joins[n] == c ? double(amount[n]) : 0.0;
+    const float rc = s.density[c], rn = s.density[n];
+    if (!(rc > rn) || (m == Fog::Spread && !(rc < 1.0f))) return 0.0;
+    return double(amount[n]) * (stencil * (double(rc) - double(rn))) / double(norm[n]);
+  };
+  // the pass on fog alone: nothing pours after it, so each cell takes no more than its room
+  // (a share `take` of what is planned for it; the rest stays with the givers)
+  std::vector<float> take(g.count, 1.0f);
+  if (fog_only)
+    each_cell(g, [&](int i, int j, int k, std::size_t c) {
+      if (tf.cover[c] != 0.0f) return;
+      double asked = 0.0;
+      each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t n) { asked += planned(n, c, o.stencil); });
+      const double room = std::max(0.0, 1.0 - double(s.density[c]));
+      if (asked > room) take[c] = float(room / asked);
+    });
   each_cell(g, [&](int i, int j, int k, std::size_t c) {
     if (!near[c]) return;  // no giver in or around it
-    const float rc = s.density[c];
     double in = 0.0;
     std::fill(nu.begin(), nu.end(), 0.0);
     if (tf.cover[c] == 0.0f)
       each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t n) {
-        const Fog m = mode[n];
-        if (m == Fog::Keep) return;
-        double f;
-        if (m == Fog::Join) {
-          if (joins[n] != c) return;
-          f = amount[n];
-        } else {
-          const float rn = s.density[n];
-          if (!(rc > rn) || (m == Fog::Spread && !(rc < 1.0f))) return;
-          f = double(amount[n]) * (o.stencil * (double(rc) - double(rn))) / double(norm[n]);
-        }
+        double f = planned(n, c, o.stencil);
+        if (f <= 0.0) return;
+        if (fog_only) f *= double(take[c]);
         in += f;
         for (int v = 0; v < P; ++v) nu[std::size_t(v)] += f * double(s.props[std::size_t(v)][n]);
       });
-    const double out = mode[c] == Fog::Keep ? 0.0 : double(amount[c]);
+    double out = mode[c] == Fog::Keep ? 0.0 : double(amount[c]);
+    if (fog_only && mode[c] != Fog::Keep) {
+      out = 0.0;  // what its receivers take, as each computes it
+      each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t r) {
+        if (tf.cover[r] != 0.0f) return;
+        const double f = planned(c, r, o.stencil);
+        if (f > 0.0) out += f * double(take[r]);
+      });
+      out = std::min(out, double(amount[c]));  // never more than planned (its weights' sum is a float)
+    }
     next.put(s, c, out, in, nu);
   });
   return next.commit(s);
@@ -855,12 +875,7 @@ Report step(const Params& p, const std::vector<Tool>& tools, State& s) {
     Conserve layer2(p, tf, s, next, moved ? &fed : nullptr);
     int iterations = 0;
     layer2.run(iterations, rep.excess_left);
-    if (tension(p, tf, fed, false, s, next, true)) {  // the fog layer 2 stranded, then pour again
-      Conserve again(p, tf, s, next, nullptr);
-      int more = 0;
-      again.run(more, rep.excess_left);
-      iterations += more;
-    }
+    tension(p, tf, fed, false, s, next, true);  // the fog layer 2 stranded
     rep.conserve_iterations += iterations;
   }
   ++s.step;
