@@ -26,5 +26,34 @@ TEST(Tension, FogMovesIntoItsDenserNeighbourAndTheSurfaceBandStays) {
   EXPECT_FLOAT_EQ(s.density[4], 0.1f);  // the band keeps its fraction (MODEL.md §5)
 }
 
+// The pass on fog alone after layer 2 (nothing pours after it): a fog cloud converging on its
+// densest cell fills that cell to 1 at most, the givers keep the rest, and mass and colour
+// are kept (eq. 4 blends stay within the colours blended).
+TEST(Tension, FogOnlyPassTakesNoMoreThanEachCellsRoom) {
+  GridSpec g;
+  g.size = {3, 3, 3};
+  State s = make_state(g);
+  for (std::size_t c = 0; c < g.cells(); ++c) {
+    s.density[c] = 0.4f;
+    s.props[kColour][c] = 0.2f;
+  }
+  const std::size_t centre = g.index(1, 1, 1);
+  s.density[centre] = 0.45f;  // every other cell's only denser neighbour
+  s.props[kColour][centre] = 0.9f;
+  const double mass = total_mass(s);
+  Workspace w;
+  ready(s, w);
+  Params p;
+  EXPECT_TRUE(surface_tension(p, s, w, TensionPass::FogOnly));
+  EXPECT_LE(s.density[centre], 1.0f + 1e-6f);
+  EXPECT_GT(s.density[centre], 0.99f);  // it took all its room
+  EXPECT_NEAR(total_mass(s), mass, 1e-5);
+  for (std::size_t c = 0; c < g.cells(); ++c) {
+    EXPECT_GE(s.density[c], 0.0f);
+    EXPECT_GE(s.props[kColour][c], 0.2f - 1e-6f);
+    EXPECT_LE(s.props[kColour][c], 0.9f + 1e-6f);
+  }
+}
+
 }  // namespace
 }  // namespace vclay::test
