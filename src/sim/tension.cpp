@@ -133,10 +133,14 @@ bool surface_tension(const Params& p, State& s, Workspace& w, TensionPass pass) 
   if (limited) {
     // nothing pours after this pass: each cell takes no more than its room, a share
     // plan.limiter of what its givers plan (the rest stays with them)
+    // (read only next to a giver: cells with no giver in or around them are skipped)
     for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
+      BlockMask near;
+      if (!near_flagged(g, r, [&](std::size_t n) { return w.tension.mode[n] != kKeep; }, near)) return;
       for (int k = r.lo.z; k < r.hi.z; ++k)
         for (int j = r.lo.y; j < r.hi.y; ++j)
           for (int i = r.lo.x; i < r.hi.x; ++i) {
+            if (!near[mask_index(r, i, j, k)]) continue;
             const std::size_t c = g.index(i, j, k);
             double asked = 0.0;
             each_inflow(i, j, k, c, [&](std::size_t, double f) { asked += f; });
