@@ -140,7 +140,7 @@ void BM_ConservePress(benchmark::State& state) {
     wake_all(s, w);
     std::fill(w.blocks.wake.begin(), w.blocks.wake.end(), 1);  // every block awake, as after a load
     state.ResumeTiming();
-    const ConserveResult r2 = conserve_volume(p, s, w, false);
+    const ConserveResult r2 = conserve_volume(p, s, w);
     givers += r2.givers;
     drawers += r2.drawers;
     iterations += r2.iterations;

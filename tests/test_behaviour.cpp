@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <map>
 
@@ -136,6 +137,39 @@ TEST(Behaviour, FourToolsEachCarryTheirNeighbourhood) {
   // … with a continuous blend between the tools: one piece, its centre of mass unmoved
   EXPECT_EQ(piece_count(r.final, 27), 1);
   EXPECT_LT(glm::length(centre_of_mass(r.final) - centre_of_mass(r.initial)), 0.5);
+}
+
+// Issue 14: four tools pulling a ball apart draw four arms from a body that stays, as a
+// sculptor pulling four lumps from a ball expects (the body rule of layer 1, docs/model.md).
+// Eq. 6 alone pulls each quarter of the ball after its tool and empties the centre.
+TEST(Behaviour, FourToolsDrawFourArmsFromAFullBody) {
+  const SceneRun& r = run("four-tools");
+  const glm::dvec3 centre = centre_of_mass(r.initial);
+  // along each tool's direction from the centre, the farthest clay (ρ ≥ ½; the piece is one)
+  auto reach = [&](const State& s, const glm::dvec3& dir) {
+    double far = 0.0;
+    for (double t = 0.0; t < 32.0; t += 0.25)
+      if (sample_density(s, centre + t * dir) >= 0.5) far = t;
+    return far;
+  };
+  for (const Tool& t : r.scene.tools) {
+    glm::dvec3 start = pose_at(t, 0).pos, end = pose_at(t, r.final.step).pos;
+    glm::dvec3 dir = glm::normalize(start - centre);
+    double travel = glm::length(end - start);
+    double r0 = reach(r.initial, dir), r1 = reach(r.final, dir);
+    std::printf("%-6s arm %.2f → %.2f cells from the centre (the tool travelled %.1f)\n", t.name.c_str(), r0, r1, travel);
+    EXPECT_GE(r1 - r0, 0.75 * travel) << t.name << ": its clay lags behind the tool";
+  }
+  EXPECT_EQ(piece_count(r.final, 27), 1);
+  // the body stays full: its core, within 4 cells of the centre in the tools' plane
+  double lowest = 1.0;
+  for (int a = 0; a < 16; ++a)
+    for (double rad = 0.0; rad <= 4.0; rad += 0.5) {
+      double ang = a * M_PI / 8;
+      lowest = std::min(lowest, sample_density(r.final, centre + rad * glm::dvec3(std::cos(ang), std::sin(ang), 0.0)));
+    }
+  std::printf("centre %.3f, lowest density within 4 cells of it %.3f\n", sample_density(r.final, centre), lowest);
+  EXPECT_GE(lowest, 0.5) << "the body emptied";
 }
 
 TEST(Behaviour, SingleCellInjectionGrowsABall) {

@@ -18,7 +18,7 @@ TEST(Conserve, ExcessPoursWithTheIsotropicStencil) {
   Params p;
   p.dilation = false;
   p.volume_iterations = 1;
-  conserve_volume(p, s, w, false);
+  conserve_volume(p, s, w);
   // 0.5 of excess over 6·14 + 12·3 + 8·1 = 128 weight units
   EXPECT_FLOAT_EQ(s.density[g.index(1, 1, 1)], 1.0f);
   EXPECT_FLOAT_EQ(s.density[g.index(2, 1, 1)], float(0.5 * 14 / 128));
@@ -36,7 +36,7 @@ TEST(Conserve, LayerTwoCountsItsGiversAndDrawers) {
     p.dilation = false;
     Workspace w;
     ready(s, w);
-    ConserveResult r = conserve_volume(p, s, w, false);
+    ConserveResult r = conserve_volume(p, s, w);
     EXPECT_EQ(r.iterations, 1);
     EXPECT_EQ(r.givers, 1);
     EXPECT_EQ(r.drawers, 0);
@@ -54,7 +54,7 @@ TEST(Conserve, LayerTwoCountsItsGiversAndDrawers) {
     p.volume_iterations = 1;
     Workspace w;
     ready(s, w);
-    ConserveResult r = conserve_volume(p, s, w, false);
+    ConserveResult r = conserve_volume(p, s, w);
     EXPECT_EQ(r.iterations, 1);
     EXPECT_EQ(r.givers, 0);
     EXPECT_EQ(r.drawers, 1);

@@ -76,6 +76,12 @@ struct Tool {
 
   bool active_at(int step) const { return step >= active_from && step < active_to; }
   bool is_deform() const { return action == Action::Deform; }
+  // A static region (a base, a pin): every key at the first key's pose, so it never moves.
+  bool is_fixed() const {
+    for (const Key& k : path)
+      if (k.pose.pos != path.front().pose.pos || k.pose.rot != path.front().pose.rot) return false;
+    return true;
+  }
 };
 
 // The tool's pose at a fractional time t (steps): keys interpolated linearly (position and

@@ -82,7 +82,7 @@ std::int64_t flagged_cells(const Workspace& w, const std::vector<CellMask>& bits
   return n;
 }
 
-ConserveResult conserve_volume(const Params& p, State& s, Workspace& w, bool transported) {
+ConserveResult conserve_volume(const Params& p, State& s, Workspace& w) {
   ConserveResult res;
   const double mass = s.initial_mass + s.added - s.removed;
   bool have_room_distance = false, have_blur = false;
@@ -101,7 +101,7 @@ ConserveResult conserve_volume(const Params& p, State& s, Workspace& w, bool tra
     if (p.dilation) {
       update_active(s, w);
       if (!have_blur) { blur_density(p, s, w); have_blur = true; }
-      const bool drew = draw_void(p, s, w, transported);
+      const bool drew = draw_void(p, s, w);
       if (drew) res.drawers += flagged_cells(w, w.dilation.drawers);
       changed |= drew;
     }

@@ -22,6 +22,9 @@ namespace {
   return q.stencil * drop / q.length;
 }
 
+// The dilation also fills band cells closer than this to a deform tool (cells).
+constexpr float kDilateBandNearTool = 2.0f;
+
 // Whether cell (i,j,k) lies on the surface band: a face neighbour (inside the grid; the grid's
 // faces are walls) is outside the surface (ρ < ½). Its fraction places the surface between cell
 // centres.
@@ -35,7 +38,7 @@ inline bool on_band(const GridSpec& g, const State& s, int i, int j, int k) {
 }  // namespace
 
 // One dilation iteration. Returns whether any cell changed.
-bool draw_void(const Params& p, State& s, Workspace& w, bool transported) {
+bool draw_void(const Params& p, State& s, Workspace& w) {
   const GridSpec& g = s.grid;
   const Neighbour* nb = neighbours26();
   // pass 1: drawers — their deficit and normaliser
@@ -69,8 +72,9 @@ bool draw_void(const Params& p, State& s, Workspace& w, bool transported) {
           w.dilation.draws[c] = 0;
           double rho = s.density[c];
           if (cover_of(w, c) > 0.0f || rho < 0.5 || 1.0 - rho <= p.dilation_tolerance) continue;
-          // the surface band keeps its fractions where transport did not move clay (MODEL.md §5)
-          if (!(transported && (w.transport.fed[c] & TransportScratch::kMoved)) && on_band(g, s, i, j, k)) continue;
+          // the surface band keeps its fractions (MODEL.md §5) but within two cells of a deform
+          // tool, where a tool's push or pull thins the clay behind the band (docs/model.md)
+          if (!(w.fields.phi[c] < kDilateBandNearTool) && on_band(g, s, i, j, k)) continue;
           if (!may_draw(b, r, i, j, k, c)) continue;
           double sum = 0.0;
           each_active_neighbour(

@@ -304,7 +304,7 @@ const StepReport& Engine::step() {
     changed |= timed(rep.ms.tension, [&] { return surface_tension(params_, s, w, moved ? TensionPass::AfterTransport : TensionPass::NoTransport); });
 
     // layer 2: volume conservation
-    const ConserveResult cr = timed(rep.ms.conserve, [&] { return conserve_volume(params_, s, w, moved); });
+    const ConserveResult cr = timed(rep.ms.conserve, [&] { return conserve_volume(params_, s, w); });
     changed |= cr.changed;
     // the fog layer 2 stranded (band cells whose surface it moved away) goes now, each cell
     // taking no more than its room

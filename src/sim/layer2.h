@@ -23,7 +23,7 @@ void plan_pour(State& s, Workspace& w, double& max_e, double& total);
 bool pour_excess(State& s, Workspace& w);
 
 // dilation.cpp — one dilation iteration. Returns whether any cell changed.
-bool draw_void(const Params& p, State& s, Workspace& w, bool transported);
+bool draw_void(const Params& p, State& s, Workspace& w);
 
 // conserve.cpp — grow the blocks marked in w.blocks.changed by one and make those of them that
 // are active the active set.

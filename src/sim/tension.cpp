@@ -14,11 +14,11 @@
 // excess). Cells a deform tool touches receive nothing: layer 2 would pour it back out.
 //
 // The surface band (MODEL.md §5): a cell touching the surface (a neighbour with ρ ≥ ½) holds
-// the fraction that places the surface between cell centres, so it keeps it unless clay is
-// moving there: transport moved clay through it this sub-step, or a deform tool's cell is
-// next to it. Clay at rest therefore keeps its shape (a coverage ball stays as smooth as it
-// was made); where clay moves, the band is gathered as before, which is what keeps the front
-// that first-order transport smears one cell thick.
+// the fraction that places the surface between cell centres, so it keeps it, at rest and while
+// transport carries it (the second-order transport keeps a moving band one or two cells thick
+// by itself), unless a deform tool's cell is next to it: there layer 2 pours clay out of the
+// tool into the band, and tension gathers what it strands. Clay therefore keeps its shape (a
+// coverage ball stays as smooth as it was made) and moving clay stays smooth.
 //
 // The advancing front: while transport is carrying clay into empty space, the partly
 // filled cells at the front are not fog but clay on its way. Cells that transport fed this
@@ -90,7 +90,7 @@ bool surface_tension(const Params& p, State& s, Workspace& w, TensionPass pass) 
           if (touches_surface) {
             if (pass == TensionPass::FogOnly) continue;
             const std::uint8_t flow = pass == TensionPass::AfterTransport ? w.transport.fed[c] : 0;
-            if ((!(flow & TransportScratch::kMoved) && !touches_tool) || (flow & TransportScratch::kFed)) continue;
+            if (!touches_tool || (flow & TransportScratch::kFed)) continue;
           }
           spill |= held_back;
           double give = p.tension * rc;

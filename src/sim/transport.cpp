@@ -1,14 +1,19 @@
-// Layer 1, moving matter (MODEL.md §3, decision: finite-volume donor-cell transport).
+// Layer 1, moving matter (MODEL.md §3's finite-volume transport, made second order).
 //
 // On the face between cells a and b the displacement is u = ½(δ_a + δ_b), or the clay side's
-// δ alone when the other cell is empty. The flux is the upwind cell's clay times u·n, limited
-// so that no cell gives more than it holds; properties travel with their clay (eq. 4, by
-// property mass ρν). Each cell gathers from its own six faces, so the pass is deterministic.
-// The grid boundary is a wall: no flux crosses it. Clay enters an empty cell only from a
-// cell inside the surface (ρ ≥ ½): the front advances in whole cells (docs/model.md).
+// δ alone when the other cell is empty. The flux is u·n times the face density: MODEL.md's
+// donor cell takes the upwind cell's ρ; vclay takes a flux-limited Lax–Wendroff value between
+// the upwind and downwind cells' (superbee), so that a moving surface stays sharp and smooth
+// instead of being smeared and re-sharpened into steps (docs/model.md, "Toward smooth,
+// isotropic layers"). Each donor is limited so that it never gives more than it holds;
+// properties travel with their clay (eq. 4, by property mass ρν). Each cell gathers from its
+// own six faces, so the pass is deterministic. The grid boundary is a wall: no flux crosses
+// it. Clay enters an empty cell only from a cell inside the surface (ρ ≥ ½): the front
+// advances in whole cells (docs/model.md).
 //
 // Reads: ρ, ν, layer1.disp, layer1.reached. Writes: ρ, ν, plan.limiter, transport.fed.
 #include <algorithm>
+#include <cmath>
 
 #include "sim/stages.h"
 
@@ -35,6 +40,35 @@ inline double face_out(const State& s, const Workspace& w, double empty, std::si
   std::size_t donor = out > 0.0 ? c : n, receiver = out > 0.0 ? n : c;
   if (s.density[receiver] < empty && s.density[donor] < 0.5f) return 0.0;
   return out;
+}
+
+// The density carried through the face from donor D to acceptor A (MODEL.md's donor cell ρ_D,
+// made second order): a flux-limited Lax–Wendroff value ρ_D + ½(1 − |u|)·φ(θ)·(ρ_A − ρ_D),
+// θ = (ρ_D − ρ_U)/(ρ_A − ρ_D) with U the cell upwind of D, and φ the superbee limiter, the most
+// compressive of the TVD limiters: a sharp front stays a one-cell front while it moves, where
+// donor cell smears it by a cell every few cells of travel (docs/model.md). Both sides of a
+// face compute it from the same three cells in the same order, so inflow and outflow agree
+// bit for bit. At the grid's walls (no U) it is donor cell.
+inline double face_density(const State& s, std::size_t d, std::size_t a, long up, bool has_up, double u) {
+  const double rd = s.density[d], ra = s.density[a];
+  const double jump = ra - rd;
+  if (!has_up || jump == 0.0) return rd;
+  const double theta = (rd - double(s.density[std::size_t(long(d) + up)])) / jump;
+  const double phi = std::max({0.0, std::min(2.0 * theta, 1.0), std::min(theta, 2.0)});
+  return rd + 0.5 * std::max(0.0, 1.0 - std::abs(u)) * phi * jump;
+}
+
+// The flux through face q of cell c toward neighbour n for outward displacement u (> 0: c
+// gives; < 0: n gives), before the donor's limiter.
+inline double face_flux(const State& s, const GridSpec& g, std::size_t c, std::size_t n, const int ijk[3], int q,
+                        const long stride[3], double u) {
+  const int a = q / 2, d = kFace[q][a];
+  if (u > 0.0) {  // donor c, upwind of it the cell on c's other side
+    const int m = ijk[a] - d;
+    return face_density(s, c, n, -d * stride[a], m >= 0 && m < g.size[a], u) * u;
+  }
+  const int m = ijk[a] + 2 * d;  // donor n, upwind of it the cell beyond n
+  return face_density(s, n, c, d * stride[a], m >= 0 && m < g.size[a], u) * -u;
 }
 
 // Whether the face neighbour of cell ijk, at coordinate m along axis a, is in an active block.
@@ -80,17 +114,25 @@ bool transport(const Params& p, State& s, Workspace& w) {
         for (int i = r.lo.x; i < r.hi.x; ++i) {
           std::size_t c = g.index(i, j, k);
           double out = 0.0;
-          if (s.density[c] > 0.0f) {
+          const double rho = s.density[c];
+          if (rho > 0.0) {
             const int ijk[3] = {i, j, k};
             for (int q = 0; q < 6; ++q) {
               int a = q / 2, d = kFace[q][a];
               int m = ijk[a] + d;
               if (m < 0 || m >= g.size[a]) continue;
               if (!face_active(g, w, ijk, a, m)) { spill |= reached[c] != 0; continue; }
-              out += std::max(0.0, face_out(s, w, empty, c, std::size_t(long(c) + d * stride[a]), q));
+              const std::size_t n = std::size_t(long(c) + d * stride[a]);
+              const double u = face_out(s, w, empty, c, n, q);
+              if (u > 0.0) out += face_flux(s, g, c, n, ijk, q, stride, u);
             }
           }
-          w.plan.limiter[c] = out > 1.0 ? float(1.0 / out) : 1.0f;
+          float lim = 1.0f;
+          if (out > rho) {  // rounded down: the cell never gives more than it holds
+            lim = float(rho / out);
+            if (double(lim) * out > rho) lim = std::nextafter(lim, 0.0f);
+          }
+          w.plan.limiter[c] = lim;
         }
     w.blocks.spill[b] = spill;
   });
@@ -106,7 +148,6 @@ bool transport(const Params& p, State& s, Workspace& w) {
     return gather_block(
         s, w, b, r, [](int, int, int) { return true; },
         [&](int i, int j, int k, std::size_t c, Inflow& in) {
-          const double rho = s.density[c];
           double out = 0.0;
           const int ijk[3] = {i, j, k};
           for (int q = 0; q < 6; ++q) {
@@ -116,15 +157,14 @@ bool transport(const Params& p, State& s, Workspace& w) {
             std::size_t n = std::size_t(long(c) + d * stride[a]);
             double u = face_out(s, w, empty, c, n, q);
             if (u > 0.0) {
-              out += rho * double(w.plan.limiter[c]) * u;
+              out += face_flux(s, g, c, n, ijk, q, stride, u) * double(w.plan.limiter[c]);
             } else if (u < 0.0) {
-              double f = double(s.density[n]) * double(w.plan.limiter[n]) * -u;
+              double f = face_flux(s, g, c, n, ijk, q, stride, u) * double(w.plan.limiter[n]);
               if (f <= 0.0) continue;
               in.add(f, n);
             }
           }
-          w.transport.fed[c] = std::uint8_t((in.total() > 0.0 || out > 0.0 ? TransportScratch::kMoved : 0) |
-                                            (in.total() > out ? TransportScratch::kFed : 0));
+          w.transport.fed[c] = in.total() > out ? TransportScratch::kFed : std::uint8_t(0);
           return out;
         });
   });

@@ -183,6 +183,7 @@ struct Layer1Scratch {
   // deform.cpp: δ per cell (cells), valid on the active blocks from displacement_field to
   // transport, and where it was set this sub-step (1)
   std::vector<float> nearest_other;          // e_i = min over j ≠ i of d_ij
+  std::vector<std::uint8_t> free_tool;       // 1: the tool may move (not a static region): a vote for the body
   DispField disp;
   LazyArray<std::uint8_t> reached;
   bool ready(std::size_t n) const { return owner_slot.size() == n; }
@@ -193,8 +194,8 @@ struct Layer1Scratch {
 // ---- transport.cpp ----
 struct TransportScratch {
   // per cell, what transport did to it this sub-step (read by tension and the dilation):
-  // kMoved, clay flowed in or out; kFed, more in than out
-  static constexpr std::uint8_t kMoved = 1, kFed = 2;
+  // kFed: more flowed in than out this sub-step (the advancing front)
+  static constexpr std::uint8_t kFed = 1;
   LazyArray<std::uint8_t> fed;
 };
 

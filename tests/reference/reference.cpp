@@ -349,13 +349,28 @@ bool layer1(const Params& p, const Sub& ss, State& s, std::vector<char>& fed, Ne
   std::vector<double> k(nt);
   each_cell(g, [&](int i, int j, int kk, std::size_t c) {
     if (double(s.density[c]) < p.rho_empty) return;
-    double ksum = 0.0;
+    double ksum = 0.0, kB = 0.0;
+    bool body = false;
     if (any_tool[c]) {  // a tool's own cell follows its tools alone
       for (std::size_t t = 0; t < nt; ++t) {
         k[t] = own[t][c] ? 1.0 : 0.0;
         ksum += k[t];
       }
     } else {
+      // the body (docs/model.md): with three tools or more that may move (no static region)
+      // reaching the cell, a virtual tool
+      // of the clay beyond half-way from every tool to its nearest other one, h_t = ½ e_t,
+      // at pseudo-distance d_B = max(0, max_t (h_t − d_t)), moving with the tools' mean motion
+      int reach = 0;
+      double dB = 0.0, hB = kInfinity, dmin = kInfinity;
+      for (std::size_t t = 0; t < nt; ++t) {
+        dmin = std::min(dmin, double(dist[t][c]));
+        if (dist[t][c] == kInfinity || e[t] == double(kInfinity) || ss.grabbers[t].tool->is_fixed()) continue;
+        ++reach;
+        dB = std::max(dB, 0.5 * e[t] - double(dist[t][c]));
+        hB = std::min(hB, 0.5 * e[t]);
+      }
+      body = reach >= 3;
       for (std::size_t t = 0; t < nt; ++t) {
         const float d = dist[t][c];
         k[t] = 0.0;
@@ -364,16 +379,28 @@ bool layer1(const Params& p, const Sub& ss, State& s, std::vector<char>& fed, Ne
         for (std::size_t u = 0; u < nt; ++u)
           if (u != t) m = std::min(m, double(dist[u][c]));
         if (e[t] == double(kInfinity)) k[t] = 0.5;
+        else if (body) k[t] = std::clamp(0.5 * (1.0 - (double(d) - std::min(m, dB)) / (0.5 * e[t])), 0.0, 1.0);
         else if (m == double(kInfinity)) k[t] = 1.0;
         else k[t] = std::clamp(0.5 * (1.0 - (double(d) - m) / e[t]), 0.0, 1.0);
         ksum += k[t];
       }
+      if (body) {
+        kB = std::clamp(0.5 * (1.0 - (dB - dmin) / hB), 0.0, 1.0);
+        ksum += kB;
+      }
     }
     if (ksum <= 0.0) return;
     const glm::dvec3 x = g.centre(i, j, kk);
-    glm::dvec3 delta{0.0};
-    for (std::size_t t = 0; t < nt; ++t)
+    glm::dvec3 delta{0.0}, mean{0.0};
+    int reached_by = 0;
+    for (std::size_t t = 0; t < nt; ++t) {
       if (k[t] > 0.0) delta += k[t] * ss.grabbers[t].motion.velocity(x);  // eq. 7, the screw
+      if (body && !ss.grabbers[t].tool->is_fixed() && dist[t][c] != kInfinity && e[t] != double(kInfinity)) {
+        mean += ss.grabbers[t].motion.velocity(x);
+        ++reached_by;
+      }
+    }
+    if (body && kB > 0.0) delta += kB * (mean / double(reached_by));
     const double dry = 1.0 - double(s.props[kFluidity][c]);
     const glm::vec3 v = glm::vec3(delta * (dry / (ksum * g.h)));
     disp[0][c] = v.x;
@@ -406,37 +433,57 @@ bool layer1(const Params& p, const Sub& ss, State& s, std::vector<char>& fed, Ne
       for (int side : {1, -1}) {
         const int m = x[axis] + side;
         if (m < 0 || m >= extent[axis]) continue;  // the wall: nothing crosses it
-        fn(std::size_t(long(c) + side * stride[axis]), axis, double(side));
+        fn(std::size_t(long(c) + side * stride[axis]), axis, double(side), x[axis]);
       }
+  };
+  // the clay carried through a face from donor d to acceptor a by displacement |u|: the
+  // superbee-limited Lax–Wendroff face density (upwind of d the cell beyond it, if any), times |u|
+  auto flux = [&](std::size_t d, std::size_t a, int axis, int coord_d, int toward_a, double u) {
+    const double rd = s.density[d], ra = s.density[a], jump = ra - rd;
+    const int up = coord_d - toward_a;
+    double rf = rd;
+    if (up >= 0 && up < extent[axis] && jump != 0.0) {
+      const double theta = (rd - double(s.density[std::size_t(long(d) - toward_a * stride[axis])])) / jump;
+      const double phi = std::max({0.0, std::min(2.0 * theta, 1.0), std::min(theta, 2.0)});
+      rf = rd + 0.5 * std::max(0.0, 1.0 - std::abs(u)) * phi * jump;
+    }
+    return rf * std::abs(u);
   };
   // the limiter: no cell gives more than it holds
   std::vector<float> limiter(g.count, 1.0f);
   each_cell(g, [&](int i, int j, int kk, std::size_t c) {
-    if (!(s.density[c] > 0.0f)) return;
+    const double rho = s.density[c];
+    if (!(rho > 0.0)) return;
     double out = 0.0;
-    each_face(i, j, kk, c, [&](std::size_t n, int axis, double sign) { out += std::max(0.0, face_out(c, n, axis, sign)); });
-    if (out > 1.0) limiter[c] = float(1.0 / out);
+    each_face(i, j, kk, c, [&](std::size_t n, int axis, double sign, int x) {
+      const double u = face_out(c, n, axis, sign);
+      if (u > 0.0) out += flux(c, n, axis, x, int(sign), u);
+    });
+    if (out > rho) {  // rounded down, so that the cell never gives more than it holds
+      float l = float(rho / out);
+      if (double(l) * out > rho) l = std::nextafter(l, 0.0f);
+      limiter[c] = l;
+    }
   });
   next.from(s);
   fed.assign(g.count, 0);
   const int P = s.components();
   std::vector<double> nu(static_cast<std::size_t>(P));
   each_cell(g, [&](int i, int j, int kk, std::size_t c) {
-    const double rho = s.density[c];
     double out = 0.0, in = 0.0;
     std::fill(nu.begin(), nu.end(), 0.0);
-    each_face(i, j, kk, c, [&](std::size_t n, int axis, double sign) {
+    each_face(i, j, kk, c, [&](std::size_t n, int axis, double sign, int x) {
       const double u = face_out(c, n, axis, sign);
       if (u > 0.0) {
-        out += rho * double(limiter[c]) * u;
+        out += flux(c, n, axis, x, int(sign), u) * double(limiter[c]);
       } else if (u < 0.0) {
-        const double f = double(s.density[n]) * double(limiter[n]) * -u;
+        const double f = flux(n, c, axis, x + int(sign), -int(sign), u) * double(limiter[n]);
         if (f <= 0.0) return;
         in += f;
         for (int v = 0; v < P; ++v) nu[std::size_t(v)] += f * double(s.props[std::size_t(v)][n]);
       }
     });
-    fed[c] = char((in > 0.0 || out > 0.0 ? 1 : 0) | (in > out ? 2 : 0));  // 1: moved, 2: fed
+    fed[c] = char(in > out ? 1 : 0);  // the advancing front: more in than out
     next.put(s, c, out, in, nu);
   });
   return next.commit(s);
@@ -498,10 +545,10 @@ bool tension(const Params& p, const ToolFields& tf, const std::vector<char>& fed
         has_best = true;
       }
     });
-    // the surface band keeps its fractions where transport moved no clay (MODEL.md §5); the
+    // the surface band keeps its fractions but beside a deform tool's cell (MODEL.md §5); the
     // advancing front is not fog
     const char flow = exempt_fed ? fed[c] : 0;
-    if (touches_surface && (fog_only || (!(flow & 1) && !touches_tool) || (flow & 2))) return;
+    if (touches_surface && (fog_only || !touches_tool || flow)) return;
     double give = p.tension * double(rc);
     if (double(rc) - give < p.rho_empty) give = rc;  // no remainder below ρ_empty
     if (room_weights > 0.0) {
@@ -583,15 +630,13 @@ struct Conserve {
   const ToolFields& tf;
   State& s;
   Next& next;
-  const std::vector<char>* moved;  // transport's flags this sub-step (bit 1: moved), or none
   Cells g;
   std::vector<float> room_dist, blur;
   // the pour's plan: a first share (amount / norm) and the rest (amount2 / norm2)
   std::vector<std::uint8_t> mode1, mode2;
   std::vector<float> amount, norm, amount2, norm2;
 
-  Conserve(const Params& p_, const ToolFields& tf_, State& s_, Next& next_, const std::vector<char>* moved_)
-      : p(p_), tf(tf_), s(s_), next(next_), moved(moved_), g(s_.grid) {}
+  Conserve(const Params& p_, const ToolFields& tf_, State& s_, Next& next_) : p(p_), tf(tf_), s(s_), next(next_), g(s_.grid) {}
 
   double room(std::size_t n) const { return tf.cover[n] > 0.0f ? 0.0 : std::max(0.0, 1.0 - double(s.density[n])); }
 
@@ -769,9 +814,9 @@ struct Conserve {
     each_cell(g, [&](int i, int j, int k, std::size_t c) {
       const double rho = s.density[c];
       if (tf.cover[c] > 0.0f || rho < 0.5 || 1.0 - rho <= p.dilation_tolerance) return;
-      // the surface band (a face neighbour in the grid below ½) keeps its fractions where
-      // transport moved no clay (MODEL.md §5)
-      if (!(moved && ((*moved)[c] & 1))) {
+      // the surface band (a face neighbour in the grid below ½) keeps its fractions but within
+      // two cells of a deform tool (MODEL.md §5)
+      if (!(tf.phi[c] < 2.0f)) {
         bool band = false;
         const int ijk[3] = {i, j, k};
         for (int a = 0; a < 3; ++a)
@@ -872,7 +917,7 @@ Report step(const Params& p, const std::vector<Tool>& tools, State& s) {
     if (ss.grabber_moves) moved = layer1(p, ss, s, fed, next);
     const ToolFields tf = tool_fields(ss, s);
     tension(p, tf, fed, moved, s, next, false);
-    Conserve layer2(p, tf, s, next, moved ? &fed : nullptr);
+    Conserve layer2(p, tf, s, next);
     int iterations = 0;
     layer2.run(iterations, rep.excess_left);
     tension(p, tf, fed, false, s, next, true);  // the fog layer 2 stranded

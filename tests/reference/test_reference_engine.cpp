@@ -186,11 +186,11 @@ struct Case {
 // warm-ups chosen where each scene works hardest: the finger deep in the slab (press, layer 2
 // at its budget of 16 iterations), the twist and the bend under way, four tools drawing, the
 // injected ball growing, the bar stretched and its layer 2 busy, the blade in the bar.
-// (measured motion: press 0.0081, twist 0.030, bend 0.10, bend-wet 0.049, four-tools 0.11,
-// inject 0.17, stretch 0.13, cut 0.017; carve 0.045)
+// (measured motion: press 0.0081, twist 0.043, bend 0.10, bend-wet 0.044, four-tools 0.033 —
+// its body stays —, inject 0.17, stretch 0.10, cut 0.020; carve 0.052)
 const Case kCases[] = {
     {"press", 40, 6, 4e-3},     {"twist", 20, 6, 1.5e-2},     {"bend", 30, 8, 5e-2},
-    {"bend-wet", 30, 4, 2.5e-2}, {"four-tools", 20, 5, 5e-2}, {"inject", 100, 20, 8e-2},
+    {"bend-wet", 30, 4, 2.5e-2}, {"four-tools", 20, 5, 1.5e-2}, {"inject", 100, 20, 8e-2},
     {"stretch", 10, 8, 6e-2},    {"cut", 40, 8, 8e-3},
 };
 
