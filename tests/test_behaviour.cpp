@@ -172,6 +172,53 @@ TEST(Behaviour, FourToolsDrawFourArmsFromAFullBody) {
   EXPECT_GE(lowest, 0.5) << "the body emptied";
 }
 
+// Issue 14, isotropy: a scene turned by 45° about z (clay and tools) gives the same shape
+// turned, within 5 % of the clay's volume (the symmetric difference of the ½ solids). The
+// clay is a ball, so that only the tools turn on the grid.
+double turned_difference(const std::string& tools_axis, const std::string& tools_turned, int steps) {
+  auto scene = [&](const std::string& tools) {
+    const std::string text = R"({"grid": {"size": [48, 48, 40], "cell": 1.0},
+      "clay": [{"shape": "sphere", "center": [24, 24, 20], "radius": 10}],
+      "tools": [)" + tools + R"(], "steps": )" + std::to_string(steps) + "}";
+    Result<Scene> r = parse_scene(text, "turned.json");
+    EXPECT_TRUE(std::holds_alternative<Scene>(r)) << std::get<InputError>(r).text();
+    return std::get<Scene>(std::move(r));
+  };
+  RunRecord ra, rb;
+  const State a = run_scene(scene(tools_axis), ra), b = run_scene(scene(tools_turned), rb);
+  const double c45 = std::cos(M_PI / 4), s45 = std::sin(M_PI / 4);
+  std::size_t inside = 0, differ = 0;
+  for (int k = 0; k < a.grid.size.z; ++k)
+    for (int j = 0; j < a.grid.size.y; ++j)
+      for (int i = 0; i < a.grid.size.x; ++i) {
+        const glm::dvec3 p = a.grid.centre(i, j, k), d = p - glm::dvec3(24.0, 24.0, 20.0);
+        const glm::dvec3 q = glm::dvec3(24.0 + c45 * d.x - s45 * d.y, 24.0 + s45 * d.x + c45 * d.y, p.z);
+        const bool in_a = a.density[a.grid.index(i, j, k)] >= 0.5f, in_b = sample_density(b, q) >= 0.5;
+        inside += in_a;
+        differ += in_a != in_b;
+      }
+  return double(differ) / double(inside);
+}
+
+TEST(Behaviour, PressTurnedBy45DegreesGivesTheSameShapeTurned) {
+  // along −x, and along (−1, −1)/√2 (the same distances from the ball's centre). (The issue
+  // asks the same of a grab; a sphere pulled out of the ball while another holds its bottom
+  // still differs by 18.6 % of the volume turned: docs/model.md, "Open problems".)
+  auto at = [](double r, double z, bool turned) {
+    const double c = turned ? std::cos(M_PI / 4) : 1.0, s = turned ? std::sin(M_PI / 4) : 0.0;
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "[%.6f, %.6f, %.6f]", 24.0 + c * r, 24.0 + s * r, z);
+    return std::string(buf);
+  };
+  auto press = [&](bool t) {
+    return R"({"name": "finger", "shape": "sphere", "radius": 4, "grab": false, "path": [{"step": 0, "pos": )" + at(14.5, 20, t) +
+           R"(}, {"step": 40, "pos": )" + at(8.0, 20, t) + "}]}";
+  };
+  const double dp = turned_difference(press(false), press(true), 60);
+  std::printf("press turned by 45°: symmetric difference of the ½ solids %.2f %% of the clay's volume\n", 100 * dp);
+  EXPECT_LE(dp, 0.05);
+}
+
 TEST(Behaviour, SingleCellInjectionGrowsABall) {
   const SceneRun& r = run("inject");
   double mass = total_mass(r.final);
@@ -186,6 +233,8 @@ TEST(Behaviour, SingleCellInjectionGrowsABall) {
   // the same measure gives 0.125 for a cube and 0.111 for an octahedron; a voxelised ball of
   // this radius (6 cells) cannot do much better than 0.05
   EXPECT_LT(std::sqrt(var) / mean, 0.07) << "not round";
+  const auto [lo, hi] = std::minmax_element(radii.begin(), radii.end());
+  std::printf("injected ball: radius %.2f (expected %.2f), largest/smallest %.3f\n", mean, expected, *hi / *lo);
 }
 
 TEST(Behaviour, PressLeavesADentWithARim) {
