@@ -4,12 +4,14 @@
 //   m_i = min_{j≠i} d_j,  e_i = min_{j≠i} d_ij,  k_i = clamp(½·(1 − (d_i − m_i)/e_i), 0, 1)
 // (k_i = ½ when e_i = ∞); a tool's own cells follow it alone.
 //
-// The body (docs/model.md, "four tools draw four arms"): where three tools or more that may move
-// (static regions, a base or a pin, do not count) reach a cell, a virtual tool B joins the sum. Its cells are the clay beyond half-way from every tool
-// to its nearest other one (d_i ≥ h_i = ½ e_i for all i), so its pseudo-distance is
-//   d_B = max(0, max_i (h_i − d_i)),  d_iB = h_i,
+// The body (docs/model.md, "Layer 1's body"): where three tools or more that may move (static
+// regions, a base or a pin, do not count) reach a cell, a virtual tool B joins the sum. Its
+// cells are the clay beyond half-way from every tool to its nearest other one (d_i ≥ h_i =
+// ½ e_i for all i), so its pseudo-distance is
+//   d_B = max(0, max_i (h_i − d_i)),  d_iB = h_i
 // (max and min over those tools), and it moves with their mean motion δ_B = mean_i δ_i:
-//   k_i = clamp(½·(1 − (d_i − min(m_i, d_B))/h_i), 0, 1),  k_B = clamp(½·(1 − (d_B − min_i d_i)/min_i h_i), 0, 1).
+//   k_i = clamp(½·(1 − (d_i − min(m_i, d_B))/h_i), 0, 1),
+//   k_B = clamp(½·(1 − (d_B − min_i d_i)/min_i h_i), 0, 1).
 // Four tools pulling a ball apart then draw four arms from a body that stays (δ_B = 0), and
 // tools moving together still carry it all (δ_B = their motion). With one or two such tools
 // there is no body: eq. 6 (with two tools, eq. 2) as the paper writes it.
@@ -19,7 +21,8 @@
 // tool's rigid motion M_i, whose flow over the step carries x to M_i(x); docs/model.md says why
 // not the chord M_i(x) − x).
 //
-// Reads: layer1.dist, dist_between, owner_*, ρ, f. Writes: layer1.disp (cells), reached, nearest_other.
+// Reads: layer1.dist, dist_between, owner_*, ρ, f. Writes: layer1.disp (cells), reached, nearest_other,
+// free_tool.
 #include <algorithm>
 #include <cmath>
 
@@ -42,6 +45,11 @@ void displacement_field(const Params& p, const SubStep& sub, State& s, Workspace
   free_tool.assign(std::size_t(n), 0);
   for (int i = 0; i < n; ++i) free_tool[std::size_t(i)] = sub.grabbers[std::size_t(i)].tool->is_fixed() ? 0 : 1;
 
+  // whether tool t counts for the body at cell c: it may move, reaches c, and reaches another tool
+  auto votes = [&](int t, std::size_t c) {
+    return free_tool[std::size_t(t)] != 0 && w.layer1.dist[t][c] != kInf && e[std::size_t(t)] != kInf;
+  };
+
   update_active(s, w);
   for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
     std::vector<double>& k = thread_scratch(std::size_t(n));
@@ -55,6 +63,7 @@ void displacement_field(const Params& p, const SubStep& sub, State& s, Workspace
           // weights
           double ksum = 0.0, kB = 0.0;
           bool body = false;
+          int reach = 0;  // the tools that count for the body here
           if (std::int32_t slot = w.layer1.owner_slot[c]; slot != 0) {
             std::fill(k.begin(), k.end(), 0.0);
             for (int t : w.layer1.owner_list[std::size_t(slot - 1)]) k[t] = 1.0;
@@ -72,11 +81,10 @@ void displacement_field(const Params& p, const SubStep& sub, State& s, Workspace
             // the body: with three tools or more on the clay, a virtual tool whose cells are the
             // clay beyond half-way from every tool to its nearest other one, moving with the
             // tools' mean motion (docs/model.md)
-            int reach = 0;
             double dB = 0.0, hB = kInf;
             for (int t = 0; t < n; ++t) {
-              float d = w.layer1.dist[t][c];
-              if (d == kInf || e[t] == kInf || free_tool[t] == 0) continue;
+              if (!votes(t, c)) continue;
+              const float d = w.layer1.dist[t][c];
               ++reach;
               dB = std::max(dB, 0.5 * double(e[t]) - double(d));
               hB = std::min(hB, 0.5 * double(e[t]));
@@ -102,15 +110,12 @@ void displacement_field(const Params& p, const SubStep& sub, State& s, Workspace
           if (ksum <= 0.0) continue;
           glm::dvec3 x = g.centre(i, j, kk);
           glm::dvec3 delta{0.0}, mean{0.0};
-          int reached_by = 0;
           for (int t = 0; t < n; ++t) {
             if (k[t] > 0.0) delta += k[t] * sub.grabbers[t].motion.velocity(x);
-            if (body && free_tool[t] != 0 && w.layer1.dist[t][c] != kInf && e[t] != kInf) {
-              mean += sub.grabbers[t].motion.velocity(x);
-              ++reached_by;
-            }
+            // the body's motion: the mean over the `reach` tools that counted for it
+            if (body && votes(t, c)) mean += sub.grabbers[t].motion.velocity(x);
           }
-          if (body && kB > 0.0) delta += kB * (mean / double(reached_by));
+          if (body && kB > 0.0) delta += kB * (mean / double(reach));
           double dry = 1.0 - double(s.props[kFluidity][c]);
           w.layer1.disp[c] = glm::vec3(delta * (dry / (ksum * g.cell)));
           w.layer1.reached[c] = 1;

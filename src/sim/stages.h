@@ -35,13 +35,14 @@ void update_tool_fields(const Params& p, const SubStep& sub, State& s, Workspace
 void pseudo_distances(const Params& p, const SubStep& sub, State& s, Workspace& w);
 
 // deform.cpp — layer 1, eq. 6 (weights, with the body where three tools or more reach a cell),
-// eq. 7 (rigid displacement) and eq. 1's (1 − f): the displacement δ of every reached clay cell. Reads: layer1.dist, dist_between, owner_*, ρ, f.
-// Writes: layer1.disp, reached, nearest_other.
+// eq. 7 (rigid displacement) and eq. 1's (1 − f): the displacement δ of every reached clay
+// cell. Reads: layer1.dist, dist_between, owner_*, ρ, f. Writes: layer1.disp, reached,
+// nearest_other, free_tool.
 void displacement_field(const Params& p, const SubStep& sub, State& s, Workspace& w);
 
 // transport.cpp — layer 1: second-order (superbee-limited), mass-conserving transport of ρ and
-// ρν by δ (eq. 4 for the properties). Reads: ρ, ν, layer1.disp, reached. Writes: ρ, ν, plan.limiter,
-// transport.fed (cells whose inflow exceeded their outflow), blocks.spill. Returns whether any
+// ρν by δ (eq. 4 for the properties). Reads: ρ, ν, layer1.disp, reached. Writes: ρ, ν,
+// plan.limiter, transport.fed (cells whose inflow exceeded their outflow), blocks.spill. Returns whether any
 // cell changed.
 bool transport(const Params& p, State& s, Workspace& w);
 
