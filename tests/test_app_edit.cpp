@@ -451,43 +451,57 @@ TEST(AppEditSymmetry, ImagesMirrorMotionAsAPseudoVector) {
   EXPECT_EQ(app::symmetry_images(sym, c).size(), 11u);  // 4 mirror combinations × 3 rotations − 1
 }
 
-// Mirror asymmetry of ρ about the grid's middle x plane: the largest |ρ(i) − ρ(47 − i)|.
-double mirror_x_error(const State& s) {
+// Mirror asymmetry of ρ about the grid's middle plane across axis a: the largest
+// |ρ(x) − ρ(mirror x)|.
+double mirror_error(const State& s, int a) {
   double e = 0;
   for (int k = 0; k < s.grid.size.z; ++k)
     for (int j = 0; j < s.grid.size.y; ++j)
-      for (int i = 0; i < s.grid.size.x; ++i)
-        e = std::max(e, double(std::abs(s.density[s.grid.index(i, j, k)] - s.density[s.grid.index(s.grid.size.x - 1 - i, j, k)])));
+      for (int i = 0; i < s.grid.size.x; ++i) {
+        glm::ivec3 m{i, j, k};
+        m[a] = s.grid.size[a] - 1 - m[a];
+        e = std::max(e, double(std::abs(s.density[s.grid.index(i, j, k)] - s.density[s.grid.index(m.x, m.y, m.z)])));
+      }
   return e;
 }
 
+// A stroke mirrored across x (seen from the front) or across y (seen from the side) leaves the
+// clay mirrored bit for bit: every neighbour sum pairs each offset with its mirror image, and
+// no rule breaks a tie by cell index (docs/architecture.md).
 TEST(AppEditSymmetry, MirroredStrokeOnSymmetricPieceGivesSymmetricClay) {
-  auto run = [](bool mirrored, ToolKind kind) {
+  auto run = [](int axis, bool mirrored, ToolKind kind) {
     Sculpt s = small_sculpt();
     app::ToolSettings t = tool(kind, 3);
-    t.symmetry.mirror[0] = mirrored;
-    // From the front (−y), on the ball's left; dragged up and further left.
-    s.apply(cmd(Command::Begin, {{kC - 5, -40, kZ + 2}, {0, 1, 0}}, t));
+    t.symmetry.mirror[axis] = mirrored;
+    // on the ball's left (x) or front (y) half, seen along the other axis; dragged up and
+    // further out
+    auto at = [&](double out, double up) -> glm::dvec3 {
+      return axis == 0 ? glm::dvec3{kC - out, -40, kZ + up} : glm::dvec3{-40, kC - out, kZ + up};
+    };
+    const glm::dvec3 view = axis == 0 ? glm::dvec3{0, 1, 0} : glm::dvec3{1, 0, 0};
+    s.apply(cmd(Command::Begin, {at(5, 2), view}, t));
     EXPECT_TRUE(s.stroking());
     EXPECT_EQ(s.stroke_images().size(), mirrored ? 2u : 1u);
     for (int i = 1; i <= 10; ++i) {
-      s.apply(cmd(Command::Move, {{kC - 5 - 0.5 * i, -40, kZ + 2 + 0.5 * i}, {0, 1, 0}}));
+      s.apply(cmd(Command::Move, {at(5 + 0.5 * i, 2 + 0.5 * i), view}));
       s.step();
     }
     s.apply(cmd(Command::End));
     settle(s, 30);
-    return mirror_x_error(s.state());
+    return mirror_error(s.state(), axis);
   };
-  const double start = mirror_x_error(small_sculpt().state());
-  const double grab = run(true, ToolKind::Grab), grab_one = run(false, ToolKind::Grab);
-  const double press = run(true, ToolKind::Press), press_one = run(false, ToolKind::Press);
-  std::printf("mirror x: max |ρ − mirror ρ| start %.3g; grab %.3g (without symmetry %.3g); press %.3g (without %.3g)\n", start,
-              grab, grab_one, press, press_one);
-  EXPECT_EQ(start, 0.0);
-  EXPECT_LT(grab, 1e-3);
-  EXPECT_LT(press, 1e-3);
-  EXPECT_GT(grab_one, 0.3);
-  EXPECT_GT(press_one, 0.3);
+  for (int axis = 0; axis < 2; ++axis) {
+    const double start = mirror_error(small_sculpt().state(), axis);
+    const double grab = run(axis, true, ToolKind::Grab), grab_one = run(axis, false, ToolKind::Grab);
+    const double press = run(axis, true, ToolKind::Press), press_one = run(axis, false, ToolKind::Press);
+    std::printf("mirror %c: max |ρ − mirror ρ| start %.3g; grab %.3g (without symmetry %.3g); press %.3g (without %.3g)\n",
+                "xy"[axis], start, grab, grab_one, press, press_one);
+    EXPECT_EQ(start, 0.0);
+    EXPECT_EQ(grab, 0.0);
+    EXPECT_EQ(press, 0.0);
+    EXPECT_GT(grab_one, 0.3);
+    EXPECT_GT(press_one, 0.3);
+  }
 }
 
 // ---- undo ----

@@ -235,6 +235,9 @@ TEST(Behaviour, SingleCellInjectionGrowsABall) {
   EXPECT_LT(std::sqrt(var) / mean, 0.07) << "not round";
   const auto [lo, hi] = std::minmax_element(radii.begin(), radii.end());
   std::printf("injected ball: radius %.2f (expected %.2f), largest/smallest %.3f\n", mean, expected, *hi / *lo);
+  // issue 14's bound: an octahedron of the same volume gives 1.73, a 6-connected way out
+  // for the excess 1.21 (the excess runs out along the axes)
+  EXPECT_LE(*hi / *lo, 1.15) << "the excess finds its way out anisotropically";
 }
 
 TEST(Behaviour, PressLeavesADentWithARim) {

@@ -62,10 +62,11 @@ TEST(Conserve, LayerTwoCountsItsGiversAndDrawers) {
   }
 }
 
-// The room distance's bit-mask search gives the breadth-first distance of a plain queue:
-// random clay with holes (cells with room), a pressing tool whose core cells (no capacity)
-// the search may not enter, about two thirds of the blocks awake, and a grid whose last
-// blocks are partial.
+// The room distance's bit-mask searches give the breadth-first distances of a plain queue
+// (their mean: ½ (6-connected + 26-connected)): random clay with holes (cells with room), a
+// pressing tool whose core cells (no capacity) the search may not enter, about two thirds of
+// the blocks awake, and a grid whose last blocks are partial. A diagonal step may pass the
+// corner of a sleeping block between two awake cells.
 TEST(Conserve, RoomDistanceEqualsBreadthFirstSearch) {
   GridSpec g;
   g.size = {30, 27, 21};
@@ -91,49 +92,61 @@ TEST(Conserve, RoomDistanceEqualsBreadthFirstSearch) {
   for (std::size_t b = 0; b < g.block_count(); ++b) w.blocks.active.flag[b] = u(rng) < 0.67f;
   rebuild_active(g, w);
   room_distance(p, s, w);
-  // the oracle: a queue, level by level from every cell with room, 6-connected, within the
-  // awake blocks, never into cells without capacity
-  std::vector<float> want(g.cells(), kInf);
-  std::vector<std::size_t> queue;
+  // the oracle: a queue, level by level from every cell with room, within the awake blocks,
+  // never into cells without capacity; 6- or 26-connected
   auto awake = [&](int i, int j, int k) { return active_at(g, w, i, j, k) != 0; };
-  std::size_t checked = 0, deep = 0, walled = 0;
-  for (int k = 0; k < g.size.z; ++k)
-    for (int j = 0; j < g.size.y; ++j)
-      for (int i = 0; i < g.size.x; ++i) {
-        const std::size_t c = g.index(i, j, k);
-        if (awake(i, j, k) && cover_of(w, c) <= 0.0f && 1.0 - double(s.density[c]) > p.excess_tolerance) {
-          want[c] = 0.0f;
-          queue.push_back(c);
+  auto search = [&](bool diagonals) {
+    std::vector<float> d(g.cells(), kInf);
+    std::vector<std::size_t> queue;
+    for (int k = 0; k < g.size.z; ++k)
+      for (int j = 0; j < g.size.y; ++j)
+        for (int i = 0; i < g.size.x; ++i) {
+          const std::size_t c = g.index(i, j, k);
+          if (awake(i, j, k) && cover_of(w, c) <= 0.0f && 1.0 - double(s.density[c]) > p.excess_tolerance) {
+            d[c] = 0.0f;
+            queue.push_back(c);
+          }
         }
-      }
-  for (std::size_t head = 0; head < queue.size(); ++head) {
-    const std::size_t c = queue[head];
-    const int x[3] = {int(c % std::size_t(g.size.x)), int((c / std::size_t(g.size.x)) % std::size_t(g.size.y)),
-                      int(c / (std::size_t(g.size.x) * g.size.y))};
-    for (int q = 0; q < 6; ++q) {
-      int y[3] = {x[0], x[1], x[2]};
-      y[q / 2] += (q & 1) ? -1 : 1;
-      if (!g.inside(y[0], y[1], y[2]) || !awake(y[0], y[1], y[2])) continue;
-      const std::size_t n = g.index(y[0], y[1], y[2]);
-      if (want[n] != kInf || cover_of(w, n) >= 1.0f) continue;
-      want[n] = want[c] + 1.0f;
-      queue.push_back(n);
+    for (std::size_t head = 0; head < queue.size(); ++head) {
+      const std::size_t c = queue[head];
+      const int x = int(c % std::size_t(g.size.x)), y = int((c / std::size_t(g.size.x)) % std::size_t(g.size.y)),
+                z = int(c / (std::size_t(g.size.x) * g.size.y));
+      for (int dz = -1; dz <= 1; ++dz)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int order = std::abs(dx) + std::abs(dy) + std::abs(dz);
+            if (order == 0 || (order > 1 && !diagonals)) continue;
+            if (!g.inside(x + dx, y + dy, z + dz) || !awake(x + dx, y + dy, z + dz)) continue;
+            const std::size_t n = g.index(x + dx, y + dy, z + dz);
+            if (d[n] != kInf || cover_of(w, n) >= 1.0f) continue;
+            d[n] = d[c] + 1.0f;
+            queue.push_back(n);
+          }
     }
-  }
+    return d;
+  };
+  const std::vector<float> d6 = search(false), d26 = search(true);
+  std::size_t checked = 0, deep = 0, walled = 0, differ = 0;
   for (int k = 0; k < g.size.z; ++k)
     for (int j = 0; j < g.size.y; ++j)
       for (int i = 0; i < g.size.x; ++i) {
         if (!awake(i, j, k)) continue;
         const std::size_t c = g.index(i, j, k);
-        ASSERT_EQ(w.room.dist[c], want[c]) << "cell " << i << "," << j << "," << k;
+        const float want = 0.5f * d6[c] + 0.5f * d26[c];
+        ASSERT_EQ(w.room.dist[c], want) << "cell " << i << "," << j << "," << k;
         ++checked;
-        deep += want[c] >= 3.0f && want[c] != kInf;
-        walled += want[c] == kInf;
+        deep += want >= 3.0f && want != kInf;
+        walled += want == kInf;
+        differ += d6[c] != d26[c];
       }
-  // the field is worth the comparison: long ways round the holes, cells no way reaches
+  // the field is worth the comparison: long ways round the holes, cells no way reaches, and
+  // the two metrics apart
   EXPECT_GT(checked, g.cells() / 2);
   EXPECT_GT(deep, 100u);
   EXPECT_GT(walled, 20u);
+  EXPECT_GT(differ, 1000u);
+  std::printf("room distance: %zu cells checked, %zu at 3 or more, %zu walled, %zu where the metrics differ\n", checked, deep,
+              walled, differ);
 }
 
 struct Difference {

@@ -56,24 +56,38 @@ void blur_density(const Params& p, State& s, Workspace& w) {
           const int x[3] = {r.lo.x, j, k};
           // the taps inside the grid, the same for the whole row (x: away from the grid's faces)
           const bool row_same = axis != 0 || (r.lo.x - R >= 0 && r.hi.x - 1 + R <= g.size.x - 1);
+          // per cell: the centre tap, then the taps at ±o added in pairs (their sum first, so
+          // that a mirrored field gives bit for bit the mirrored blur), o ascending; a tap
+          // outside the grid reads 0
           if (row_same) {
             const int olo = std::max(-R, -x[axis]), ohi = std::min(R, g.size[axis] - 1 - x[axis]);
-            double acc[kBlock] = {};
-            // per cell, the same sum in the same order (o ascending) as the cell-wise loop
-            for (int o = olo; o <= ohi; ++o) {
-              const double kw = ker[o + R];
-              const float* in = src + c0 + o * st;
-              for (int i = 0; i < nx; ++i) acc[i] += kw * double(in[i]);
+            double acc[kBlock];
+            for (int i = 0; i < nx; ++i) acc[i] = ker[R] * double(src[c0 + i]);
+            for (int o = 1; o <= R; ++o) {
+              const double kw = ker[R + o];
+              const float* lo = -o >= olo ? src + c0 - o * st : nullptr;
+              const float* hi = o <= ohi ? src + c0 + o * st : nullptr;
+              if (lo && hi) {
+                for (int i = 0; i < nx; ++i) acc[i] += kw * (double(lo[i]) + double(hi[i]));
+              } else if (lo) {
+                for (int i = 0; i < nx; ++i) acc[i] += kw * (double(lo[i]) + 0.0);
+              } else if (hi) {
+                for (int i = 0; i < nx; ++i) acc[i] += kw * (0.0 + double(hi[i]));
+              }
             }
             for (int i = 0; i < nx; ++i) out[std::size_t(c0 + i)] = float(acc[i]);
             continue;
           }
           for (int i = 0; i < nx; ++i) {
             const int xi = r.lo.x + i;
-            const int olo = std::max(-R, -xi), ohi = std::min(R, g.size.x - 1 - xi);
-            double acc = 0.0;
-            for (int o = olo; o <= ohi; ++o) acc += ker[o + R] * double(src[c0 + i + o]);
-            out[std::size_t(c0 + i)] = float(acc);
+            const long c = c0 + i;
+            double acc = ker[R] * double(src[c]);
+            for (int o = 1; o <= R; ++o) {
+              const double lo = xi - o >= 0 ? double(src[c - o]) : 0.0;
+              const double hi = xi + o <= g.size.x - 1 ? double(src[c + o]) : 0.0;
+              acc += ker[R + o] * (lo + hi);
+            }
+            out[std::size_t(c)] = float(acc);
           }
         }
     });

@@ -3,10 +3,12 @@
 // Capacity: 1 − cov of the deform tools covering a cell (0 inside a tool); excess:
 // max(0, ρ − capacity). Jacobi iterations (read one buffer, write another), each pouring all
 // of a cell's excess into its 26 neighbours:
-//   - excess in tool-covered cells pours away from the tools: weights s·(Φ_n − Φ_c)₊/ℓ,
-//     Φ the smallest signed distance to the deform tools;
-//   - other excess pours into room: weights s·room_n; with no room around, it diffuses to
-//     the neighbours that have any capacity, weights s.
+//   - excess in tool-covered cells pours away from the tools, into clay before air:
+//     weights s·(Φ_n − Φ_c)₊/ℓ·max(ρ_n, 10⁻³), Φ the smallest signed distance to the
+//     deform tools;
+//   - other excess pours into room: weights s·room_n; what the room cannot take heads down
+//     the distance to the nearest room (room_distance.cpp); with none, it diffuses to the
+//     neighbours that have any capacity, weights s.
 // Dilation (decision of MODEL.md): under-full cells inside the surface (½ ≤ ρ < 1, no tool)
 // draw their deficit from their outer neighbours, down the gradient of ρ̃ (ρ blurred by a
 // Gaussian of σ = dilation_sigma): weights s·(ρ̃_c − ρ̃_n)₊/ℓ, never more than a neighbour

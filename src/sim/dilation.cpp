@@ -76,10 +76,11 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
           // tool, where a tool's push or pull thins the clay behind the band (docs/model.md)
           if (!(w.fields.phi[c] < kDilateBandNearTool) && on_band(g, s, i, j, k)) continue;
           if (!may_draw(b, r, i, j, k, c)) continue;
-          double sum = 0.0;
+          MirrorSum weights;
           each_active_neighbour(
-              g, w, i, j, k, [&](int q, std::size_t n) { sum += draw_weight(p, s, w, c, n, nb[q]); },
+              g, w, i, j, k, [&](int q, std::size_t n) { weights.add(q, draw_weight(p, s, w, c, n, nb[q])); },
               [&](int q, std::size_t n) { spill |= draw_weight(p, s, w, c, n, nb[q]) > 0.0; });
+          const double sum = weights.value();
           if (sum <= 0.0) continue;
           w.dilation.draws[c] = 1;
           w.plan.norm[c] = float(sum);
@@ -97,13 +98,13 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
 
   // what neighbour drawers ask of cell n (same arithmetic in passes 2 and 3)
   auto asked_of = [&](int i, int j, int k, std::size_t n) {
-    double req = 0.0;
+    MirrorSum req;
     each_active_neighbour(g, w, i, j, k, [&](int q, std::size_t c) {
       if (w.dilation.draws[c] == 0 || s.density[c] < 0.5f) return;
       double wt = draw_weight(p, s, w, c, n, nb[25 - q]);
-      if (wt > 0.0) req += double(w.plan.give[c]) * wt / double(w.plan.norm[c]);
+      if (wt > 0.0) req.add(q, double(w.plan.give[c]) * wt / double(w.plan.norm[c]));
     }, [](int, std::size_t) {});
-    return req;
+    return req.value();
   };
   // pass 2: each source's limit, so that it never gives more than it holds
   // (cells with no drawer around are asked nothing: limit 1)
@@ -130,7 +131,7 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
             each_active_neighbour(g, w, i, j, k, [&](int q, std::size_t n) {
               double wt = draw_weight(p, s, w, c, n, nb[q]);
               if (wt <= 0.0) return;
-              in.add(double(w.plan.give[c]) * wt / double(w.plan.norm[c]) * double(w.plan.limiter[n]), n);
+              in.add(q, double(w.plan.give[c]) * wt / double(w.plan.norm[c]) * double(w.plan.limiter[n]), n);
             }, [](int, std::size_t) {});
           }
           if (s.density[c] >= p.rho_empty && cover_of(w, c) == 0.0f) return asked_of(i, j, k, c) * double(w.plan.limiter[c]);

@@ -31,7 +31,9 @@ struct Receiver {
 // The weight with which a donor at cell c in mode M pours into receiver r (table entry q).
 template <std::uint8_t M>
 [[gnu::always_inline]] inline double pour_weight(const Workspace& w, std::size_t c, const Receiver& r, const Neighbour& q) {
-  if constexpr (M == kAway) return q.stencil * std::max(0.0, r.phi - double(w.fields.phi[c])) / q.length;
+  // away from the tools, into clay before air (a blade's face sends its excess sideways into
+  // the clay it cuts, not ahead of it into the air: docs/model.md, "Layer 2")
+  if constexpr (M == kAway) return q.stencil * std::max(0.0, r.phi - double(w.fields.phi[c])) / q.length * r.density_floor;
   if constexpr (M == kRoomInside) return r.inside ? q.stencil * r.room : 0.0;
   if constexpr (M == kRoom) return q.stencil * r.room * r.density_floor;
   if constexpr (M == kToward) return q.stencil * std::max(0.0, double(w.room.dist[c]) - r.room_dist) / q.length;
@@ -82,14 +84,14 @@ void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
           bool any_room = false;  // any neighbour with room: without one kRoom weighs 0 too
           auto weigh_first = [&](auto tag) {
             constexpr std::uint8_t m = decltype(tag)::value;
-            wsum = room_sum = 0.0;
+            MirrorSum weights, rooms;
             each_active_neighbour(
                 g, w, i, j, k,
                 [&](int q, std::size_t n) {
                   const Receiver rn = receiver(s, w, n);
                   double wt = pour_weight<m>(w, c, rn, nb[q]);
-                  wsum += wt;
-                  if (wt > 0.0) room_sum += rn.room;
+                  weights.add(q, wt);
+                  if (wt > 0.0) rooms.add(q, rn.room);
                   if constexpr (m == kRoomInside) any_room |= rn.room > 0.0;
                 },
                 [&](int q, std::size_t n) {
@@ -97,6 +99,8 @@ void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
                   spill |= pour_weight<m>(w, c, rn, nb[q]) > 0.0;
                   if constexpr (m == kRoomInside) any_room |= rn.room > 0.0;
                 });
+            wsum = weights.value();
+            room_sum = rooms.value();
             return wsum > 0.0;
           };
           if (cover_of(w, c) > 0.0f && weigh_first(PourMode<kAway>{})) first = kAway;
@@ -114,10 +118,11 @@ void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
           double rest = e - primary;
           auto weigh_rest = [&](auto tag) {
             constexpr std::uint8_t m = decltype(tag)::value;
-            double sum2 = 0.0;
+            MirrorSum weights;
             each_active_neighbour(
-                g, w, i, j, k, [&](int q, std::size_t n) { sum2 += pour_weight<m>(w, c, receiver(s, w, n), nb[q]); },
+                g, w, i, j, k, [&](int q, std::size_t n) { weights.add(q, pour_weight<m>(w, c, receiver(s, w, n), nb[q])); },
                 [&](int, std::size_t) { spill = true; });
+            const double sum2 = weights.value();
             if (sum2 <= 0.0) return false;
             mode |= std::uint8_t(m << 4);
             w.plan.norm2[c] = float(sum2);
@@ -163,7 +168,7 @@ bool pour_excess(State& s, Workspace& w) {
               if (wt > 0.0) f += double(w.plan.give2[n]) * wt / double(w.plan.norm2[n]);
             }
             if (f <= 0.0) return;
-            in.add(f, n);
+            in.add(q, f, n);
           }, [](int, std::size_t) {});
           double out = 0.0;
           if (w.pour.mode[c] & 15) out += double(w.plan.give[c]);

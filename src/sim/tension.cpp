@@ -2,9 +2,10 @@
 //
 // Cells with 0 < ρ < ½ lie outside the visible surface. A share τ of their clay moves to the
 // denser neighbours, with weights s·(ρ_n − ρ_c)₊ (s = 14, 3, 1), carrying its properties.
-// Dust with no denser neighbour joins its densest neighbour, ties broken by the order
-// (ρ, cell index) so that two equal cells never trade clay back and forth. A remainder
-// below ρ_empty goes too, so settled clay keeps no fog.
+// A remainder below ρ_empty goes too, so settled clay keeps no fog. Dust with no denser
+// neighbour (a local maximum, or a plateau of equal cells) keeps its clay: joining an equal
+// neighbour needs a tie-break, and any tie-break (by cell index, by slot) breaks the mirror
+// symmetry of a mirrored stroke (docs/model.md, "Layer 3").
 //
 // Where the clay goes: to denser neighbours that still have room (ρ < 1). The fringe of
 // full clay — a cell touching the surface whose denser neighbours are all full — stays:
@@ -38,11 +39,7 @@
 namespace vclay {
 
 namespace {
-enum : std::uint8_t { kKeep = 0, kSpread = 1, kSpreadAll = 2, kJoin = 3 };  // w.tension.mode per cell; kJoin + q: join neighbour q
-
-inline bool denser(float rn, std::size_t n, float rc, std::size_t c) {
-  return rn > rc || (rn == rc && n > c);
-}
+enum : std::uint8_t { kKeep = 0, kSpread = 1, kSpreadAll = 2 };  // w.tension.mode per cell
 }  // namespace
 
 bool surface_tension(const Params& p, State& s, Workspace& w, TensionPass pass) {
@@ -62,12 +59,8 @@ bool surface_tension(const Params& p, State& s, Workspace& w, TensionPass pass) 
           w.tension.mode[c] = kKeep;
           w.plan.give[c] = 0.0f;
           if (!(rc > 0.0f && rc < 0.5f)) continue;
-          double wsum = 0.0;
-          int best = -1;
-          float best_rho = rc;
-          std::size_t best_idx = c;
+          MirrorSum room_weights, all_weights;
           bool touches_surface = false, touches_tool = false, held_back = false;
-          double wall = 0.0;  // weights over all denser neighbours, full or not
           each_active_neighbour(
               g, w, i, j, k,
               [&](int q, std::size_t n) {
@@ -77,9 +70,8 @@ bool surface_tension(const Params& p, State& s, Workspace& w, TensionPass pass) 
                   return;
                 }
                 float rn = s.density[n];
-                if (rn > rc && rn < 1.0f) wsum += nb[q].stencil * (double(rn) - rc);
-                if (rn > rc) wall += nb[q].stencil * (double(rn) - rc);
-                if (rn > 0.0f && denser(rn, n, best_rho, best_idx)) { best = q; best_rho = rn; best_idx = n; }
+                if (rn > rc && rn < 1.0f) room_weights.add(q, nb[q].stencil * (double(rn) - rc));
+                if (rn > rc) all_weights.add(q, nb[q].stencil * (double(rn) - rc));
               },
               [&](int, std::size_t n) {
                 touches_surface |= s.density[n] >= 0.5f;
@@ -93,12 +85,13 @@ bool surface_tension(const Params& p, State& s, Workspace& w, TensionPass pass) 
             if (!touches_tool || (flow & TransportScratch::kFed)) continue;
           }
           spill |= held_back;
+          // the weights over the denser neighbours with room, and over all denser neighbours
+          const double wsum = room_weights.value(), wall = all_weights.value();
           double give = p.tension * rc;
           if (double(rc) - give < p.rho_empty) give = rc;
           if (wsum > 0.0) { w.tension.mode[c] = kSpread; w.plan.norm[c] = float(wsum); }
           else if (touches_surface) continue;  // the fringe of full clay: nothing can take it
           else if (wall > 0.0) { w.tension.mode[c] = kSpreadAll; w.plan.norm[c] = float(wall); }
-          else if (best >= 0) w.tension.mode[c] = std::uint8_t(kJoin + best);
           else continue;
           w.plan.give[c] = float(give);
         }
@@ -110,22 +103,19 @@ bool surface_tension(const Params& p, State& s, Workspace& w, TensionPass pass) 
   auto planned = [&](std::size_t n, std::size_t c, int q) -> double {
     const std::uint8_t m = w.tension.mode[n];
     if (m == kKeep) return 0.0;
-    if (m == kSpread || m == kSpreadAll) {
-      const float rc = s.density[c], rn = s.density[n];
-      if (!(rc > rn) || (m == kSpread && !(rc < 1.0f))) return 0.0;
-      // the neighbour q of c sees c as its neighbour 25 − q (the table is symmetric)
-      return double(w.plan.give[n]) * (nb[25 - q].stencil * (double(rc) - rn)) / double(w.plan.norm[n]);
-    }
-    return m - kJoin == 25 - q ? double(w.plan.give[n]) : 0.0;
+    const float rc = s.density[c], rn = s.density[n];
+    if (!(rc > rn) || (m == kSpread && !(rc < 1.0f))) return 0.0;
+    // the neighbour q of c sees c as its neighbour 25 − q (the table is symmetric)
+    return double(w.plan.give[n]) * (nb[25 - q].stencil * (double(rc) - rn)) / double(w.plan.norm[n]);
   };
-  // fn(n, f) for every giver n around cell c and what it plans to give c
+  // fn(q, n, f) for every giver n around cell c (its neighbour q) and what it plans to give c
   auto each_inflow = [&](int i, int j, int k, std::size_t c, auto&& fn) {
     if (cover_of(w, c) != 0.0f) return;  // a tool's cell takes nothing
     each_active_neighbour(
         g, w, i, j, k,
         [&](int q, std::size_t n) {
           const double f = planned(n, c, q);
-          if (f > 0.0) fn(n, f);
+          if (f > 0.0) fn(q, n, f);
         },
         [](int, std::size_t) {});
   };
@@ -142,8 +132,9 @@ bool surface_tension(const Params& p, State& s, Workspace& w, TensionPass pass) 
           for (int i = r.lo.x; i < r.hi.x; ++i) {
             if (!near[mask_index(r, i, j, k)]) continue;
             const std::size_t c = g.index(i, j, k);
-            double asked = 0.0;
-            each_inflow(i, j, k, c, [&](std::size_t, double f) { asked += f; });
+            MirrorSum inflows;
+            each_inflow(i, j, k, c, [&](int q, std::size_t, double f) { inflows.add(q, f); });
+            const double asked = inflows.value();
             const double room = std::max(0.0, 1.0 - double(s.density[c]));
             w.plan.limiter[c] = asked > room ? float(room / asked) : 1.0f;
           }
@@ -159,22 +150,23 @@ bool surface_tension(const Params& p, State& s, Workspace& w, TensionPass pass) 
         s, w, b, r, [&](int i, int j, int k) { return near[mask_index(r, i, j, k)] != 0; },
         [&](int i, int j, int k, std::size_t c, Inflow& in) {
           if (!limited) {
-            each_inflow(i, j, k, c, [&](std::size_t n, double f) { in.add(f, n); });
+            each_inflow(i, j, k, c, [&](int q, std::size_t n, double f) { in.add(q, f, n); });
             return w.tension.mode[c] == kKeep ? 0.0 : double(w.plan.give[c]);
           }
           const double take = double(w.plan.limiter[c]);
-          each_inflow(i, j, k, c, [&](std::size_t n, double f) { in.add(f * take, n); });
+          each_inflow(i, j, k, c, [&](int q, std::size_t n, double f) { in.add(q, f * take, n); });
           if (w.tension.mode[c] == kKeep) return 0.0;
           // what this giver's receivers take of it, each computed as the receiver computes it
-          double out = 0.0;
+          MirrorSum outs;
           each_active_neighbour(
               g, w, i, j, k,
               [&](int q, std::size_t n) {
                 if (cover_of(w, n) != 0.0f) return;
                 const double f = planned(c, n, 25 - q);
-                if (f > 0.0) out += f * double(w.plan.limiter[n]);
+                if (f > 0.0) outs.add(q, f * double(w.plan.limiter[n]));
               },
               [](int, std::size_t) {});
+          const double out = outs.value();
           // never more than it planned to give (its weights' sum is stored in float: the shares
           // can add up to a little more), so it keeps ≥ 0 and its properties stay a blend
           return std::min(out, double(w.plan.give[c]));

@@ -117,6 +117,7 @@ bool transport(const Params& p, State& s, Workspace& w) {
           const double rho = s.density[c];
           if (rho > 0.0) {
             const int ijk[3] = {i, j, k};
+            double outs[6] = {};
             for (int q = 0; q < 6; ++q) {
               int a = q / 2, d = kFace[q][a];
               int m = ijk[a] + d;
@@ -124,8 +125,9 @@ bool transport(const Params& p, State& s, Workspace& w) {
               if (!face_active(g, w, ijk, a, m)) { spill |= reached[c] != 0; continue; }
               const std::size_t n = std::size_t(long(c) + d * stride[a]);
               const double u = face_out(s, w, empty, c, n, q);
-              if (u > 0.0) out += face_flux(s, g, c, n, ijk, q, stride, u);
+              if (u > 0.0) outs[q] = face_flux(s, g, c, n, ijk, q, stride, u);
             }
+            out = mirror_sum6(outs);
           }
           float lim = 1.0f;
           if (out > rho) {  // rounded down: the cell never gives more than it holds
@@ -145,10 +147,10 @@ bool transport(const Params& p, State& s, Workspace& w) {
         for (int j = r.lo.y; j < r.hi.y; ++j) std::fill_n(&w.transport.fed[g.index(r.lo.x, j, k)], r.hi.x - r.lo.x, std::uint8_t(0));
       return false;
     }
-    return gather_block(
+    return gather_block<6>(
         s, w, b, r, [](int, int, int) { return true; },
-        [&](int i, int j, int k, std::size_t c, Inflow& in) {
-          double out = 0.0;
+        [&](int i, int j, int k, std::size_t c, InflowOf<6>& in) {
+          double outs[6] = {};
           const int ijk[3] = {i, j, k};
           for (int q = 0; q < 6; ++q) {
             int a = q / 2, d = kFace[q][a];
@@ -157,13 +159,14 @@ bool transport(const Params& p, State& s, Workspace& w) {
             std::size_t n = std::size_t(long(c) + d * stride[a]);
             double u = face_out(s, w, empty, c, n, q);
             if (u > 0.0) {
-              out += face_flux(s, g, c, n, ijk, q, stride, u) * double(w.plan.limiter[c]);
+              outs[q] = face_flux(s, g, c, n, ijk, q, stride, u) * double(w.plan.limiter[c]);
             } else if (u < 0.0) {
               double f = face_flux(s, g, c, n, ijk, q, stride, u) * double(w.plan.limiter[n]);
               if (f <= 0.0) continue;
-              in.add(f, n);
+              in.add(q, f, n);
             }
           }
+          const double out = mirror_sum6(outs);
           w.transport.fed[c] = in.total() > out ? TransportScratch::kFed : std::uint8_t(0);
           return out;
         });

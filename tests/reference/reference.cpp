@@ -51,6 +51,41 @@ const std::vector<Offset>& offsets26() {
   return table;
 }
 
+// A sum of one term per neighbour offset, taken as the engine takes it: each offset paired
+// with its mirror image first, along x, then the rows along y, then the planes along z, so that
+// a mirrored field gives bit for bit the mirrored sum (floating-point addition is commutative,
+// not associative).
+struct Paired {
+  double t[3][3][3] = {};  // [dk + 1][dj + 1][di + 1]; the middle stays 0
+  void add(int di, int dj, int dk, double v) { t[dk + 1][dj + 1][di + 1] += v; }
+  void add(const Offset& o, double v) { add(o.di, o.dj, o.dk, v); }
+  double sum() const {
+    double plane[3];
+    for (int z = 0; z < 3; ++z) {
+      double row[3];
+      for (int y = 0; y < 3; ++y) row[y] = t[z][y][1] + (t[z][y][0] + t[z][y][2]);
+      plane[z] = row[1] + (row[0] + row[2]);
+    }
+    return plane[1] + (plane[0] + plane[2]);
+  }
+};
+
+// What flows into a cell: Σf and Σf·ν per property, each a Paired sum over the givers' offsets.
+struct PairedInflow {
+  Paired in;
+  std::vector<Paired> nu;
+  explicit PairedInflow(int P) : nu(std::size_t(P)) {}
+  void add(int di, int dj, int dk, double f, const State& s, std::size_t n) {
+    in.add(di, dj, dk, f);
+    for (std::size_t v = 0; v < nu.size(); ++v) nu[v].add(di, dj, dk, f * double(s.props[v][n]));
+  }
+  void add(const Offset& o, double f, const State& s, std::size_t n) { add(o.di, o.dj, o.dk, f, s, n); }
+  double total() const { return in.sum(); }
+  void property_mass(std::vector<double>& out) const {
+    for (std::size_t v = 0; v < nu.size(); ++v) out[v] = nu[v].sum();
+  }
+};
+
 struct Cells {
   int nx = 0, ny = 0, nz = 0;
   double h = 1.0;
@@ -454,11 +489,12 @@ bool layer1(const Params& p, const Sub& ss, State& s, std::vector<char>& fed, Ne
   each_cell(g, [&](int i, int j, int kk, std::size_t c) {
     const double rho = s.density[c];
     if (!(rho > 0.0)) return;
-    double out = 0.0;
+    Paired outs;
     each_face(i, j, kk, c, [&](std::size_t n, int axis, double sign, int x) {
       const double u = face_out(c, n, axis, sign);
-      if (u > 0.0) out += flux(c, n, axis, x, int(sign), u);
+      if (u > 0.0) outs.add(axis == 0 ? int(sign) : 0, axis == 1 ? int(sign) : 0, axis == 2 ? int(sign) : 0, flux(c, n, axis, x, int(sign), u));
     });
+    const double out = outs.sum();
     if (out > rho) {  // rounded down, so that the cell never gives more than it holds
       float l = float(rho / out);
       if (double(l) * out > rho) l = std::nextafter(l, 0.0f);
@@ -470,19 +506,21 @@ bool layer1(const Params& p, const Sub& ss, State& s, std::vector<char>& fed, Ne
   const int P = s.components();
   std::vector<double> nu(static_cast<std::size_t>(P));
   each_cell(g, [&](int i, int j, int kk, std::size_t c) {
-    double out = 0.0, in = 0.0;
-    std::fill(nu.begin(), nu.end(), 0.0);
+    Paired outs;
+    PairedInflow inflow(P);
     each_face(i, j, kk, c, [&](std::size_t n, int axis, double sign, int x) {
+      const int di = axis == 0 ? int(sign) : 0, dj = axis == 1 ? int(sign) : 0, dk = axis == 2 ? int(sign) : 0;
       const double u = face_out(c, n, axis, sign);
       if (u > 0.0) {
-        out += flux(c, n, axis, x, int(sign), u) * double(limiter[c]);
+        outs.add(di, dj, dk, flux(c, n, axis, x, int(sign), u) * double(limiter[c]));
       } else if (u < 0.0) {
         const double f = flux(n, c, axis, x + int(sign), -int(sign), u) * double(limiter[n]);
         if (f <= 0.0) return;
-        in += f;
-        for (int v = 0; v < P; ++v) nu[std::size_t(v)] += f * double(s.props[std::size_t(v)][n]);
+        inflow.add(di, dj, dk, f, s, n);
       }
     });
+    const double out = outs.sum(), in = inflow.total();
+    inflow.property_mass(nu);
     fed[c] = char(in > out ? 1 : 0);  // the advancing front: more in than out
     next.put(s, c, out, in, nu);
   });
@@ -511,7 +549,7 @@ ToolFields tool_fields(const Sub& ss, const State& s) {
 
 // ---- layer 3: surface tension (MODEL.md §3, docs/model.md "Layer 3") ----
 
-enum class Fog : std::uint8_t { Keep, Spread, SpreadAll, Join };
+enum class Fog : std::uint8_t { Keep, Spread, SpreadAll };
 
 // fog_only: the pass after layer 2, on fog alone (every cell touching the surface stays)
 bool tension(const Params& p, const ToolFields& tf, const std::vector<char>& fed, bool exempt_fed, State& s, Next& next, bool fog_only) {
@@ -519,16 +557,12 @@ bool tension(const Params& p, const ToolFields& tf, const std::vector<char>& fed
   const Cells g(s.grid);
   std::vector<Fog> mode(g.count, Fog::Keep);
   std::vector<float> amount(g.count, 0.0f), norm(g.count, 0.0f);
-  std::vector<std::size_t> joins(g.count, 0);
   // plan: what each fog cell (0 < ρ < ½) gives, and to whom
   each_cell(g, [&](int i, int j, int k, std::size_t c) {
     const float rc = s.density[c];
     if (!(rc > 0.0f && rc < 0.5f)) return;
-    double room_weights = 0.0, all_weights = 0.0;
+    Paired room_w, all_w;
     bool touches_surface = false, touches_tool = false;
-    float best_rho = rc;
-    std::size_t best = c;
-    bool has_best = false;
     each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t n) {
       const float rn = s.density[n];
       touches_surface |= rn >= 0.5f;
@@ -536,19 +570,14 @@ bool tension(const Params& p, const ToolFields& tf, const std::vector<char>& fed
         touches_tool = true;
         return;
       }
-      if (rn > rc && rn < 1.0f) room_weights += o.stencil * (double(rn) - double(rc));
-      if (rn > rc) all_weights += o.stencil * (double(rn) - double(rc));
-      // the densest neighbour, ties by (ρ, index): two equal cells never trade forever
-      if (rn > 0.0f && (rn > best_rho || (rn == best_rho && n > best))) {
-        best_rho = rn;
-        best = n;
-        has_best = true;
-      }
+      if (rn > rc && rn < 1.0f) room_w.add(o, o.stencil * (double(rn) - double(rc)));
+      if (rn > rc) all_w.add(o, o.stencil * (double(rn) - double(rc)));
     });
     // the surface band keeps its fractions but beside a deform tool's cell (MODEL.md §5); the
     // advancing front is not fog
     const char flow = exempt_fed ? fed[c] : 0;
     if (touches_surface && (fog_only || !touches_tool || flow)) return;
+    const double room_weights = room_w.sum(), all_weights = all_w.sum();
     double give = p.tension * double(rc);
     if (double(rc) - give < p.rho_empty) give = rc;  // no remainder below ρ_empty
     if (room_weights > 0.0) {
@@ -559,10 +588,7 @@ bool tension(const Params& p, const ToolFields& tf, const std::vector<char>& fed
     } else if (all_weights > 0.0) {
       mode[c] = Fog::SpreadAll;
       norm[c] = float(all_weights);
-    } else if (has_best) {
-      mode[c] = Fog::Join;
-      joins[c] = best;
-    } else {
+    } else {  // a local maximum or a plateau of dust keeps its clay (no tie-break: mirror symmetry)
       return;
     }
     amount[c] = float(give);
@@ -578,7 +604,6 @@ bool tension(const Params& p, const ToolFields& tf, const std::vector<char>& fed
   auto planned = [&](std::size_t n, std::size_t c, double stencil) -> double {
     const Fog m = mode[n];
     if (m == Fog::Keep) return 0.0;
-    if (m == Fog::Join) return joins[n] == c ? double(amount[n]) : 0.0;
     const float rc = s.density[c], rn = s.density[n];
     if (!(rc > rn) || (m == Fog::Spread && !(rc < 1.0f))) return 0.0;
     return double(amount[n]) * (stencil * (double(rc) - double(rn))) / double(norm[n]);
@@ -589,32 +614,33 @@ bool tension(const Params& p, const ToolFields& tf, const std::vector<char>& fed
   if (fog_only)
     each_cell(g, [&](int i, int j, int k, std::size_t c) {
       if (tf.cover[c] != 0.0f) return;
-      double asked = 0.0;
-      each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t n) { asked += planned(n, c, o.stencil); });
+      Paired asks;
+      each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t n) { asks.add(o, planned(n, c, o.stencil)); });
+      const double asked = asks.sum();
       const double room = std::max(0.0, 1.0 - double(s.density[c]));
       if (asked > room) take[c] = float(room / asked);
     });
   each_cell(g, [&](int i, int j, int k, std::size_t c) {
     if (!near[c]) return;  // no giver in or around it
-    double in = 0.0;
-    std::fill(nu.begin(), nu.end(), 0.0);
+    PairedInflow inflow(P);
     if (tf.cover[c] == 0.0f)
       each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t n) {
         double f = planned(n, c, o.stencil);
         if (f <= 0.0) return;
         if (fog_only) f *= double(take[c]);
-        in += f;
-        for (int v = 0; v < P; ++v) nu[std::size_t(v)] += f * double(s.props[std::size_t(v)][n]);
+        inflow.add(o, f, s, n);
       });
+    const double in = inflow.total();
+    inflow.property_mass(nu);
     double out = mode[c] == Fog::Keep ? 0.0 : double(amount[c]);
     if (fog_only && mode[c] != Fog::Keep) {
-      out = 0.0;  // what its receivers take, as each computes it
+      Paired outs;  // what its receivers take, as each computes it
       each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t r) {
         if (tf.cover[r] != 0.0f) return;
         const double f = planned(c, r, o.stencil);
-        if (f > 0.0) out += f * double(take[r]);
+        if (f > 0.0) outs.add(o, f * double(take[r]));
       });
-      out = std::min(out, double(amount[c]));  // never more than planned (its weights' sum is a float)
+      out = std::min(outs.sum(), double(amount[c]));  // never more than planned (its weights' sum is a float)
     }
     next.put(s, c, out, in, nu);
   });
@@ -643,7 +669,7 @@ struct Conserve {
   // The weight with which donor c pours into its neighbour n (offset o) in mode m.
   double pour_weight(std::uint8_t m, std::size_t c, std::size_t n, const Offset& o) const {
     switch (m) {
-      case kAway: return o.stencil * std::max(0.0, double(tf.phi[n]) - double(tf.phi[c])) / o.length;
+      case kAway: return o.stencil * std::max(0.0, double(tf.phi[n]) - double(tf.phi[c])) / o.length * std::max(double(s.density[n]), 1e-3);
       case kRoomInside: return s.density[n] >= 0.5f ? o.stencil * room(n) : 0.0;
       case kRoom: return o.stencil * room(n) * std::max(double(s.density[n]), 1e-3);
       case kToward: return o.stencil * std::max(0.0, double(room_dist[c]) - double(room_dist[n])) / o.length;
@@ -652,10 +678,11 @@ struct Conserve {
     }
   }
 
-  // 6-connected breadth-first distance (cells) from the cells with room, through cells with
-  // capacity left; +∞ where no way leads.
+  // The distance (cells) from the cells with room, through cells with capacity left: the mean
+  // of the 6-connected and the 26-connected breadth-first distances; +∞ where no way leads.
   void compute_room_distance() {
     room_dist.assign(g.count, kInfinity);
+    std::vector<float> d26(g.count, kInfinity);
     std::deque<std::size_t> queue;
     for (std::size_t c = 0; c < g.count; ++c)
       if (room(c) > p.excess_tolerance) {
@@ -679,6 +706,24 @@ struct Conserve {
           queue.push_back(n);
         }
     }
+    for (std::size_t c = 0; c < g.count; ++c)
+      if (room_dist[c] == 0.0f) {
+        d26[c] = 0.0f;
+        queue.push_back(c);
+      }
+    while (!queue.empty()) {
+      const std::size_t c = queue.front();
+      queue.pop_front();
+      int i, j, k;
+      g.coords(c, i, j, k);
+      each_neighbour(g, i, j, k, [&](const Offset&, std::size_t n) {
+        if (d26[n] != kInfinity || !(tf.cover[n] < 1.0f) || room_dist[n] == 0.0f) return;
+        d26[n] = d26[c] + 1.0f;
+        queue.push_back(n);
+      });
+    }
+    for (std::size_t c = 0; c < g.count; ++c)
+      if (d26[c] != kInfinity) room_dist[c] = 0.5f * room_dist[c] + 0.5f * d26[c];
   }
 
   // ρ̃: ρ blurred by a separable Gaussian of σ = dilation_sigma, taps within ⌈2σ⌉ cells, cut
@@ -696,9 +741,14 @@ struct Conserve {
     for (int axis = 0; axis < 3; ++axis) {
       each_cell(g, [&](int i, int j, int k, std::size_t c) {
         const int x[3] = {i, j, k};
-        const int lo = std::max(-R, -x[axis]), hi = std::min(R, extent[axis] - 1 - x[axis]);
-        double acc = 0.0;
-        for (int o = lo; o <= hi; ++o) acc += ker[std::size_t(o + R)] * double(src[std::size_t(long(c) + o * stride[axis])]);
+        // the centre tap, then the taps at ±o in pairs (their sum first: a mirrored field gives
+        // the mirrored blur bit for bit), o ascending; a tap outside the grid reads 0
+        double acc = ker[std::size_t(R)] * double(src[c]);
+        for (int o = 1; o <= R; ++o) {
+          const double lo = x[axis] - o >= 0 ? double(src[std::size_t(long(c) - o * stride[axis])]) : 0.0;
+          const double hi = x[axis] + o < extent[axis] ? double(src[std::size_t(long(c) + o * stride[axis])]) : 0.0;
+          acc += ker[std::size_t(R + o)] * (lo + hi);
+        }
         dst[c] = float(acc);
       });
       src.swap(dst);
@@ -725,13 +775,15 @@ struct Conserve {
       double wsum = 0.0, room_sum = 0.0;
       bool any_room = false;
       auto weigh = [&](std::uint8_t m) {
-        wsum = room_sum = 0.0;
+        Paired weights, rooms;
         each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t n) {
           const double w = pour_weight(m, c, n, o);
-          wsum += w;
-          if (w > 0.0) room_sum += room(n);
+          weights.add(o, w);
+          if (w > 0.0) rooms.add(o, room(n));
           if (m == kRoomInside) any_room |= room(n) > 0.0;
         });
+        wsum = weights.sum();
+        room_sum = rooms.sum();
         return wsum > 0.0;
       };
       std::uint8_t first = kNone;
@@ -750,8 +802,9 @@ struct Conserve {
       const double rest = e - primary;
       if (rest <= 0.0) return;
       for (std::uint8_t m : {std::uint8_t(kToward), std::uint8_t(kFree)}) {
-        double sum = 0.0;
-        each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t n) { sum += pour_weight(m, c, n, o); });
+        Paired weights;
+        each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t n) { weights.add(o, pour_weight(m, c, n, o)); });
+        const double sum = weights.sum();
         if (sum <= 0.0) continue;
         mode2[c] = m;
         norm2[c] = float(sum);
@@ -771,8 +824,7 @@ struct Conserve {
     std::vector<double> nu(static_cast<std::size_t>(P));
     each_cell(g, [&](int i, int j, int k, std::size_t c) {
       if (!near[c]) return;  // no donor in or around it
-      double in = 0.0;
-      std::fill(nu.begin(), nu.end(), 0.0);
+      PairedInflow inflow(P);
       each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t n) {
         if (mode1[n] == kNone && mode2[n] == kNone) return;
         double f = 0.0;
@@ -785,9 +837,10 @@ struct Conserve {
           if (w > 0.0) f += double(amount2[n]) * w / double(norm2[n]);
         }
         if (f <= 0.0) return;
-        in += f;
-        for (int v = 0; v < P; ++v) nu[std::size_t(v)] += f * double(s.props[std::size_t(v)][n]);
+        inflow.add(o, f, s, n);
       });
+      const double in = inflow.total();
+      inflow.property_mass(nu);
       double out = 0.0;
       if (mode1[c] != kNone) out += double(amount[c]);
       if (mode2[c] != kNone) out += double(amount2[c]);
@@ -827,8 +880,9 @@ struct Conserve {
           }
         if (band) return;
       }
-      double sum = 0.0;
-      each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t n) { sum += draw_weight(c, n, o); });
+      Paired weights;
+      each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t n) { weights.add(o, draw_weight(c, n, o)); });
+      const double sum = weights.sum();
       if (sum <= 0.0) return;
       drawer[c] = 1;
       wnorm[c] = float(sum);
@@ -838,13 +892,13 @@ struct Conserve {
     if (!any) return false;
     // what the drawers around cell n ask of it
     auto asked_of = [&](int i, int j, int k, std::size_t n) {
-      double req = 0.0;
+      Paired req;
       each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t c) {
         if (!drawer[c] || s.density[c] < 0.5f) return;
         const double w = draw_weight(c, n, o);
-        if (w > 0.0) req += double(want[c]) * w / double(wnorm[c]);
+        if (w > 0.0) req.add(o, double(want[c]) * w / double(wnorm[c]));
       });
-      return req;
+      return req.sum();
     };
     const std::vector<char> near = near_flagged(g, drawer);  // only these are asked anything
     each_cell(g, [&](int i, int j, int k, std::size_t n) {
@@ -857,16 +911,15 @@ struct Conserve {
     std::vector<double> nu(static_cast<std::size_t>(P));
     each_cell(g, [&](int i, int j, int k, std::size_t c) {
       if (!near[c]) return;  // no drawer in or around it
-      double in = 0.0;
-      std::fill(nu.begin(), nu.end(), 0.0);
+      PairedInflow inflow(P);
       if (drawer[c])
         each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t n) {
           const double w = draw_weight(c, n, o);
           if (w <= 0.0) return;
-          const double f = double(want[c]) * w / double(wnorm[c]) * double(limit[n]);
-          in += f;
-          for (int v = 0; v < P; ++v) nu[std::size_t(v)] += f * double(s.props[std::size_t(v)][n]);
+          inflow.add(o, double(want[c]) * w / double(wnorm[c]) * double(limit[n]), s, n);
         });
+      const double in = inflow.total();
+      inflow.property_mass(nu);
       double out = 0.0;
       if (double(s.density[c]) >= p.rho_empty && tf.cover[c] == 0.0f) out = asked_of(i, j, k, c) * double(limit[c]);
       next.put(s, c, out, in, nu);
