@@ -82,9 +82,11 @@ target_include_directories(vclay_io PUBLIC include PRIVATE src)
 target_link_libraries(vclay_io PUBLIC vclay_core PRIVATE nlohmann_json::nlohmann_json OpenVDB::openvdb assimp::assimp PkgConfig::XXHASH)
 if(VCLAY_SANITIZE)
   # OpenVDB's value-accessor registry is a TBB concurrent_hash_map, whose sentinel pointers
-  # (0x3) clang's UBSan alignment check reports as misaligned downcasts: not checked where
-  # instantiated (as in fuzz/CMakeLists.txt)
-  set_source_files_properties(src/io/document.cpp src/io/import.cpp PROPERTIES COMPILE_OPTIONS -fno-sanitize=alignment)
+  # (0x3) clang's UBSan alignment check reports as misaligned downcasts: not checked in the
+  # files that include OpenVDB (as in fuzz/CMakeLists.txt; tests/test_document.cpp in
+  # tests/CMakeLists.txt). Any of them may provide the tree's destructor that the program
+  # runs, so all of them.
+  set_source_files_properties(src/io/document.cpp src/io/import.cpp cli/bench.cpp PROPERTIES COMPILE_OPTIONS -fno-sanitize=alignment)
 endif()
 
 # ---- the clay's surface: extraction, incremental remeshing, checks, simplification ----

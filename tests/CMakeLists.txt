@@ -4,6 +4,9 @@ include(GoogleTest)
 # One test program; each test_*.cpp mirrors a source file or a behaviour of MODEL.md §6.
 file(GLOB VCLAY_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(vclay_tests ${VCLAY_TEST_SOURCES} support.cpp alloc_count.cpp reference/test_reference_engine.cpp)
+if(VCLAY_SANITIZE)  # includes OpenVDB: see the top-level CMakeLists.txt
+  set_source_files_properties(test_document.cpp PROPERTIES COMPILE_OPTIONS -fno-sanitize=alignment)
+endif()
 target_include_directories(vclay_tests PRIVATE ${PROJECT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vclay_tests PRIVATE vclay_io vclay_export vclay_reference GTest::gtest_main nlohmann_json::nlohmann_json OpenVDB::openvdb)
 target_compile_definitions(vclay_tests PRIVATE
