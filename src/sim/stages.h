@@ -55,8 +55,9 @@ bool transport(const Params& p, State& s, Workspace& w);
 enum class TensionPass { AfterTransport, NoTransport, FogOnly };
 bool surface_tension(const Params& p, State& s, Workspace& w, TensionPass pass);
 
-// room_distance.cpp — layer 2's way out: room.dist over the active blocks, the 6-connected
-// breadth-first distance (cells) from the cells with room, through cells with capacity left.
+// room_distance.cpp — layer 2's way out: room.dist over the active blocks, ½ (6-connected +
+// 26-connected) breadth-first distance (cells) from the cells with room, through cells with
+// capacity left.
 // Reads: ρ, fields.phi. Writes: room.
 void room_distance(const Params& p, State& s, Workspace& w);
 
