@@ -220,19 +220,13 @@ struct PlanSet {
 // ---- room_distance.cpp: layer 2's way out ----
 struct RoomScratch {
   LazyInfFloats dist;   // distance (cells) to the nearest cell with room: ½ (6-connected + 26-connected)
-  // the searches' bit masks per active block (by its place in the active list, mask_slot[b]):
-  // the seeds (seed_enter, seed_front), then each search's cells left to enter and its front
+  // the searches' bit masks: per active block (by its place in the active list, mask_slot[b])
+  // the seeds (seed_enter, seed_front) and each search's cells left to enter and next level;
+  // per block of the grid the front (empty between searches)
   std::vector<std::int32_t> mask_slot;
-  std::vector<CellMask> seed_enter, seed_front, enter, front, next;
+  std::vector<CellMask> seed_enter, seed_front, enter, next, front;
   std::vector<std::uint32_t> stamp;
-  std::vector<std::uint32_t> fronts, candidates;  // the search's blocks at a level
-  // the 26-connected search's level: the blocks around the front (any block of the grid, by
-  // its place touched_slot[b] in `touched`, valid where touched_stamp[b] is the level's stamp),
-  // and the front grown along x, then along x and y
-  std::vector<std::uint32_t> touched, touched_stamp;
-  std::vector<std::int32_t> touched_slot;
-  std::vector<CellMask> grown_x, grown_xy;
-  std::uint32_t level_stamp = 0;
+  std::vector<std::uint32_t> fronts, candidates;  // the search's blocks at a level (active slots)
   void reset(std::size_t n) { dist.reset(n); }
 };
 
