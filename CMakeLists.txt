@@ -61,6 +61,7 @@ add_library(vclay_core
   src/sim/dilation.cpp
   src/sim/conserve.cpp
   src/sim/tension.cpp
+  src/sim/smooth.cpp
 )
 target_include_directories(vclay_core PUBLIC include PRIVATE src)
 target_link_libraries(vclay_core PUBLIC glm::glm TBB::tbb)

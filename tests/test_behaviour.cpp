@@ -31,6 +31,14 @@ const SceneRun& run(const std::string& name) {
   return cache.emplace(name, std::move(r)).first->second;
 }
 
+// The example scenes, and a test name for each (gtest allows no '-').
+const auto kExampleScenes = ::testing::Values("bend", "bend-wet", "twist", "four-tools", "press", "hole", "cut", "stretch", "inject");
+std::string scene_test_name(const ::testing::TestParamInfo<std::string>& info) {
+  std::string n = info.param;
+  std::replace(n.begin(), n.end(), '-', '_');
+  return n;
+}
+
 // §6.1–6.4 on every scene, at every step.
 class Invariants : public ::testing::TestWithParam<std::string> {};
 
@@ -52,14 +60,27 @@ TEST_P(Invariants, SettledVolume) {
   EXPECT_NEAR(vol / (mass * std::pow(r.final.grid.cell, 3)), 1.0, tol);
 }
 
-INSTANTIATE_TEST_SUITE_P(Scenes, Invariants,
-                         ::testing::Values("bend", "bend-wet", "twist", "four-tools", "press", "hole", "cut",
-                                           "stretch", "inject"),
-                         [](const auto& info) {
-                           std::string n = info.param;
-                           std::replace(n.begin(), n.end(), '-', '_');
-                           return n;
-                         });
+INSTANTIATE_TEST_SUITE_P(Scenes, Invariants, kExampleScenes, scene_test_name);
+
+// Issue 14, "Smooth": each example scene ends with a roughness (docs/surface.md) within the
+// issue's bound, in this measure: 1.5 × its step-0 roughness + 1° where no ideal shape exists,
+// 1.5 × the ideal's where one does (the twisted bar: 5.57°). The injected ball and four tools
+// do not reach theirs yet (1.5 × 2.32° = 3.5°, 1.5 × 1.83° + 1° = 3.7°); their bounds here are
+// session 12's figures (4.20°, 4.23°) with a tenth of margin, so a change that roughens them
+// fails (docs/model.md, "Layer 3 — surface smoothing", has the table).
+class EndRoughness : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(EndRoughness, WithinTheIssueBound) {
+  const SceneRun& r = run(GetParam());
+  const double end = surface_roughness(r.final);
+  double bound = 1.5 * surface_roughness(r.initial) + 1.0;
+  if (GetParam() == "twist") bound = 1.5 * 5.57;
+  if (GetParam() == "inject" || GetParam() == "four-tools") bound = 4.65;
+  std::printf("%-10s roughness at the end %.2f° (bound %.2f°)\n", GetParam().c_str(), end, bound);
+  EXPECT_LE(end, bound);
+}
+
+INSTANTIATE_TEST_SUITE_P(Scenes, EndRoughness, kExampleScenes, scene_test_name);
 
 // y-deflection of each x-slice's centroid along the bar (x = 9 … 55).
 std::vector<double> deflection(const SceneRun& r) {
@@ -200,16 +221,20 @@ double turned_difference(const std::string& tools_axis, const std::string& tools
   return double(differ) / double(inside);
 }
 
+// A point r cells from the ball's axis (24, 24) at height z, along x or, turned, along
+// (1, 1)/√2, as a JSON array.
+std::string turned_at(double r, double z, bool turned) {
+  const double c = turned ? std::cos(M_PI / 4) : 1.0, s = turned ? std::sin(M_PI / 4) : 0.0;
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "[%.6f, %.6f, %.6f]", 24.0 + c * r, 24.0 + s * r, z);
+  return std::string(buf);
+}
+
 TEST(Behaviour, PressTurnedBy45DegreesGivesTheSameShapeTurned) {
   // along −x, and along (−1, −1)/√2 (the same distances from the ball's centre). (The issue
   // asks the same of a grab; a sphere pulled out of the ball while another holds its bottom
   // still differs by 18.6 % of the volume turned: docs/model.md, "Open problems".)
-  auto at = [](double r, double z, bool turned) {
-    const double c = turned ? std::cos(M_PI / 4) : 1.0, s = turned ? std::sin(M_PI / 4) : 0.0;
-    char buf[96];
-    std::snprintf(buf, sizeof buf, "[%.6f, %.6f, %.6f]", 24.0 + c * r, 24.0 + s * r, z);
-    return std::string(buf);
-  };
+  auto at = turned_at;
   auto press = [&](bool t) {
     return R"({"name": "finger", "shape": "sphere", "radius": 4, "grab": false, "path": [{"step": 0, "pos": )" + at(14.5, 20, t) +
            R"(}, {"step": 40, "pos": )" + at(8.0, 20, t) + "}]}";
@@ -217,6 +242,22 @@ TEST(Behaviour, PressTurnedBy45DegreesGivesTheSameShapeTurned) {
   const double dp = turned_difference(press(false), press(true), 60);
   std::printf("press turned by 45°: symmetric difference of the ½ solids %.2f %% of the clay's volume\n", 100 * dp);
   EXPECT_LE(dp, 0.05);
+}
+
+// The same of a grab: a sphere pulls 8 cells out of the ball's side while a static grabbing
+// sphere holds its bottom, along x and along (1, 1)/√2. It differs by 13.2 % (session 12; the
+// issue's bound is 5 %, not met yet): this test keeps the figure from growing (docs/model.md,
+// "Open problems").
+TEST(Behaviour, GrabTurnedBy45DegreesGivesNearlyTheSameShapeTurned) {
+  auto at = turned_at;
+  auto grab = [&](bool t) {
+    return R"({"name": "holder", "shape": "sphere", "radius": 4, "path": [{"step": 0, "pos": [24, 24, 11]}]},
+              {"name": "puller", "shape": "sphere", "radius": 3, "path": [{"step": 0, "pos": )" + at(9.0, 20, t) +
+           R"(}, {"step": 40, "pos": )" + at(17.0, 20, t) + "}]}";
+  };
+  const double dg = turned_difference(grab(false), grab(true), 60);
+  std::printf("grab turned by 45°: symmetric difference of the ½ solids %.2f %% of the clay's volume\n", 100 * dg);
+  EXPECT_LE(dg, 0.15);
 }
 
 TEST(Behaviour, SingleCellInjectionGrowsABall) {

@@ -164,7 +164,7 @@ TEST(SceneParse, DefaultsAndOptionalFields) {
 TEST(SceneParse, AllParams) {
   Scene s = parse_ok(R"({"grid": {"size": [2, 2, 2], "cell": 0.25}, "params": {"max_motion": 0.25, "rho_empty": 0.01,
     "volume_iterations": 8, "volume_tolerance": 0.001, "excess_tolerance": 0.002, "tension": 0.5, "dilation": false,
-    "dilation_sigma": 2, "max_substeps": 64}})");
+    "dilation_sigma": 2, "smoothing": 0.05, "max_substeps": 64}})");
   EXPECT_EQ(s.grid.cell, 0.25);
   EXPECT_EQ(s.params.max_motion, 0.25);
   EXPECT_EQ(s.params.rho_empty, 0.01);
@@ -174,6 +174,7 @@ TEST(SceneParse, AllParams) {
   EXPECT_EQ(s.params.tension, 0.5);
   EXPECT_FALSE(s.params.dilation);
   EXPECT_EQ(s.params.dilation_sigma, 2.0);
+  EXPECT_EQ(s.params.smoothing, 0.05);
   EXPECT_EQ(s.params.max_substeps, 64);
 }
 
@@ -292,6 +293,8 @@ const BadScene kBadScenes[] = {
      "tools[0].rate", "expected a number in [0, 1], got 1.5"},
     {"unknown param", "{" + kGrid + R"(, "params": {"tensio": 0.5}})", "params.tensio", "unknown field 'tensio' (expected one of: max_motion, rho_empty,"},
     {"invalid param value", "{" + kGrid + R"(, "params": {"tension": 2}})", "params.tension", "expected a fraction in [0, 1], got 2"},
+    {"smoothing above the explicit scheme's limit", "{" + kGrid + R"(, "params": {"smoothing": 0.3}})", "params.smoothing",
+     "expected a fraction in [0, 0.25], got 0.3"},
     {"param of the wrong type", "{" + kGrid + R"(, "params": {"dilation": 1}})", "params.dilation", "expected true or false, got 1"},
     {"grid too large", R"({"grid": {"size": [8, 600, 8]}})", "grid.size[1]", "grid too large: 600 cells on an axis (at most 512 per axis"},
     {"grid size zero", R"({"grid": {"size": [8, 0, 8]}})", "grid.size[1]", "expected an integer ≥ 1, got 0"},

@@ -25,6 +25,8 @@ std::optional<std::string> validate(const Params& p) {
     return "dilation_tolerance: expected a density in (0, 0.5)";
   if (!finite(p.dilation_margin) || p.dilation_margin < 0.0 || p.dilation_margin >= 1.0)
     return "dilation_margin: expected a density in [0, 1)";
+  if (!finite(p.smoothing) || p.smoothing < 0.0 || p.smoothing > 0.25)
+    return "smoothing: expected a fraction in [0, 0.25]";
   if (p.max_substeps < 1 || p.max_substeps > 4096)
     return "max_substeps: expected an integer in [1, 4096]";
   return std::nullopt;

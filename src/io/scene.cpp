@@ -299,6 +299,7 @@ constexpr ParamField kParamFields[] = {
     {"dilation_sigma", &Params::dilation_sigma},
     {"dilation_tolerance", &Params::dilation_tolerance},
     {"dilation_margin", &Params::dilation_margin},
+    {"smoothing", &Params::smoothing},
     {"max_substeps", &Params::max_substeps},
 };
 

@@ -92,16 +92,28 @@ void blur_density(const Params& p, State& s, Workspace& w) {
         }
     });
   };
-  // the active blocks grown by 0 to 3 (copies into kept sets: no allocation once sized). The
-  // dilation reads ρ̃ at the 26 neighbours of an active cell, so the last pass covers the
-  // active blocks grown by one, and each pass before it one block more.
+  // the sets each pass covers (copies into kept sets: no allocation once sized). The dilation
+  // and the smoothing read ρ̃ at the 26 neighbours of an active cell, so the last (z) pass
+  // covers the active blocks grown by one; each pass reads the one before it within R ≤ kBlock
+  // cells along its own axis only, so the y pass covers that set grown by a block along z, and
+  // the x pass the y pass's set grown by a block along y.
   BlockSet* grown = w.blur.sets;
   grown[0] = w.blocks.active;
-  for (int d = 1; d <= 3; ++d) {
+  grown[1] = grown[0];
+  dilate_blocks(g, grown[1].flag, w.blocks.scratch);
+  for (int d = 2; d <= 3; ++d) {
+    const int axis = d == 2 ? 2 : 1;  // z, then y
     grown[d] = grown[d - 1];
-    dilate_blocks(g, grown[d].flag, w.blocks.scratch);
-    grown[d].rebuild_list();
+    std::vector<std::uint8_t>& f = grown[d].flag;
+    const std::vector<std::uint8_t>& from = grown[d - 1].flag;
+    for (std::size_t b = 0; b < from.size(); ++b) {
+      if (!from[b]) continue;
+      const glm::ivec3 at = block_coords(nbk, b);
+      if (at[axis] > 0) f[b - bstride[axis]] = 1;
+      if (at[axis] + 1 < nbk[axis]) f[b + bstride[axis]] = 1;
+    }
   }
+  for (int d = 1; d <= 3; ++d) grown[d].rebuild_list();
   // ρ → pass → ρ̃ → pass, then the two planes trade names: ρ̃ is the last pass's result
   w.blocks.active = grown[3];
   pass(0, s.density.data(), w.blur.pass);

@@ -70,6 +70,16 @@ bool step_is_idle(const std::vector<Tool>& tools, int n) {
   return true;
 }
 
+// Whether a tool works the clay in step n: adds or removes clay, or a deform tool moves (paint
+// changes only properties). Layer 3 smooths what such a step moves (docs/model.md).
+bool step_works(const std::vector<Tool>& tools, int n) {
+  for (const Tool& t : tools) {
+    if (!t.active_at(n) || t.action == Action::Paint) continue;
+    if (!t.is_deform() || !motion_between(pose_at(t, n), pose_at(t, n + 1)).identity()) return true;
+  }
+  return false;
+}
+
 // Repair the cells of block b whose density is NaN, infinite or negative, or whose property is
 // not finite; count them in h. A quick pass finds whether the block has any such cell.
 void repair_block(State& s, std::size_t b, Health& h) {
@@ -282,10 +292,12 @@ const StepReport& Engine::step() {
   for (std::uint8_t r : w.blocks.recent) rep.woken_blocks += r != 0;
   bool changed = false;
   rep.substeps = substep_count(params_, tools_, s, w, n, &rep.substeps_capped);
+  const bool works = step_works(tools_, n);  // a tool works the clay: layer 3 smooths what it moves
   for (int sub = 0; sub < rep.substeps; ++sub) {
     SubStep& ss = in.sub;
     make_substep(tools_, n, sub, rep.substeps, ss);
     set_tool_region(s, ss, w);
+    begin_work_record(params_, works, w);  // what this sub-step's gathers move, the smoothing smooths
     changed |= timed(rep.ms.materials, [&] { return apply_material_tools(params_, ss, s, w); });
 
     // layer 1: large-scale plastic deformation, only when a grabbing tool moves
@@ -306,8 +318,10 @@ const StepReport& Engine::step() {
     // layer 2: volume conservation
     const ConserveResult cr = timed(rep.ms.conserve, [&] { return conserve_volume(params_, s, w); });
     changed |= cr.changed;
-    // the fog layer 2 stranded (band cells whose surface it moved away) goes now, each cell
-    // taking no more than its room
+    // layer 3 again: the band that this sub-step worked relaxes toward its own smoothed
+    // surface; then the fog that layer 2 and the smoothing stranded (band cells whose surface
+    // moved away) goes, each cell taking no more than its room
+    changed |= timed(rep.ms.tension, [&] { return smooth_surface(params_, s, w); });
     changed |= timed(rep.ms.tension, [&] { return surface_tension(params_, s, w, TensionPass::FogOnly); });
     rep.conserve_iterations += cr.iterations;
     rep.conserve_givers += cr.givers;

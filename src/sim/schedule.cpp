@@ -3,6 +3,7 @@
 // gathered block into the state, and the sleep and wake bookkeeping between passes and steps
 // (docs/architecture.md, "The block schedule").
 #include <algorithm>
+#include <cmath>
 
 #include "sim/workspace.h"
 
@@ -77,6 +78,16 @@ void DilationScratch::reset(const GridSpec& g) {
   plan.reset(g.block_count());
 }
 
+void SmoothScratch::reset(const GridSpec& g) {
+  record = false;
+  epoch = 0;
+  stamp.reset(g.cells());
+  block.assign(g.block_count(), 0);
+  kind.assign(g.block_count(), 0);
+  mu.reset(g.cells());
+  band.reset(g.cells());
+}
+
 void Workspace::prepare(const State& s) {
   const GridSpec& g = s.grid;
   const std::size_t n = g.cells();
@@ -93,6 +104,7 @@ void Workspace::prepare(const State& s) {
   blur.reset(n);
   pour.reset(g);
   dilation.reset(g);
+  smooth.reset(g);
 }
 
 void Workspace::prepare_layer1(const State& s) {
@@ -203,7 +215,7 @@ void commit_block(State& s, Workspace& w, std::size_t b) {
   const GridSpec& g = s.grid;
   const int P = s.components();
   const BlockRange r = block_range(g, b);
-  bool changed = false, occupied = false;
+  bool changed = false, occupied = false, worked = false;
   if (!w.next.gathered[b]) {  // the gather left the block as it is
     for (int k = r.lo.z; k < r.hi.z && !occupied; ++k)
       for (int j = r.lo.y; j < r.hi.y && !occupied; ++j)
@@ -222,7 +234,15 @@ void commit_block(State& s, Workspace& w, std::size_t b) {
           continue;
         }
         float rho = w.next.density[x];
-        if (rho != s.density[c]) { s.density[c] = rho; changed = true; }
+        if (rho != s.density[c]) {
+          // the smoothing's worked cells (SmoothScratch)
+          if (w.smooth.record && std::fabs(double(rho) - double(s.density[c])) > w.smooth.tolerance) {
+            w.smooth.stamp[c] = w.smooth.epoch;
+            worked = true;
+          }
+          s.density[c] = rho;
+          changed = true;
+        }
         for (int q = 0; q < P; ++q) {
           float v = w.next.props[q][x];
           if (v != s.props[q][c]) { s.props[q][c] = v; changed = true; }
@@ -234,6 +254,7 @@ void commit_block(State& s, Workspace& w, std::size_t b) {
   w.blocks.changed[b] = changed;
   if (changed) w.pour.plan.dirty[b] = w.dilation.plan.dirty[b] = 1;
   w.blocks.changed_now[b] |= changed;
+  if (worked) w.smooth.block[b] = 1;
 }
 
 bool finish_commit(State& s, Workspace& w) {

@@ -55,6 +55,17 @@ bool transport(const Params& p, State& s, Workspace& w);
 enum class TensionPass { AfterTransport, NoTransport, FogOnly };
 bool surface_tension(const Params& p, State& s, Workspace& w, TensionPass pass);
 
+// smooth.cpp — layer 3's surface smoothing (docs/model.md, "Layer 3 — surface smoothing"):
+// begin_work_record, at a sub-step's start, has commit_block stamp the cells that the
+// sub-step's gathers (transport, tension, the pour, the dilation) change by more than
+// excess_tolerance (smooth.stamp, smooth.block), in a step where a tool works the clay (`works`:
+// a deform tool moves, or clay is added or removed); smooth_surface, after layer 2, moves clay
+// along the surface band through the faces at those cells, from bumps to hollows of the band's
+// own smoothed surface, λ = smoothing. Reads: ρ, ν, fields.phi (cover), smooth.stamp,
+// smooth.block. Writes: ρ, ν, blur, smooth.mu/band. Returns whether any cell changed.
+void begin_work_record(const Params& p, bool works, Workspace& w);
+bool smooth_surface(const Params& p, State& s, Workspace& w);
+
 // room_distance.cpp — layer 2's way out: room.dist over the active blocks, ½ (6-connected +
 // 26-connected) breadth-first distance (cells) from the cells with room, through cells with
 // capacity left.

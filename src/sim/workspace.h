@@ -265,6 +265,28 @@ struct DilationScratch {
   void reset(const GridSpec& g);
 };
 
+// ---- smooth.cpp: layer 3's surface smoothing ----
+// Which cells the sub-step worked: a gather (transport, tension, the pour, the dilation)
+// changed their density by more than excess_tolerance, in a step where a tool works the clay.
+// commit_block stamps them while `record` is on (from the sub-step's start to the smoothing);
+// the smoothing opens only faces at a worked cell. Only steps where a tool works record, so
+// once the tools stop the smoothing stops, and the layers' answers to what it moved cannot keep
+// it going.
+struct SmoothScratch {
+  bool record = false;                // commit_block stamps worked cells now
+  double tolerance = 0.0;             // |Δρ| above this in one commit: worked
+  std::uint32_t epoch = 0;            // the sub-step's stamp (0: never)
+  LazyArray<std::uint32_t> stamp;     // per cell: the last sub-step that worked it
+  std::vector<std::uint8_t> block;    // per block: a cell of it was worked this sub-step
+  LazyArray<float> mu;                // ρ − t: the cell's clay above the smoothed surface's profile
+  LazyArray<std::uint8_t> band;       // 1: in the band the smoothing moves (0.01 < ρ̃ < 0.99, no tool)
+  BlockSet saved;                     // the active blocks, kept while the smoothing narrows them
+  std::vector<std::uint8_t> kind;     // per block: mixed, deep clay or void (smooth.cpp)
+  std::vector<std::uint32_t> list;    // the blocks being classified
+  std::vector<std::uint8_t> scratch;  // dilate_blocks' scratch
+  void reset(const GridSpec& g);
+};
+
 // ---- material_tools.cpp ----
 struct MaterialScratch {
   // per-z-slice sums (added in slice order: deterministic)
@@ -284,6 +306,7 @@ struct Workspace {
   BlurScratch blur;
   PourScratch pour;
   DilationScratch dilation;
+  SmoothScratch smooth;
   MaterialScratch material;
 
   // Sized for `s`'s grid: a new grid (or property count) resets every stage's scratch.

@@ -144,8 +144,16 @@ struct Next {
       props[v][c] = rho > 0.0 ? float((kept * double(s.props[v][c]) + nu[v]) / rho) : s.props[v][c];
   }
 
+  // Cells whose density a commit changes by more than `tolerance` are marked in *worked
+  // (layer 3's smoothing), while it is set.
+  std::vector<char>* worked = nullptr;
+  double tolerance = 0.0;
+
   // The state takes the copy; returns whether any value changed.
   bool commit(State& s) {
+    if (worked)
+      for (std::size_t c = 0; c < density.size(); ++c)
+        if (std::fabs(double(density[c]) - double(s.density[c])) > tolerance) (*worked)[c] = 1;
     bool changed = density != s.density;
     for (std::size_t v = 0; v < props.size() && !changed; ++v) changed = props[v] != s.props[v];
     s.density.swap(density);
@@ -647,6 +655,104 @@ bool tension(const Params& p, const ToolFields& tf, const std::vector<char>& fed
   return next.commit(s);
 }
 
+// ρ̃: ρ blurred by a separable Gaussian of σ = dilation_sigma, taps within ⌈2σ⌉ cells, cut at
+// the grid's faces (not renormalised), each pass stored as floats (layer 2's dilation and
+// layer 3's smoothing).
+std::vector<float> blurred(const Params& p, const State& s) {
+  const Cells g(s.grid);
+  const double sigma = p.dilation_sigma;
+  const int R = int(std::ceil(2.0 * sigma));
+  std::vector<double> ker(std::size_t(2 * R + 1));
+  double total = 0.0;
+  for (int r = -R; r <= R; ++r) total += ker[std::size_t(r + R)] = std::exp(-0.5 * r * r / (sigma * sigma));
+  for (double& v : ker) v /= total;
+  const long stride[3] = {1, long(g.nx), long(g.nx) * long(g.ny)};
+  const int extent[3] = {g.nx, g.ny, g.nz};
+  std::vector<float> src = s.density, dst(g.count);
+  for (int axis = 0; axis < 3; ++axis) {
+    each_cell(g, [&](int i, int j, int k, std::size_t c) {
+      const int x[3] = {i, j, k};
+      // the centre tap, then the taps at ±o in pairs (their sum first: a mirrored field gives
+      // the mirrored blur bit for bit), o ascending; a tap outside the grid reads 0
+      double acc = ker[std::size_t(R)] * double(src[c]);
+      for (int o = 1; o <= R; ++o) {
+        const double lo = x[axis] - o >= 0 ? double(src[std::size_t(long(c) - o * stride[axis])]) : 0.0;
+        const double hi = x[axis] + o < extent[axis] ? double(src[std::size_t(long(c) + o * stride[axis])]) : 0.0;
+        acc += ker[std::size_t(R + o)] * (lo + hi);
+      }
+      dst[c] = float(acc);
+    });
+    src.swap(dst);
+  }
+  return src;
+}
+
+// ---- layer 3: surface smoothing (docs/model.md, "Layer 3 — surface smoothing") ----
+
+// Where a sub-step worked the clay (worked[c]: a gather changed ρ by more than
+// excess_tolerance), the band relaxes toward the profile of its own smoothed surface: with ρ̃
+// the blurred density, t = clamp(½ + (ρ̃ − ½)/max(|∇ρ̃|, ¼), 0, 1) and μ = ρ − t, λ·(μ_a − μ_b)
+// flows through each face between band cells a → b at a worked cell (at most a sixth of ρ_a
+// and of b's room). Band: 0.01 < ρ̃ < 0.99, no deform tool's cover, the 3×3×3 cube around the
+// cell holds cells on both sides of ½, and ρ or t strictly between 0 and 1.
+bool smooth(const Params& p, const ToolFields& tf, const std::vector<char>& worked, State& s, Next& next) {
+  if (p.smoothing <= 0.0) return false;
+  const Cells g(s.grid);
+  const std::vector<float> rb = blurred(p, s);
+  const long stride[3] = {1, long(g.nx), long(g.nx) * long(g.ny)};
+  const int extent[3] = {g.nx, g.ny, g.nz};
+  std::vector<char> band(g.count, 0);
+  std::vector<float> mu(g.count, 0.0f);
+  each_cell(g, [&](int i, int j, int k, std::size_t c) {
+    if (!(rb[c] > 0.01f && rb[c] < 0.99f && tf.cover[c] == 0.0f)) return;
+    bool in = s.density[c] >= 0.5f, out = !in;
+    each_neighbour(g, i, j, k, [&](const Offset&, std::size_t n) { (s.density[n] >= 0.5f ? in : out) = true; });
+    if (!(in && out)) return;
+    const int x[3] = {i, j, k};
+    double grad[3];
+    for (int a = 0; a < 3; ++a) {
+      const double hi = x[a] + 1 < extent[a] ? double(rb[std::size_t(long(c) + stride[a])]) : 0.0;
+      const double lo = x[a] > 0 ? double(rb[std::size_t(long(c) - stride[a])]) : 0.0;
+      grad[a] = 0.5 * (hi - lo);
+    }
+    const double gn = std::sqrt(grad[0] * grad[0] + grad[1] * grad[1] + grad[2] * grad[2]);
+    const double t = std::clamp(0.5 + (double(rb[c]) - 0.5) / std::max(gn, 0.25), 0.0, 1.0);
+    const double rho = s.density[c];
+    if (!((rho > 0.0 && rho < 1.0) || (t > 0.0 && t < 1.0))) return;
+    band[c] = 1;
+    mu[c] = float(rho - t);
+  });
+  // what flows from a to its face neighbour b
+  auto flow = [&](std::size_t a, std::size_t b) {
+    const double d = double(mu[a]) - double(mu[b]);
+    if (!(d > 0.0)) return 0.0;
+    const double cap = std::min(double(s.density[a]), std::max(0.0, 1.0 - double(s.density[b]))) / 6.0;
+    return std::min(p.smoothing * d, cap);
+  };
+  next.from(s);
+  const int P = s.components();
+  std::vector<double> nu(static_cast<std::size_t>(P));
+  each_cell(g, [&](int i, int j, int k, std::size_t c) {
+    if (!band[c]) return;
+    Paired outs;
+    PairedInflow inflow(P);
+    const int x[3] = {i, j, k};
+    for (int a = 0; a < 3; ++a)
+      for (int d = 1; d >= -1; d -= 2) {
+        if (x[a] + d < 0 || x[a] + d >= extent[a]) continue;
+        const std::size_t n = std::size_t(long(c) + d * stride[a]);
+        if (!band[n] || !(worked[c] || worked[n])) continue;
+        const int di = a == 0 ? d : 0, dj = a == 1 ? d : 0, dk = a == 2 ? d : 0;
+        outs.add(di, dj, dk, flow(c, n));
+        const double f = flow(n, c);
+        if (f > 0.0) inflow.add(di, dj, dk, f, s, n);
+      }
+    inflow.property_mass(nu);
+    next.put(s, c, outs.sum(), inflow.total(), nu);
+  });
+  return next.commit(s);
+}
+
 // ---- layer 2: volume conservation (MODEL.md §3, docs/model.md "Layer 2") ----
 
 enum Pour : std::uint8_t { kNone, kAway, kRoomInside, kRoom, kToward, kFree };
@@ -726,35 +832,7 @@ struct Conserve {
       if (d26[c] != kInfinity) room_dist[c] = 0.5f * room_dist[c] + 0.5f * d26[c];
   }
 
-  // ρ̃: ρ blurred by a separable Gaussian of σ = dilation_sigma, taps within ⌈2σ⌉ cells, cut
-  // at the grid's faces (not renormalised), each pass stored as floats.
-  void compute_blur() {
-    const double sigma = p.dilation_sigma;
-    const int R = int(std::ceil(2.0 * sigma));
-    std::vector<double> ker(std::size_t(2 * R + 1));
-    double total = 0.0;
-    for (int r = -R; r <= R; ++r) total += ker[std::size_t(r + R)] = std::exp(-0.5 * r * r / (sigma * sigma));
-    for (double& v : ker) v /= total;
-    const long stride[3] = {1, long(g.nx), long(g.nx) * long(g.ny)};
-    const int extent[3] = {g.nx, g.ny, g.nz};
-    std::vector<float> src = s.density, dst(g.count);
-    for (int axis = 0; axis < 3; ++axis) {
-      each_cell(g, [&](int i, int j, int k, std::size_t c) {
-        const int x[3] = {i, j, k};
-        // the centre tap, then the taps at ±o in pairs (their sum first: a mirrored field gives
-        // the mirrored blur bit for bit), o ascending; a tap outside the grid reads 0
-        double acc = ker[std::size_t(R)] * double(src[c]);
-        for (int o = 1; o <= R; ++o) {
-          const double lo = x[axis] - o >= 0 ? double(src[std::size_t(long(c) - o * stride[axis])]) : 0.0;
-          const double hi = x[axis] + o < extent[axis] ? double(src[std::size_t(long(c) + o * stride[axis])]) : 0.0;
-          acc += ker[std::size_t(R + o)] * (lo + hi);
-        }
-        dst[c] = float(acc);
-      });
-      src.swap(dst);
-    }
-    blur = std::move(src);
-  }
+  void compute_blur() { blur = blurred(p, s); }
 
   // Plan of the pour: every cell's excess, how it pours; the largest and the total excess.
   void plan_pour(double& max_excess, double& total) {
@@ -961,10 +1039,18 @@ Report step(const Params& p, const std::vector<Tool>& tools, State& s) {
   Report rep;
   const int n = s.step;
   rep.substeps = substep_count(p, tools, s, n);
-  std::vector<char> fed;
+  std::vector<char> fed, worked;
   Next next;  // the gathers' scratch
+  // a tool works the clay this step (adds or removes clay, or a deform tool moves; paint
+  // changes only properties): layer 3 smooths what the gathers move
+  bool works = false;
+  for (const Tool& t : tools)
+    if (t.active_at(n) && t.action != Action::Paint && (!t.is_deform() || !motion_between(pose_at(t, n), pose_at(t, n + 1)).identity())) works = true;
   for (int sub = 0; sub < rep.substeps; ++sub) {
     const Sub ss = make_sub(tools, n, sub, rep.substeps);
+    worked.assign(s.density.size(), 0);
+    next.worked = works && p.smoothing > 0.0 ? &worked : nullptr;
+    next.tolerance = p.excess_tolerance;
     material_tools(ss, s);
     bool moved = false;
     if (ss.grabber_moves) moved = layer1(p, ss, s, fed, next);
@@ -973,7 +1059,9 @@ Report step(const Params& p, const std::vector<Tool>& tools, State& s) {
     Conserve layer2(p, tf, s, next);
     int iterations = 0;
     layer2.run(iterations, rep.excess_left);
-    tension(p, tf, fed, false, s, next, true);  // the fog layer 2 stranded
+    next.worked = nullptr;
+    smooth(p, tf, worked, s, next);             // the band the sub-step worked
+    tension(p, tf, fed, false, s, next, true);  // the fog layer 2 and the smoothing stranded
     rep.conserve_iterations += iterations;
   }
   ++s.step;
