@@ -2,7 +2,8 @@
 //
 // Written from MODEL.md §3 and docs/model.md, in the optimised engine's order:
 //   sub-steps → per sub-step: material tools → layer 1 (if a grabbing tool moves) →
-//   the deform tools' fields at the end pose → layer 3 → layer 2 (pour + dilation).
+//   the deform tools' fields at the end pose → layer 3 → layer 2 (pour + dilation) → layer 3's
+//   surface smoothing → layer 3 on fog alone.
 // Every pass reads the state as it was before the pass and writes a copy (a gather: each cell
 // computes its own new content from what its neighbours give it), then the state takes the
 // copy. Everything is whole-grid, single-threaded and dense. What is stored keeps the engine's

@@ -32,7 +32,8 @@ struct Report {
 // One step of the model on the whole grid: step n = s.step moves every tool active at n from
 // its pose at n to its pose at n + 1 (in sub-steps), applies the material tools, layer 1
 // (pseudo-distance eq. 3/5 by Dijkstra with a binary heap, weights eq. 6, the screw
-// displacement eq. 7, (1 − f), donor-cell transport), layer 3, then layer 2 (pour + dilation).
+// displacement eq. 7, (1 − f), donor-cell transport), layer 3, then layer 2 (pour + dilation),
+// then layer 3 again (the surface smoothing where the step's tools work the clay, and the fog).
 // Updates s.added / s.removed and increments s.step. Uses s.initial_mass + added − removed as
 // the mass of layer 2's stopping test.
 Report step(const Params& p, const std::vector<Tool>& tools, State& s);
