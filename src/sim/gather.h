@@ -13,6 +13,10 @@
 
 namespace vclay {
 
+// The six face offsets in the gathers' face order (+x, −x, +y, −y, +z, −z): face q lies along
+// axis q / 2, kFace[q][q / 2] = ±1 (transport, the smoothing).
+inline constexpr int kFace[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+
 // The sum of one term per face in transport's order (+x, −x, +y, −y, +z, −z), paired as
 // mirror_sum26 pairs them (the same value as mirror_sum26 with the faces in their slots):
 // mirrored fields give it bit for bit mirrored.

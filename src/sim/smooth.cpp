@@ -35,7 +35,6 @@
 namespace vclay {
 
 namespace {
-const int kFace[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
 
 // The clay that flows from cell a to its face neighbour b (0 when μ_a ≤ μ_b): the same
 // arithmetic wherever it is computed, so what one cell gives is exactly what the other takes.
@@ -91,7 +90,6 @@ bool smooth_surface(const Params& p, State& s, Workspace& w) {
   sm.record = false;  // its own flow, and the fog pass after it, are not work
   if (p.smoothing <= 0.0) return false;
   const GridSpec& g = s.grid;
-  update_active(s, w);
   // the blocks it visits: the active blocks at or next to a worked block (every open face has
   // both cells there: a worked cell's block changed, so its neighbours are active), but those
   // whose 27 blocks are all deep clay or all void: no cell of theirs can be a band cell
@@ -99,7 +97,8 @@ bool smooth_surface(const Params& p, State& s, Workspace& w) {
   f = sm.block;
   bool any = false;
   for (std::uint8_t v : f) any |= v != 0;
-  if (!any) return false;
+  if (!any) return false;  // nothing worked (or no tool works the clay this step)
+  update_active(s, w);
   dilate_blocks(g, f, w.blocks.scratch);
   for (std::size_t b = 0; b < f.size(); ++b) f[b] &= w.blocks.active.flag[b];
   classify_blocks(s, w, f);

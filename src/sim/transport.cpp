@@ -21,7 +21,6 @@ namespace vclay {
 
 namespace {
 
-const int kFace[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
 
 // Outward displacement through face q of cell c (toward neighbour n), in cells.
 inline double face_out(const State& s, const Workspace& w, double empty, std::size_t c, std::size_t n, int q) {
