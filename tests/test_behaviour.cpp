@@ -233,7 +233,7 @@ std::string turned_at(double r, double z, bool turned) {
 TEST(Behaviour, PressTurnedBy45DegreesGivesTheSameShapeTurned) {
   // along −x, and along (−1, −1)/√2 (the same distances from the ball's centre). (The issue
   // asks the same of a grab; a sphere pulled out of the ball while another holds its bottom
-  // still differs by 18.6 % of the volume turned: docs/model.md, "Open problems".)
+  // still differs by 8.2 % of the volume turned: docs/model.md, "Open problems".)
   auto at = turned_at;
   auto press = [&](bool t) {
     return R"({"name": "finger", "shape": "sphere", "radius": 4, "grab": false, "path": [{"step": 0, "pos": )" + at(14.5, 20, t) +
@@ -245,9 +245,9 @@ TEST(Behaviour, PressTurnedBy45DegreesGivesTheSameShapeTurned) {
 }
 
 // The same of a grab: a sphere pulls 8 cells out of the ball's side while a static grabbing
-// sphere holds its bottom, along x and along (1, 1)/√2. It differs by 13.2 % (session 12; the
-// issue's bound is 5 %, not met yet): this test keeps the figure from growing (docs/model.md,
-// "Open problems").
+// sphere holds its bottom, along x and along (1, 1)/√2. It differs by 8.2 % (session 13, with
+// layer 1's isotropic distance; 13.2 % before; the issue's bound is 5 %, not met yet): this
+// test keeps the figure from growing (docs/model.md, "Open problems").
 TEST(Behaviour, GrabTurnedBy45DegreesGivesNearlyTheSameShapeTurned) {
   auto at = turned_at;
   auto grab = [&](bool t) {
@@ -257,7 +257,7 @@ TEST(Behaviour, GrabTurnedBy45DegreesGivesNearlyTheSameShapeTurned) {
   };
   const double dg = turned_difference(grab(false), grab(true), 60);
   std::printf("grab turned by 45°: symmetric difference of the ½ solids %.2f %% of the clay's volume\n", 100 * dg);
-  EXPECT_LE(dg, 0.15);
+  EXPECT_LE(dg, 0.09);
 }
 
 TEST(Behaviour, SingleCellInjectionGrowsABall) {

@@ -1,6 +1,8 @@
 // Layer 1's pseudo-distance (src/sim/pseudo_distance.cpp, eq. 3 and 5), on tiny grids with exact values.
 #include <gtest/gtest.h>
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <queue>
 #include <random>
@@ -35,7 +37,10 @@ TEST(PseudoDistance, PseudoDistanceGrowsWithFluidityAndThinness) {
 // (some very wet cells make steps long enough for the far heap), three grabbing tools. The
 // oracle is a plain Dijkstra with a binary heap over the whole grid, written here from
 // MODEL.md's eq. 3 and 5 (cost ℓ / ((1 − f)·min(ρ, 1)), ℓ into another tool's cells, never
-// through them), with the engine's float arithmetic.
+// through them), with the engine's float arithmetic, and docs/model.md's isotropic scaling:
+// each cell keeps its seed's offset (of equal paths the nearest seed, then the smallest
+// magnitudes x, y, z; an axis where two such differ in sign only keeps both signs), and its
+// distance is scaled by |offset| over the 26-neighbour path length of the offset.
 TEST(PseudoDistance, BucketQueueEqualsDijkstra) {
   GridSpec g;
   g.size = {24, 20, 18};
@@ -71,6 +76,25 @@ TEST(PseudoDistance, BucketQueueEqualsDijkstra) {
   std::size_t finite = 0, far = 0;
   for (int t = 0; t < 3; ++t) {
     std::vector<float> d(g.cells(), kInf);
+    struct Seed { glm::ivec3 v{0}; glm::bvec3 both{false}; };
+    std::vector<Seed> seed(g.cells());
+    auto mags = [](const Seed& o) { return glm::abs(o.v); };
+    auto sq = [&](const Seed& o) { const glm::ivec3 m = mags(o); return m.x * m.x + m.y * m.y + m.z * m.z; };
+    auto arrive = [&](std::size_t v, float nd, Seed o) {
+      const glm::ivec3 a = mags(o), b = mags(seed[v]);
+      const bool nearer = sq(o) < sq(seed[v]) || (sq(o) == sq(seed[v]) && (a.x < b.x || (a.x == b.x && (a.y < b.y || (a.y == b.y && a.z < b.z)))));
+      if (nd < d[v] || nearer) seed[v] = o;
+      else if (a == b)
+        for (int x = 0; x < 3; ++x)
+          if (a[x] != 0 && (o.both[x] || seed[v].both[x] || o.v[x] != seed[v].v[x])) { seed[v].both[x] = true; seed[v].v[x] = a[x]; }
+    };
+    auto step = [](Seed o, glm::ivec3 e) {
+      for (int x = 0; x < 3; ++x) {
+        if (o.both[x] && e[x] != 0) { o.v[x] = -e[x] * (o.v[x] - 1); o.both[x] = false; }
+        else if (!o.both[x]) o.v[x] += e[x];
+      }
+      return o;
+    };
     using Entry = std::pair<float, std::size_t>;
     std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> heap;
     auto own = [&](std::size_t c) { return ((owner[c] >> t) & 1u) != 0; };
@@ -90,14 +114,27 @@ TEST(PseudoDistance, BucketQueueEqualsDijkstra) {
             const std::size_t v = g.index(i + di, j + dj, k + dk);
             const double len = std::sqrt(double(di * di + dj * dj + dk * dk));
             float nd;
+            const Seed o = step(seed[u], glm::ivec3(di, dj, dk));
             if (owner[v] != 0) nd = du + float(len);
             else {
               const float rho = s.density[v], dry = 1.0f - s.props[kFluidity][v];
               if (rho < Params{}.rho_empty || dry <= 0.0f) continue;
               nd = (dry == 1.0f && rho >= 1.0f) ? du + float(len) : du + float(len / (double(dry) * std::min(double(rho), 1.0)));
             }
-            if (nd < d[v]) { d[v] = nd; heap.push({nd, v}); }
+            if (nd > d[v]) continue;
+            const bool push = nd < d[v];
+            arrive(v, nd, o);
+            d[v] = nd;
+            if (push) heap.push({nd, v});
           }
+    }
+    for (std::size_t c = 0; c < g.cells(); ++c) {
+      if (d[c] == kInf || d[c] == 0.0f) continue;
+      glm::ivec3 m = glm::abs(seed[c].v);
+      std::sort(&m[0], &m[0] + 3);  // m.z ≥ m.y ≥ m.x
+      if (m.z == 0) continue;
+      const double path = double(m.z - m.y) + std::sqrt(2.0) * double(m.y - m.x) + std::sqrt(3.0) * double(m.x);
+      d[c] = float(double(d[c]) * (glm::length(glm::dvec3(m)) / path));
     }
     ASSERT_EQ(std::memcmp(fast[t].data(), d.data(), d.size() * sizeof(float)), 0) << "tool " << t;
     for (float x : fast[t]) {
@@ -108,6 +145,68 @@ TEST(PseudoDistance, BucketQueueEqualsDijkstra) {
   // the field is worth the comparison: most cells reached, some beyond the bucket window
   EXPECT_GT(finite, 2 * g.cells());
   EXPECT_GT(far, 10u);
+}
+
+// Layer 1's isotropic distance (docs/model.md): in uniform full clay the distance from a tool
+// of one cell is the Euclidean distance from that cell, in every direction, where the
+// 26-neighbour path length alone is up to 15 % longer (direction (3, 2, 1)); and a piece and
+// a tool symmetric about a plane give a field symmetric about it, bit for bit.
+TEST(PseudoDistance, UniformClayGivesTheEuclideanDistanceFromTheSeed) {
+  GridSpec g;
+  g.size = {21, 21, 21};
+  State s = make_state(g);
+  std::fill(s.density.begin(), s.density.end(), 1.0f);
+  Tool t;
+  t.shape.kind = ShapeKind::Sphere;
+  t.shape.radius = 0.4;
+  t.path = {key(0, {10.5, 10.5, 10.5}), key(1, {11.0, 10.5, 10.5})};
+  std::vector<Tool> tools = {t};
+  Workspace w;
+  ready(s, w);
+  pseudo_distances(Params{}, grabbers_of(tools), s, w);
+  double worst = 0.0, worst_path = 0.0;
+  for (int k = 0; k < 21; ++k)
+    for (int j = 0; j < 21; ++j)
+      for (int i = 0; i < 21; ++i) {
+        const glm::dvec3 v = glm::abs(glm::dvec3(i - 10, j - 10, k - 10));
+        const double euclid = glm::length(v);
+        if (euclid == 0.0) continue;
+        const double a = std::max({v.x, v.y, v.z}), c = std::min({v.x, v.y, v.z}), b = v.x + v.y + v.z - a - c;
+        worst_path = std::max(worst_path, ((a - b) + std::sqrt(2.0) * (b - c) + std::sqrt(3.0) * c) / euclid - 1.0);
+        worst = std::max(worst, std::abs(double(w.layer1.dist[0][g.index(i, j, k)]) / euclid - 1.0));
+      }
+  std::printf("distance / Euclidean − 1: at most %.2g (the path length alone: %.3f)\n", worst, worst_path);
+  EXPECT_LT(worst, 1e-6);
+  EXPECT_GT(worst_path, 0.1);  // what the scaling removes
+}
+
+TEST(PseudoDistance, MirroredPieceAndToolGiveAMirroredField) {
+  GridSpec g;
+  g.size = {21, 17, 15};
+  State s = make_state(g);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(0.3f, 1.0f);
+  for (int k = 0; k < g.size.z; ++k)  // a random piece symmetric about x = 10.5, cell 10's centre (cells i and 20 − i)
+    for (int j = 0; j < g.size.y; ++j)
+      for (int i = 0; i <= 10; ++i) s.density[g.index(i, j, k)] = s.density[g.index(20 - i, j, k)] = u(rng);
+  Tool t;  // a box across the plane, off its centre in y and z
+  t.shape.kind = ShapeKind::Box;
+  t.shape.half = {3.0, 1.2, 1.6};
+  t.path = {key(0, {10.5, 5.3, 4.1}), key(1, {10.5, 6.0, 4.1})};
+  std::vector<Tool> tools = {t};
+  Workspace w;
+  ready(s, w);
+  pseudo_distances(Params{}, grabbers_of(tools), s, w);
+  std::size_t differ = 0, finite = 0;
+  for (int k = 0; k < g.size.z; ++k)
+    for (int j = 0; j < g.size.y; ++j)
+      for (int i = 0; i < 21; ++i) {
+        const float a = w.layer1.dist[0][g.index(i, j, k)], b = w.layer1.dist[0][g.index(20 - i, j, k)];
+        differ += std::memcmp(&a, &b, sizeof a) != 0;
+        finite += std::isfinite(a);
+      }
+  EXPECT_EQ(differ, 0u);
+  EXPECT_GT(finite, g.cells() / 2);
 }
 
 }  // namespace

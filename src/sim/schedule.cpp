@@ -52,6 +52,7 @@ void Layer1Scratch::reset() {
   owner_slot.reset(0);
   owner_boxes.clear();
   dist.clear();
+  ray.clear();
   touched.clear();
   touched_flag.clear();
   dist_between.clear();

@@ -170,6 +170,7 @@ struct Layer1Scratch {
                                              // (entries past the sub-step's last slot are spare memory)
   std::vector<CellBox> owner_boxes;
   std::vector<LazyInfFloats> dist;           // pseudo-distance per grabbing tool (cells), +inf unreached
+  std::vector<LazyArray<std::uint32_t>> ray;  // per grabbing tool: each reached cell's offset from its path's seed (a PathOffset)
   std::vector<std::vector<std::uint32_t>> touched;      // blocks where each distance field set cells
   std::vector<std::vector<std::uint8_t>> touched_flag;  // the same as flags per block
   std::vector<ChunkBuckets> buckets;         // each propagation's bucket queue (its ring of buckets)

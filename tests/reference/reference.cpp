@@ -12,6 +12,7 @@
 // agree bit for bit (they do on the example scenes but `hole`, see test_reference_engine.cpp).
 #include "reference.h"
 
+#include <array>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -310,6 +311,42 @@ void material_tools(const Sub& ss, State& s) {
 
 // ---- layer 1 (MODEL.md §3, eq. 3, 5, 6, 7) ----
 
+// a seed's offset from a cell: per axis a value, and whether its sign is either
+struct SeedOffset {
+  int v[3] = {0, 0, 0};
+  bool both[3] = {false, false, false};
+  std::int64_t squared() const { return std::int64_t(v[0]) * v[0] + std::int64_t(v[1]) * v[1] + std::int64_t(v[2]) * v[2]; }
+  bool same_magnitudes(const SeedOffset& o) const {
+    return std::abs(v[0]) == std::abs(o.v[0]) && std::abs(v[1]) == std::abs(o.v[1]) && std::abs(v[2]) == std::abs(o.v[2]);
+  }
+};
+
+SeedOffset one_step_on(const SeedOffset& o, const Offset& e) {
+  SeedOffset r;
+  const int step[3] = {e.di, e.dj, e.dk};
+  for (int a = 0; a < 3; ++a) {
+    int m = std::abs(o.v[a]);
+    int value;
+    if (o.both[a] && step[a] != 0) {
+      value = step[a] > 0 ? -(m - 1) : (m - 1);  // the seed the step goes toward
+    } else {
+      value = (o.both[a] ? m : o.v[a]) + step[a];
+      r.both[a] = o.both[a];
+    }
+    const int mag = std::min(std::abs(value), 255);
+    r.v[a] = r.both[a] ? mag : (value < 0 ? -mag : mag);
+  }
+  return r;
+}
+
+// whether `a` wins over `b` at equal distance
+bool closer_seed(const SeedOffset& a, const SeedOffset& b) {
+  if (a.squared() != b.squared()) return a.squared() < b.squared();
+  for (int k = 0; k < 3; ++k)
+    if (std::abs(a.v[k]) != std::abs(b.v[k])) return std::abs(a.v[k]) < std::abs(b.v[k]);
+  return false;
+}
+
 struct HeapEntry {
   float d;
   std::uint32_t cell;
@@ -321,11 +358,30 @@ struct Later {  // the smallest distance first, ties by cell index
 // Pseudo-distance of tool `t` (eq. 3 with fluidity, eq. 5): Dijkstra over the 26-neighbourhood
 // from the tool's cells (d = 0). A step into a non-empty, not fully liquid cell b costs
 // ℓ / ((1 − f_b)·min(ρ_b, 1)); a step into a cell of another tool costs ℓ and stops there.
+// Each cell keeps the offset v of its seed (the tool cell its cheapest path left from; of
+// equal paths the nearest seed, then the smallest |v_x|, |v_y|, |v_z|; an axis along which
+// two such seeds differ only in sign keeps both signs), and its distance is then scaled by
+// |v| over the length of the cheapest 26-neighbour path along v (docs/model.md, "Layer 1's
+// isotropic distance"). Magnitudes saturate at 255 cells.
 // Returns the distances; `between[j]` gets d_tj (floored at one cell, ∞ if unreachable).
 std::vector<float> pseudo_distance(const Params& p, const State& s, const std::vector<std::vector<char>>& own,
-                                   const std::vector<char>& any_tool, std::size_t t, std::vector<float>& between) {
+                                   const std::vector<char>& any_tool, std::size_t t,
+                                   std::vector<float>& between) {
   const Cells g(s.grid);
   std::vector<float> d(g.count, kInfinity);
+  std::vector<SeedOffset> seed(g.count);
+  // a path reaching b at nd from a seed at offset o
+  auto arrive = [&](std::size_t b, float nd, const SeedOffset& o) {
+    if (nd < d[b] || closer_seed(o, seed[b])) {
+      seed[b] = o;
+    } else if (o.same_magnitudes(seed[b])) {
+      for (int a = 0; a < 3; ++a)
+        if (o.v[a] != 0 && (o.both[a] || seed[b].both[a] || o.v[a] != seed[b].v[a])) {
+          seed[b].both[a] = true;
+          seed[b].v[a] = std::abs(seed[b].v[a]);
+        }
+    }
+  };
   std::priority_queue<HeapEntry, std::vector<HeapEntry>, Later> heap;
   for (std::size_t c = 0; c < g.count; ++c)
     if (own[t][c]) {
@@ -341,8 +397,9 @@ std::vector<float> pseudo_distance(const Params& p, const State& s, const std::v
     g.coords(e.cell, i, j, k);
     each_neighbour(g, i, j, k, [&](const Offset& o, std::size_t b) {
       const float via = e.d + float(o.length);  // the cheapest a step can be
-      if (!(via < d[b])) return;
+      if (via > d[b]) return;
       if (any_tool[b]) {  // a tool's cell: reached at cost ℓ, never passed through
+        arrive(b, via, one_step_on(seed[e.cell], o));
         d[b] = via;
         return;
       }
@@ -352,11 +409,22 @@ std::vector<float> pseudo_distance(const Params& p, const State& s, const std::v
       if (dry <= 0.0f) return;                // fully liquid: transmits nothing
       const float nd = (dry == 1.0f && rho >= 1.0f) ? via
                                                     : e.d + float(o.length / (double(dry) * std::min(double(rho), 1.0)));
-      if (nd < d[b]) {
+      if (nd <= d[b]) {
+        const bool push = nd < d[b];
+        arrive(b, nd, one_step_on(seed[e.cell], o));
         d[b] = nd;
-        heap.push({nd, std::uint32_t(b)});
+        if (push) heap.push({nd, std::uint32_t(b)});
       }
     });
+  }
+  for (std::size_t c = 0; c < g.count; ++c) {
+    if (d[c] == kInfinity || d[c] == 0.0f) continue;
+    std::array<int, 3> m{std::abs(seed[c].v[0]), std::abs(seed[c].v[1]), std::abs(seed[c].v[2])};
+    std::sort(m.begin(), m.end());  // m[2] ≥ m[1] ≥ m[0]
+    if (m[2] == 0) continue;
+    const double path = double(m[2] - m[1]) + std::sqrt(2.0) * double(m[1] - m[0]) + std::sqrt(3.0) * double(m[0]);
+    const double straight = std::sqrt(double(m[0]) * m[0] + double(m[1]) * m[1] + double(m[2]) * m[2]);
+    d[c] = float(double(d[c]) * (straight / path));
   }
   between.assign(own.size(), kInfinity);
   for (std::size_t j = 0; j < own.size(); ++j) {
