@@ -129,6 +129,13 @@ PathOffset merged(PathOffset a, PathOffset b) {
   return o;
 }
 
+// b's offset after a path of the same cost along o: o's when its seed is nearer, both signs
+// kept where they mirror each other, else b's own
+PathOffset tie(PathOffset mine, PathOffset o) {
+  if (nearer(o, mine)) return o;
+  return o.mags() == mine.mags() ? merged(mine, o) : mine;
+}
+
 // |v| over the length of the cheapest 26-neighbour path along v, (a − b) + √2·(b − c) + √3·c
 // with a ≥ b ≥ c the magnitudes of v's components: 1 along the axes and their diagonals,
 // down to 0.92 (direction (2, 1, 0)) and 0.87 (near (3, 2, 1)); 1 for v = 0.
@@ -217,10 +224,7 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
   // Every tie is broken by the values, never by the order cells are drained in, and a
   // drained cell's offset is final (a tie comes from a cell at least one cell nearer).
   auto take = [&](std::size_t b, float nd, float db, PathOffset o) {
-    if (nd < db) { ray[b] = o.bits; return; }
-    const PathOffset mine{ray[b]};
-    if (nearer(o, mine)) ray[b] = o.bits;
-    else if (o.mags() == mine.mags()) ray[b] = merged(mine, o).bits;
+    ray[b] = nd < db ? o.bits : tie(PathOffset{ray[b]}, o).bits;
   };
   // u's offset one step q further on
   auto stepped = [&](PathOffset ou, bool plain, int q) {
@@ -248,7 +252,7 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
       // reading more
       const PathOffset o = stepped(ou, plain, q), mine{ray[b]};
       if (o.bits == mine.bits) return;  // the same seed by another path: the commonest tie
-      const std::uint32_t next = nearer(o, mine) ? o.bits : (o.mags() == mine.mags() ? merged(mine, o).bits : mine.bits);
+      const std::uint32_t next = tie(mine, o).bits;
       if (next == mine.bits) return;
       if (w.layer1.owner_slot[b] == 0 && through(du, dl, b, q) != db) return;
       ray[b] = next;  // b is queued already (or another tool's cell), and reads it when drained
