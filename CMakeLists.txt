@@ -47,6 +47,7 @@ add_library(vclay_core
   src/core/measure.cpp
   src/core/region.cpp
   src/core/validate.cpp
+  src/core/poisson.cpp
   src/sim/engine.cpp
   src/sim/schedule.cpp
   src/sim/substep.cpp
@@ -60,6 +61,7 @@ add_library(vclay_core
   src/sim/pour.cpp
   src/sim/dilation.cpp
   src/sim/conserve.cpp
+  src/sim/projection.cpp
   src/sim/tension.cpp
   src/sim/smooth.cpp
 )

@@ -386,6 +386,43 @@ TEST(Behaviour, AGrabOnASmoothBallStaysSmooth) {
   EXPECT_LE(r1, 6.0);
 }
 
+// Issue 15: capacity at every step of a stroke, not only once the tool stops. A finger of
+// radius 8 sinks 18 cells into the top of a ball of radius 25 on its base over 60 steps (0.3
+// cells a step, a stroke at ordinary speed): after every step no cell outside the tool holds
+// more than 1 + 1e-3 and the clay over capacity inside the tool is at most 1e-3 of the mass.
+// Without layer 2's projection the pour runs out of its iterations every step and the clay
+// beside the finger reaches ρ = 2 (issue 15's figures). `vclay bench --scene deep-press-*`
+// runs the same press into balls of radius 25, 50 and 100.
+TEST(Behaviour, APressKeepsCapacityAtEveryStep) {
+  const std::string text = R"({"grid": {"size": [64, 64, 66], "cell": 1.0},
+    "clay": [{"shape": "sphere", "center": [32, 32, 31], "radius": 25}],
+    "tools": [{"name": "base", "shape": "box", "half": [31, 31, 2.5], "path": [{"step": 0, "pos": [32, 32, 4]}]},
+              {"name": "finger", "shape": "sphere", "radius": 8, "grab": false,
+               "path": [{"step": 0, "pos": [32, 32, 63.5]}, {"step": 60, "pos": [32, 32, 45.5]}]}],
+    "steps": 60})";
+  Result<Scene> r = parse_scene(text, "deep-press.json");
+  ASSERT_TRUE(std::holds_alternative<Scene>(r)) << std::get<InputError>(r).text();
+  const Scene sc = std::get<Scene>(std::move(r));
+  Engine e(build_state(sc), sc.params, sc.tools);
+  double worst_rho = 0.0, worst_tool = 0.0, worst_mass = 0.0;
+  int worst_step = -1;
+  for (int n = 0; n < sc.steps; ++n) {
+    e.step();
+    const State& s = e.clay();
+    const double mass = s.initial_mass + s.added - s.removed;
+    const double rho = max_density_outside_tools(s, sc.tools), tool = tool_mass(s, sc.tools) / mass;
+    if (rho > worst_rho) worst_step = n;
+    worst_rho = std::max(worst_rho, rho);
+    worst_tool = std::max(worst_tool, tool);
+    worst_mass = std::max(worst_mass, std::abs(total_mass(s) - mass) / mass);
+  }
+  std::printf("deep press, r = 25: worst ρ outside the tool %.5f (step %d), clay in the tool %.2g of the mass, mass drift %.2g\n",
+              worst_rho, worst_step, worst_tool, worst_mass);
+  EXPECT_LE(worst_rho, 1.0 + 1e-3);
+  EXPECT_LE(worst_tool, 1e-3);
+  EXPECT_LE(worst_mass, 1e-5);
+}
+
 // MODEL.md §5, issue 14: clay at rest keeps its shape. Each shape is made by coverage,
 // ρ = clamp(½ − sdf/h, 0, 1), and left alone for 60 steps with no tool: its roughness rises by
 // at most 0.5°, its surface stays where it was (the largest distance of a mesh vertex from the

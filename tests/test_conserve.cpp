@@ -1,6 +1,8 @@
 // Layer 2, volume conservation (src/sim/conserve.cpp), on tiny grids with exact values.
 #include <gtest/gtest.h>
+#include <algorithm>
 #include <random>
+#include <glm/geometric.hpp>
 
 #include "sim_support.h"
 #include "support.h"
@@ -17,6 +19,7 @@ TEST(Conserve, ExcessPoursWithTheIsotropicStencil) {
   ready(s, w);
   Params p;
   p.dilation = false;
+  p.projection = false;  // the pour alone (the projection's own tests: Conserve.Projection*)
   p.volume_iterations = 1;
   conserve_volume(p, s, w);
   // 0.5 of excess over 6·14 + 12·3 + 8·1 = 128 weight units
@@ -28,6 +31,7 @@ TEST(Conserve, ExcessPoursWithTheIsotropicStencil) {
 
 TEST(Conserve, LayerTwoCountsItsGiversAndDrawers) {
   Params p;
+  p.projection = false;  // the pour's and the dilation's cells
   {  // one over-full cell in an empty grid: one giver, one iteration, then nothing left
     GridSpec g;
     g.size = {3, 3, 3};
@@ -60,6 +64,62 @@ TEST(Conserve, LayerTwoCountsItsGiversAndDrawers) {
     EXPECT_EQ(r.drawers, 1);
     EXPECT_GT(s.density[g.index(4, 4, 3)], 0.7f);
   }
+}
+
+// Layer 2's projection (projection.cpp): 27 units of excess at the centre of a full ball of
+// radius 20, 20 cells deep, reach the surface in one sub-step's layer 2 — every cell ends
+// within capacity, the mass is exact — where the pour alone, one cell an iteration, leaves
+// the middle over-full after its 16 iterations.
+TEST(Conserve, ProjectionCarriesDeepExcessToTheSurfaceInOneSubStep) {
+  auto run = [](bool projection, double& top, double& drift, double& axis, double& diagonal) {
+    GridSpec g;
+    g.size = {48, 48, 48};
+    State s = make_state(g);
+    const glm::dvec3 c(24.0);
+    for (int k = 0; k < 48; ++k)
+      for (int j = 0; j < 48; ++j)
+        for (int i = 0; i < 48; ++i)
+          s.density[g.index(i, j, k)] = float(std::clamp(0.5 - (glm::length(glm::dvec3(i, j, k) + 0.5 - c) - 20.0), 0.0, 1.0));
+    for (int k = 23; k < 26; ++k)
+      for (int j = 23; j < 26; ++j)
+        for (int i = 23; i < 26; ++i) s.density[g.index(i, j, k)] = 2.0f;
+    double m0 = 0.0;
+    for (float v : s.density) m0 += v;
+    s.initial_mass = m0;
+    Workspace w;
+    ready(s, w);
+    Params p;
+    p.projection = projection;
+    conserve_volume(p, s, w);
+    top = 0.0;
+    double m1 = 0.0;
+    for (float v : s.density) {
+      top = std::max(top, double(v));
+      m1 += v;
+    }
+    drift = std::abs(m1 - m0) / m0;
+    // where ρ crosses ½ going out from the centre, along +x and along (1, 1, 1)
+    auto crossing = [&](glm::dvec3 d) {
+      d = glm::normalize(d);
+      for (double r = 16.0; r < 23.0; r += 0.01) {
+        const glm::ivec3 x = glm::ivec3(glm::floor(c + r * d));
+        if (s.density[g.index(x.x, x.y, x.z)] < 0.5f) return r;
+      }
+      return 23.0;
+    };
+    axis = crossing({1, 0, 0});
+    diagonal = crossing({1, 1, 1});
+  };
+  double top, drift, axis, diagonal;
+  run(true, top, drift, axis, diagonal);
+  std::printf("with the projection: largest ρ %.5f, mass drift %.2g, radius along x %.2f, along the diagonal %.2f\n", top, drift, axis,
+              diagonal);
+  EXPECT_LE(top, 1.0 + 1e-3);
+  EXPECT_LE(drift, 1e-6);
+  double top_off, drift_off, axis_off, diagonal_off;
+  run(false, top_off, drift_off, axis_off, diagonal_off);
+  std::printf("the pour alone: largest ρ %.5f, radius along x %.2f, along the diagonal %.2f\n", top_off, axis_off, diagonal_off);
+  EXPECT_GT(top_off, 1.05);
 }
 
 // The room distance's bit-mask searches give the breadth-first distances of a plain queue

@@ -74,23 +74,29 @@ TEST(Engine, RestChangesNothing) {
 TEST(Engine, ALocalEditWakesOnlyItsBlocks) {
   // a settled box (no tools, whose regions would wake too); one cell overfilled outside
   // step(): edited() with that cell's block wakes only it and its neighbours, and gives the
-  // same clay as waking every block
-  Scene sc = scene_file("press");
-  sc.tools.clear();
-  Engine e = settled(sc, sc.tools);
-  const std::size_t c = e.clay().grid.index(24, 24, 10);
-  e.edit().density[c] = 1.5f;
-  Engine all = e;  // a copy wakes every block holding clay, as an edit() not narrowed would
-  e.edited({std::uint32_t(e.clay().grid.block_of(24, 24, 10))});
-  e.step();
-  all.step();
-  EXPECT_FALSE(e.last().at_rest);
-  EXPECT_LE(e.clay().density[c], 1.0f + 1e-3f);
-  EXPECT_TRUE(same_state(e.clay(), all.clay()));
-  std::size_t occupied = 0;
-  for (std::uint8_t f : e.occupied_blocks()) occupied += f;
-  EXPECT_GE(std::size_t(all.last().active_blocks), occupied);
-  EXPECT_LE(e.last().active_blocks, 4 * 27) << "of " << all.last().active_blocks;
+  // same clay as waking every block. With layer 2's projection the cell's excess goes to the
+  // slab's surface through the clay between, whose blocks wake with it: the clay is still the
+  // same as waking every block's, and the wake is checked with the pour alone.
+  for (const bool projection : {false, true}) {
+    SCOPED_TRACE(projection ? "projection" : "the pour alone");
+    Scene sc = scene_file("press");
+    sc.tools.clear();
+    sc.params.projection = projection;
+    Engine e = settled(sc, sc.tools);
+    const std::size_t c = e.clay().grid.index(24, 24, 10);
+    e.edit().density[c] = 1.5f;
+    Engine all = e;  // a copy wakes every block holding clay, as an edit() not narrowed would
+    e.edited({std::uint32_t(e.clay().grid.block_of(24, 24, 10))});
+    e.step();
+    all.step();
+    EXPECT_FALSE(e.last().at_rest);
+    EXPECT_LE(e.clay().density[c], 1.0f + 1e-3f);
+    EXPECT_TRUE(same_state(e.clay(), all.clay()));
+    std::size_t occupied = 0;
+    for (std::uint8_t f : e.occupied_blocks()) occupied += f;
+    EXPECT_GE(std::size_t(all.last().active_blocks), occupied);
+    if (!projection) EXPECT_LE(e.last().active_blocks, 4 * 27) << "of " << all.last().active_blocks;
+  }
 }
 
 TEST(Engine, ABendComesToRestAfterItsToolStops) {
@@ -109,24 +115,34 @@ TEST(Engine, ABendComesToRestAfterItsToolStops) {
 
 TEST(Engine, ChangedBlocksDriveTheIncrementalSurface) {
   // the blocks a step reports changed are all a surface needs: remeshing only them equals a
-  // full extraction after every step of a press, and at rest the list is empty
-  Scene sc = scene_file("press");
-  Engine e(build_state(sc), sc.params, sc.tools);
-  Mesher mesher;
-  mesher.update(e.clay());
-  std::size_t most = 0;
-  for (int i = 0; i < 60; ++i) {
-    e.step();
-    const SurfaceMesh& m = mesher.update(e.clay(), e.changed_blocks());
-    most = std::max(most, e.changed_blocks().size());
-    if (i % 10 == 9) {
-      ASSERT_TRUE(m == extract_surface(e.clay())) << "after step " << e.clay().step;
+  // full extraction after every step of a press, and at rest the list is empty. With the pour
+  // alone a local press changes fewer than half the blocks; layer 2's projection carries the
+  // finger's excess through the slab to the surface around it (the box reaches the room
+  // nearest the deepest excess, and 6 cells beyond), and changes more of this small slab (6 × 6
+  // blocks wide; measured in session 14: 108 of its 144 blocks at most, in one step).
+  for (const bool projection : {false, true}) {
+    SCOPED_TRACE(projection ? "projection" : "the pour alone");
+    Scene sc = scene_file("press");
+    sc.params.projection = projection;
+    Engine e(build_state(sc), sc.params, sc.tools);
+    Mesher mesher;
+    mesher.update(e.clay());
+    std::size_t most = 0;
+    for (int i = 0; i < 60; ++i) {
+      e.step();
+      const SurfaceMesh& m = mesher.update(e.clay(), e.changed_blocks());
+      most = std::max(most, e.changed_blocks().size());
+      if (i % 10 == 9) {
+        ASSERT_TRUE(m == extract_surface(e.clay())) << "after step " << e.clay().step;
+      }
     }
+    std::printf("press (%s): at most %zu of %zu blocks changed in a step\n", projection ? "projection" : "the pour alone", most,
+                e.clay().grid.block_count());
+    if (!projection) EXPECT_LT(most, e.clay().grid.block_count() / 2) << "a local press should change few blocks";
+    for (int i = 0; i < 60 && !e.last().at_rest; ++i) e.step();
+    ASSERT_TRUE(e.last().at_rest);
+    EXPECT_TRUE(e.changed_blocks().empty());
   }
-  EXPECT_LT(most, e.clay().grid.block_count() / 2) << "a local press should change few blocks";
-  for (int i = 0; i < 60 && !e.last().at_rest; ++i) e.step();
-  ASSERT_TRUE(e.last().at_rest);
-  EXPECT_TRUE(e.changed_blocks().empty());
 }
 
 TEST(Engine, MassConservedOverAThousandSteps) {
@@ -277,10 +293,11 @@ TEST(Engine, RepairsAndCountsBadValuesAnEditLeft) {
 }
 
 TEST(Engine, CountsClayOverCapacityLeftAfterAStep) {
-  // a cell filled to 3 with a layer-2 budget of one iteration: it is still over capacity
-  // after the step, and the report says how many such cells there are
+  // a cell filled to 3 with a layer-2 budget of one iteration and no projection: it is still
+  // over capacity after the step, and the report says how many such cells there are
   Params p;
   p.volume_iterations = 1;
+  p.projection = false;
   State s = bar_state();
   s.density[s.grid.index(16, 8, 8)] = 3.0f;
   Engine e(std::move(s), p);

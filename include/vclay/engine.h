@@ -70,6 +70,10 @@ struct StepReport {
   // summed over its iterations and the sub-steps. Each costs a visit of 26 neighbours in the
   // plan and in the gather.
   std::int64_t conserve_givers = 0, conserve_drawers = 0;
+  // layer 2's projection (docs/model.md): its solver's iterations and the cells of its boxes,
+  // summed over the sub-steps
+  int projection_iterations = 0;
+  std::int64_t projection_cells = 0;
   Health health;
   StageTimes ms;
 };

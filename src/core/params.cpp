@@ -19,6 +19,8 @@ std::optional<std::string> validate(const Params& p) {
     return "excess_tolerance: expected a density in (0, 1)";
   if (!finite(p.tension) || p.tension < 0.0 || p.tension > 1.0)
     return "tension: expected a fraction in [0, 1]";
+  if (!finite(p.projection_margin) || p.projection_margin < 1.0 || p.projection_margin > 256.0)
+    return "projection_margin: expected a number of cells in [1, 256]";
   if (!finite(p.dilation_sigma) || p.dilation_sigma <= 0.0 || p.dilation_sigma > 4.0)
     return "dilation_sigma: expected a number of cells in (0, 4]";
   if (!finite(p.dilation_tolerance) || p.dilation_tolerance <= 0.0 || p.dilation_tolerance >= 0.5)

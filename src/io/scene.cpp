@@ -295,6 +295,8 @@ constexpr ParamField kParamFields[] = {
     {"volume_tolerance", &Params::volume_tolerance},
     {"excess_tolerance", &Params::excess_tolerance},
     {"tension", &Params::tension},
+    {"projection", &Params::projection},
+    {"projection_margin", &Params::projection_margin},
     {"dilation", &Params::dilation},
     {"dilation_sigma", &Params::dilation_sigma},
     {"dilation_tolerance", &Params::dilation_tolerance},

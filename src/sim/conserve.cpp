@@ -13,6 +13,9 @@
 // draw their deficit from their outer neighbours, down the gradient of ρ̃ (ρ blurred by a
 // Gaussian of σ = dilation_sigma): weights s·(ρ̃_c − ρ̃_n)₊/ℓ, never more than a neighbour
 // holds. The void so moves outward to the surface and the clay thins instead of swelling.
+// Projection (projection.cpp, docs/model.md "Layer 2's projection"): at the start of
+// iteration kProjectionAfter the excess left, deep in the clay, goes to the surface in one
+// Poisson solve; the room distance is then taken again.
 // Iterations stop when every cell's excess is ≤ excess_tolerance and the total is
 // ≤ volume_tolerance·mass, when nothing changes, or after volume_iterations; what is left
 // waits for the next step.
@@ -90,6 +93,19 @@ ConserveResult conserve_volume(const Params& p, State& s, Workspace& w) {
   bool have_room_distance = false, have_blur = false;
   w.pour.plan.fresh = w.dilation.plan.fresh = true;
   for (int it = 0; it < p.volume_iterations; ++it) {
+    // the excess the pour's first iterations left (deep in the clay) goes to the surface in one
+    // solve; the pour and the dilation then settle it there, down a new room distance
+    if (p.projection && it == kProjectionAfter) {
+      update_active(s, w);
+      const ProjectionResult pr = project_excess(p, s, w);
+      res.projection_iterations = pr.iterations;
+      res.projection_cells = pr.cells;
+      if (pr.changed) {
+        res.changed = true;
+        have_room_distance = false;
+        w.pour.plan.fresh = w.dilation.plan.fresh = true;
+      }
+    }
     update_active(s, w);
     if (!have_room_distance) { room_distance(p, s, w); have_room_distance = true; }
     double max_e, total;

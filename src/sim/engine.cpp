@@ -10,7 +10,8 @@
 //                 (1 − f) scaling, mass-conserving transport
 //     tool fields the deform tools' Φ and capacity at the sub-step's end pose
 //     layer 3     surface tension (before layer 2, so layer 2 absorbs what it piles up)
-//     layer 2     pour excess away from tools and out of full cells; pour void outward
+//     layer 2     pour excess away from tools and out of full cells, the excess left after a few
+//                 iterations projected to the surface by one Poisson solve; pour void outward
 #include "vclay/engine.h"
 
 #include <algorithm>
@@ -326,6 +327,8 @@ const StepReport& Engine::step() {
     rep.conserve_iterations += cr.iterations;
     rep.conserve_givers += cr.givers;
     rep.conserve_drawers += cr.drawers;
+    rep.projection_iterations += cr.projection_iterations;
+    rep.projection_cells += cr.projection_cells;
     rep.excess_left = cr.excess_left;
     rep.active_blocks = std::max(rep.active_blocks, int(w.blocks.active.list.size()));
   }

@@ -22,6 +22,23 @@ void blur_density(const Params& p, State& s, Workspace& w);
 void plan_pour(State& s, Workspace& w, double& max_e, double& total);
 bool pour_excess(State& s, Workspace& w);
 
+// projection.cpp — the sub-step's excess carried to the free surface by one Poisson solve
+// over the box of the excess (docs/model.md, "Layer 2's projection"); wakes the box's blocks
+// that hold clay. parts: the gathers the flows were split into; cells: the box's.
+struct ProjectionResult {
+  bool changed = false;
+  int iterations = 0, parts = 0;
+  double residual = 0.0;
+  std::int64_t cells = 0;
+};
+ProjectionResult project_excess(const Params& p, State& s, Workspace& w);
+// The pour's iterations before the projection: excess they carry out is near the surface,
+// and what is left is deep (docs/model.md, "Layer 2's projection").
+inline constexpr int kProjectionAfter = 4;
+// The projection's box holds the cells with more excess than this (density): excess the pour
+// has spread thinner is left to it.
+inline constexpr double kProjectionSource = 0.01;
+
 // dilation.cpp — one dilation iteration. Returns whether any cell changed.
 bool draw_void(const Params& p, State& s, Workspace& w);
 

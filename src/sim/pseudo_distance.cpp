@@ -184,6 +184,7 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
   // the far heap (a min-heap by distance, then cell), its memory kept between propagations
   std::vector<Entry>& far = w.layer1.far[std::size_t(tool)];
   far.clear();
+  if (far.capacity() < 4096) far.reserve(4096);  // a few far cells need no allocation mid-stroke
   const auto later = std::greater<Entry>();
   auto far_push = [&](Entry e) { far.push_back(e); std::push_heap(far.begin(), far.end(), later); };
   auto far_pop = [&] { std::pop_heap(far.begin(), far.end(), later); far.pop_back(); };

@@ -73,14 +73,18 @@ bool smooth_surface(const Params& p, State& s, Workspace& w);
 void room_distance(const Params& p, State& s, Workspace& w);
 
 // conserve.cpp — layer 2 (MODEL.md §3): the loop of the pour (pour.cpp) and the dilation
-// (blur.cpp, dilation.cpp), poured excess and drawn void carrying properties by eq. 4.
-// Reads: ρ, ν, fields.phi. Writes: ρ, ν, room, blur, pour, dilation, plan. givers / drawers:
+// (blur.cpp, dilation.cpp), poured excess and drawn void carrying properties by eq. 4; after
+// the pour's first kProjectionAfter iterations, the projection (projection.cpp) carries the
+// excess left to the surface in one Poisson solve.
+// Reads: ρ, ν, fields.phi. Writes: ρ, ν, room, projection, blur, pour, dilation, plan. givers / drawers:
 // the cells that poured excess / drew void, summed over the iterations.
 struct ConserveResult {
   int iterations = 0;
   double excess_left = 0.0;
   bool changed = false;
   std::int64_t givers = 0, drawers = 0;
+  int projection_iterations = 0;      // the projection's solver iterations (projection.cpp)
+  std::int64_t projection_cells = 0;  // the cells of its box
 };
 ConserveResult conserve_volume(const Params& p, State& s, Workspace& w);
 

@@ -25,6 +25,7 @@
 #include "core/stencil.h"
 #include "sim/buffers.h"
 #include "vclay/params.h"
+#include "vclay/poisson.h"
 #include "vclay/state.h"
 #include "vclay/tool.h"
 
@@ -231,6 +232,18 @@ struct RoomScratch {
   void reset(std::size_t n) { dist.reset(n); }
 };
 
+// ---- projection.cpp: layer 2's projection ----
+struct ProjectionScratch {
+  PoissonProblem problem;             // the box's cells and the excess
+  PoissonSolver solver;               // its levels, kept from sub-step to sub-step
+  std::vector<float> phi;             // the solution over the box
+  std::vector<std::uint32_t> queue;   // the search for the clay joined to the air
+  std::vector<std::uint8_t> joined;
+  std::vector<double> slice;          // per z-layer reductions
+  std::vector<double> give;           // a thin tool cell's excess over its weights' sum
+  std::vector<std::uint32_t> blocks;  // the blocks that meet the box
+};
+
 // ---- blur.cpp: ρ̃, the density blurred by a Gaussian (read by the dilation) ----
 struct BlurScratch {
   LazyArray<float> density;  // ρ̃
@@ -304,6 +317,7 @@ struct Workspace {
   TransportScratch transport;
   TensionScratch tension;
   RoomScratch room;
+  ProjectionScratch projection;
   BlurScratch blur;
   PourScratch pour;
   DilationScratch dilation;

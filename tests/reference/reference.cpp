@@ -23,6 +23,8 @@
 
 #include <glm/geometric.hpp>
 
+#include "vclay/poisson.h"
+
 namespace vclay::reference {
 
 namespace {
@@ -1074,6 +1076,166 @@ struct Conserve {
     return next.commit(s);
   }
 
+  // Layer 2's projection (docs/model.md, "Layer 2's projection"): over the box of the cells
+  // with excess above excess_tolerance, grown by projection_margin, the clay (ρ ≥ ½) is
+  // unknown but for the band's under-full cells, which are fixed at 0 with the air no tool
+  // covers; the rest are walls, and so is clay not joined to the fixed cells through clay. φ solves A φ = excess (vclay/poisson.h,
+  // the solver the engine uses); the drop of φ across each face flows through it, in equal
+  // parts where a cell would give more than it holds in one.
+  bool project() {
+    const double mass = s.initial_mass + s.added - s.removed;
+    double max_e = 0.0, total = 0.0;
+    float depth = 0.0f;  // the largest distance from a source to the nearest room
+    int lo[3] = {g.nx, g.ny, g.nz}, hi[3] = {0, 0, 0};
+    each_cell(g, [&](int i, int j, int k, std::size_t c) {
+      const double e = double(s.density[c]) - (1.0 - double(tf.cover[c]));
+      if (e <= 0.0) return;
+      total += e;
+      max_e = std::max(max_e, e);
+      if (e <= std::max(p.excess_tolerance, 0.01)) return;  // the engine's kProjectionSource
+      if (room_dist[c] != kInfinity) depth = std::max(depth, room_dist[c]);
+      const int x[3] = {i, j, k};
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::min(lo[a], x[a]);
+        hi[a] = std::max(hi[a], x[a] + 1);
+      }
+    });
+    if (max_e <= p.excess_tolerance && total <= p.volume_tolerance * std::max(mass, 1.0)) return false;
+    if (hi[0] <= lo[0]) return false;
+    const int m = int(std::ceil(double(depth) + p.projection_margin));
+    const int ext[3] = {g.nx, g.ny, g.nz};
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::max(lo[a] - m, 0);
+      hi[a] = std::min(hi[a] + m, ext[a]);
+    }
+    PoissonProblem pb;
+    pb.size = glm::ivec3(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]);
+    const std::size_t N = std::size_t(pb.size.x) * std::size_t(pb.size.y) * std::size_t(pb.size.z);
+    pb.kind.assign(N, kPoissonWall);
+    pb.rhs.assign(N, 0.0f);
+    auto inside = [&](int i, int j, int k) { return i >= lo[0] && j >= lo[1] && k >= lo[2] && i < hi[0] && j < hi[1] && k < hi[2]; };
+    auto local = [&](int i, int j, int k) {
+      return std::size_t(i - lo[0]) + std::size_t(pb.size.x) * (std::size_t(j - lo[1]) + std::size_t(pb.size.y) * std::size_t(k - lo[2]));
+    };
+    static constexpr int kFaces[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+    each_cell(g, [&](int i, int j, int k, std::size_t c) {
+      if (!inside(i, j, k)) return;
+      const double rho = s.density[c], cover = tf.cover[c];
+      const double e = rho - (1.0 - cover);
+      // the band's under-full clay (a face neighbour in the air, no tool) is fixed like the air
+      bool band = false;
+      if (rho >= 0.5 && cover == 0.0 && e < -p.excess_tolerance)
+        for (const auto& f : kFaces) {
+          const int a = i + f[0], b = j + f[1], cc = k + f[2];
+          if (g.inside(a, b, cc) && s.density[g.at(a, b, cc)] < 0.5f && tf.cover[g.at(a, b, cc)] == 0.0f) band = true;
+        }
+      if (rho >= 0.5 && !band) {
+        pb.kind[local(i, j, k)] = kPoissonUnknown;
+        pb.rhs[local(i, j, k)] = float(std::max(e, 0.0));
+      } else if (cover == 0.0) {
+        pb.kind[local(i, j, k)] = kPoissonFixed;
+      }
+    });
+    // the unknowns joined to a fixed cell through unknowns (6-connected)
+    std::vector<char> joined(N, 0);
+    std::deque<std::array<int, 3>> queue;
+    each_cell(g, [&](int i, int j, int k, std::size_t) {
+      if (inside(i, j, k) && pb.kind[local(i, j, k)] == kPoissonFixed) queue.push_back({i, j, k});
+    });
+    while (!queue.empty()) {
+      const auto [i, j, k] = queue.front();
+      queue.pop_front();
+      for (const auto& f : kFaces) {
+        const int a = i + f[0], b = j + f[1], c = k + f[2];
+        if (!inside(a, b, c) || pb.kind[local(a, b, c)] != kPoissonUnknown || joined[local(a, b, c)]) continue;
+        joined[local(a, b, c)] = 1;
+        queue.push_back({a, b, c});
+      }
+    }
+    for (std::size_t u = 0; u < N; ++u)
+      if (pb.kind[u] == kPoissonUnknown && !joined[u]) pb.kind[u] = kPoissonWall;
+    // thin clay in a tool's cells (ρ < ½ over capacity) gives its excess through its faces to
+    // the cells next to it that are not walls, away from the tools and into clay before air;
+    // what it gives joins their excess
+    auto away = [&](std::size_t from, std::size_t to) {
+      return std::max(0.0, double(tf.phi[to]) - double(tf.phi[from])) * std::max(double(s.density[to]), 1e-3);
+    };
+    std::vector<double> give(N, 0.0);
+    each_cell(g, [&](int i, int j, int k, std::size_t c) {
+      if (!inside(i, j, k)) return;
+      const double rho = s.density[c], e = rho - (1.0 - double(tf.cover[c]));
+      if (pb.kind[local(i, j, k)] != kPoissonWall || rho >= 0.5 || e <= 0.0) return;
+      Paired wt;
+      for (const auto& f : kFaces) {
+        const int a = i + f[0], b = j + f[1], cc = k + f[2];
+        if (inside(a, b, cc) && pb.kind[local(a, b, cc)] != kPoissonWall) wt.add(f[0], f[1], f[2], away(c, g.at(a, b, cc)));
+      }
+      if (wt.sum() > 0.0) give[local(i, j, k)] = e / wt.sum();
+    });
+    each_cell(g, [&](int i, int j, int k, std::size_t c) {
+      if (!inside(i, j, k) || pb.kind[local(i, j, k)] != kPoissonUnknown) return;
+      Paired in;
+      for (const auto& f : kFaces) {
+        const int a = i + f[0], b = j + f[1], cc = k + f[2];
+        if (inside(a, b, cc) && give[local(a, b, cc)] > 0.0) in.add(f[0], f[1], f[2], give[local(a, b, cc)] * away(g.at(a, b, cc), c));
+      }
+      pb.rhs[local(i, j, k)] = float(double(pb.rhs[local(i, j, k)]) + in.sum());
+    });
+    std::vector<float> phi;
+    PoissonSolver solver;
+    solver.solve(pb, phi, p.excess_tolerance, 64);
+    for (float& v : phi) v = std::max(v, 0.0f);
+    // fn(face, neighbour, its box index) for the faces of (i,j,k) to cells that are not walls
+    auto each_open_face = [&](int i, int j, int k, auto&& fn) {
+      for (const auto& f : kFaces) {
+        const int a = i + f[0], b = j + f[1], c = k + f[2];
+        if (!inside(a, b, c) || pb.kind[local(a, b, c)] == kPoissonWall) continue;
+        fn(f, g.at(a, b, c), local(a, b, c));
+      }
+    };
+    double worst = 0.0;
+    each_cell(g, [&](int i, int j, int k, std::size_t c) {
+      if (!inside(i, j, k) || pb.kind[local(i, j, k)] != kPoissonUnknown) return;
+      const std::size_t u = local(i, j, k);
+      double out = 0.0;
+      each_open_face(i, j, k, [&](const int*, std::size_t, std::size_t v) { out += std::max(0.0, double(phi[u]) - double(phi[v])); });
+      worst = std::max(worst, out / double(s.density[c]));
+    });
+    const int parts = std::clamp(int(std::ceil(worst)), 1, 8);
+    const double share = 1.0 / double(parts);
+    bool changed = false;
+    const int P = s.components();
+    std::vector<double> nu(static_cast<std::size_t>(P)), nu_zero(static_cast<std::size_t>(P), 0.0);
+    for (int part = 0; part < parts; ++part) {
+      next.from(s);
+      each_cell(g, [&](int i, int j, int k, std::size_t c) {
+        if (!inside(i, j, k)) return;
+        const std::size_t u = local(i, j, k);
+        if (pb.kind[u] == kPoissonWall) {  // a thin cell gives all its excess in the first part
+          if (part == 0 && give[u] > 0.0) next.put(s, c, double(s.density[c]) - (1.0 - double(tf.cover[c])), 0.0, nu_zero);
+          return;
+        }
+        PairedInflow inflow(P);
+        Paired out;
+        if (part == 0)
+          for (const auto& f : kFaces) {
+            const int a = i + f[0], b = j + f[1], cc = k + f[2];
+            if (inside(a, b, cc) && pb.kind[local(a, b, cc)] == kPoissonWall && give[local(a, b, cc)] > 0.0)
+              inflow.add(f[0], f[1], f[2], give[local(a, b, cc)] * away(g.at(a, b, cc), c), s, g.at(a, b, cc));
+          }
+        each_open_face(i, j, k, [&](const int* f, std::size_t n, std::size_t v) {
+          const double d = (double(phi[v]) - double(phi[u])) * share;
+          if (d > 0.0) inflow.add(f[0], f[1], f[2], d, s, n);
+          else out.add(f[0], f[1], f[2], -d);
+        });
+        inflow.property_mass(nu);
+        next.put(s, c, out.sum(), inflow.total(), nu);
+      });
+      changed |= next.commit(s);
+    }
+    return changed;
+  }
+
   // Layer 2 of one sub-step: iterations of pour then draw until every cell's excess and the
   // total are within tolerance and nothing changes, or the budget is spent.
   void run(int& iterations, double& excess_left) {
@@ -1081,6 +1243,9 @@ struct Conserve {
     bool have_blur = false;
     compute_room_distance();  // once per sub-step, from the clay layer 2 starts with
     for (int it = 0; it < p.volume_iterations; ++it) {
+      // after the pour's first iterations, the excess left goes to the surface in one solve
+      // (the engine's kProjectionAfter), and the room distance is taken again
+      if (p.projection && it == 4 && project()) compute_room_distance();
       double max_excess = 0.0, total = 0.0;
       plan_pour(max_excess, total);
       const bool settled = max_excess <= p.excess_tolerance && total <= p.volume_tolerance * std::max(mass, 1.0);

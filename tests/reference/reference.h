@@ -4,7 +4,9 @@
 //
 // It shares no code with src/sim: it uses only the public types and functions of
 // vclay/{grid,tool,params,state}.h (GridSpec, Tool, Pose, pose_at, motion_between, coverage,
-// tool_sdf, Params, and State's grid, density, channels, props, step and accounting). Every
+// tool_sdf, Params, and State's grid, density, channels, props, step and accounting), and the
+// public Poisson solver of vclay/poisson.h for layer 2's projection (a numerical routine, not
+// a rule of the model: its problem, its box and its flows are built here). Every
 // stage runs over the whole grid, single-threaded, on dense full-grid arrays with plain loops:
 // no block schedule, no sleeping blocks, no rest skip, no bit masks; the pseudo-distance is
 // Dijkstra with a binary heap. It is slow and meant to be read.
@@ -32,7 +34,8 @@ struct Report {
 // One step of the model on the whole grid: step n = s.step moves every tool active at n from
 // its pose at n to its pose at n + 1 (in sub-steps), applies the material tools, layer 1
 // (pseudo-distance eq. 3/5 by Dijkstra with a binary heap, weights eq. 6, the screw
-// displacement eq. 7, (1 − f), donor-cell transport), layer 3, then layer 2 (pour + dilation),
+// displacement eq. 7, (1 − f), donor-cell transport), layer 3, then layer 2 (pour + dilation,
+// and after four iterations the projection of the excess left),
 // then layer 3 again (the surface smoothing where the step's tools work the clay, and the fog).
 // Updates s.added / s.removed and increments s.step. Uses s.initial_mass + added − removed as
 // the mass of layer 2's stopping test.
