@@ -38,6 +38,9 @@ inline constexpr int kProjectionAfter = 4;
 // The projection's box holds the cells with more excess than this (density): excess the pour
 // has spread thinner is left to it.
 inline constexpr double kProjectionSource = 0.01;
+// The projection solves to this residual (density), and the pour leaves excess at most this
+// (the solve's residual) where it is: a trace, not a giver.
+inline constexpr double kGiveFloor = 1e-6;
 
 // dilation.cpp — one dilation iteration. Returns whether any cell changed.
 bool draw_void(const Params& p, State& s, Workspace& w);

@@ -72,7 +72,7 @@ void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
           std::size_t c = g.index(i, j, k);
           double e = double(s.density[c]) - (1.0 - double(cover_of(w, c)));
           w.pour.mode[c] = kNone;
-          if (e <= 0.0) continue;
+          if (e <= kGiveFloor) continue;  // a trace of excess (a solve's residual) is no giver
           mx = std::max(mx, e);
           sum += e;
           // excess in tool cells pours away from the tools; other excess fills the room around

@@ -213,7 +213,7 @@ ProjectionResult project_excess(const Params& p, State& s, Workspace& w) {
     update_active(s, w);
   }
 
-  const double tol = p.excess_tolerance;
+  const double tol = kGiveFloor;
   const PoissonStats st = ps.solver.solve(pb, ps.phi, tol, 64);
   res.iterations = st.iterations;
   res.residual = st.residual;

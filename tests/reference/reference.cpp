@@ -916,7 +916,7 @@ struct Conserve {
     max_excess = total = 0.0;
     each_cell(g, [&](int i, int j, int k, std::size_t c) {
       const double e = double(s.density[c]) - (1.0 - double(tf.cover[c]));
-      if (e <= 0.0) return;
+      if (e <= 1e-6) return;  // a trace of excess is no giver (the engine's kGiveFloor)
       max_excess = std::max(max_excess, e);
       total += e;
       // excess in a tool's cells pours away from the tools; other excess first fills the
@@ -1183,7 +1183,7 @@ struct Conserve {
     });
     std::vector<float> phi;
     PoissonSolver solver;
-    solver.solve(pb, phi, p.excess_tolerance, 64);
+    solver.solve(pb, phi, 1e-6, 64);  // the engine's kGiveFloor
     for (float& v : phi) v = std::max(v, 0.0f);
     // fn(face, neighbour, its box index) for the faces of (i,j,k) to cells that are not walls
     auto each_open_face = [&](int i, int j, int k, auto&& fn) {
