@@ -14,6 +14,7 @@
 
 #include "sim/stages.h"
 #include "vclay/engine.h"
+#include "vclay/poisson.h"
 #include "vclay/surface.h"
 
 namespace vclay {
@@ -178,6 +179,34 @@ void BM_StepAtRest(benchmark::State& state) {
   for (auto _ : state) e.step();
 }
 BENCHMARK(BM_StepAtRest)->Arg(64)->Unit(benchmark::kMicrosecond)->UseRealTime();
+
+// Layer 2's projection solve (vclay/poisson.h) on a ball of unknowns of radius 0.4·N in air,
+// 100 units of excess at its centre: the cost per unknown should stay flat as the ball (the
+// depth the excess crosses) grows, and the iterations with it.
+void BM_PoissonBall(benchmark::State& state) {
+  const int n = int(state.range(0));
+  PoissonProblem pb;
+  pb.size = {n, n, n};
+  pb.kind.assign(std::size_t(n) * n * n, kPoissonFixed);
+  pb.rhs.assign(pb.kind.size(), 0.0f);
+  const double c = 0.5 * (n - 1), r = 0.4 * n;
+  std::int64_t unknowns = 0;
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i)
+        if ((i - c) * (i - c) + (j - c) * (j - c) + (k - c) * (k - c) <= r * r) {
+          pb.kind[std::size_t(i) + std::size_t(n) * (std::size_t(j) + std::size_t(n) * std::size_t(k))] = kPoissonUnknown;
+          ++unknowns;
+        }
+  pb.rhs[std::size_t(n / 2) * (1 + std::size_t(n) + std::size_t(n) * std::size_t(n))] = 100.0f;
+  PoissonSolver solver;
+  std::vector<float> phi;
+  int iterations = 0;
+  for (auto _ : state) iterations = solver.solve(pb, phi, 1e-6, 64).iterations;
+  state.counters["iterations"] = iterations;
+  state.counters["unknowns/s"] = benchmark::Counter(double(unknowns), benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_PoissonBall)->Arg(64)->Arg(96)->Arg(128)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace vclay
