@@ -82,7 +82,7 @@ int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
   Mesher mesher;
   mesher.update(s);
   const double roughness_start = roughness(mesher.mesh());
-  std::vector<double> frame, materials, pseudo, transport, conserve, tension, surface, substeps, iterations, awake, givers, drawers, excess;
+  std::vector<double> frame, materials, pseudo, transport, conserve, tension, surface, substeps, iterations, awake, givers, drawers, excess, projection_cells;
   const int want = o.frames > 0 ? o.frames : std::max(1, sc.steps - o.warmup);
   const int total = o.warmup + want;
   double measured_ms = 0.0;
@@ -121,6 +121,7 @@ int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
     awake.push_back(r.active_blocks);
     givers.push_back(double(r.conserve_givers));
     drawers.push_back(double(r.conserve_drawers));
+    projection_cells.push_back(double(r.projection_cells));
     excess.push_back(r.excess_left);
   }
   const double med = median(frame);
@@ -159,6 +160,8 @@ int bench_one(const SceneBenchOptions& o, const std::string& name, json& out) {
          // its iterations, and the excess left for the next step (medians)
          {"conserve_givers", median(givers)},
          {"conserve_drawers", median(drawers)},
+         // layer 2's projection: the cells of its boxes, summed over the sub-steps (median)
+         {"projection_cells", median(projection_cells)},
          {"excess_left", median(excess)},
          {"peak_mb", peak_mb()}};
   return kExitOk;

@@ -64,6 +64,8 @@ nlohmann::ordered_json step_stats(const Engine& e) {
           {"conserve_iterations", last.conserve_iterations},
           {"conserve_givers", last.conserve_givers},
           {"conserve_drawers", last.conserve_drawers},
+          {"projection_iterations", last.projection_iterations},
+          {"projection_cells", last.projection_cells},
           {"active_blocks", last.active_blocks},
           {"woken_blocks", last.woken_blocks},
           {"health", {{"nonfinite", h.nonfinite}, {"negative", h.negative}, {"over_capacity", h.over_capacity},

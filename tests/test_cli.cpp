@@ -112,7 +112,7 @@ TEST(CliRun, TinySceneWritesStatsAndDocuments) {
   ASSERT_EQ(lines.size(), 3u);
   const std::set<std::string> top = {"step",     "mass",      "added",    "removed", "property_mass",       "max_density", "tool_mass",
                                      "fog_mass", "excess",    "substeps", "conserve_iterations", "conserve_givers", "conserve_drawers",
-                                     "active_blocks", "woken_blocks", "substeps_capped", "health", "ms"};
+                                     "projection_iterations", "projection_cells", "active_blocks", "woken_blocks", "substeps_capped", "health", "ms"};
   for (std::size_t n = 0; n < lines.size(); ++n) {
     const nlohmann::json& l = lines[n];
     SCOPED_TRACE(l.dump());
@@ -140,6 +140,8 @@ TEST(CliRun, TinySceneWritesStatsAndDocuments) {
     // givers and drawers are counted per iteration: none without iterations
     EXPECT_GE(l["conserve_givers"].get<std::int64_t>(), 0);
     EXPECT_GE(l["conserve_drawers"].get<std::int64_t>(), 0);
+    EXPECT_GE(l["projection_iterations"].get<int>(), 0);
+    EXPECT_GE(l["projection_cells"].get<std::int64_t>(), l["projection_iterations"].get<int>() > 0 ? 1 : 0);
     if (l["conserve_iterations"].get<int>() == 0) {
       EXPECT_EQ(l["conserve_givers"].get<std::int64_t>() + l["conserve_drawers"].get<std::int64_t>(), 0);
     }

@@ -13,7 +13,7 @@ struct Params {
   double excess_tolerance = 1e-4; // density: …every cell's excess below this stops layer 2
   double tension = 1.0;           // fraction per step: τ, share of a fog cell's clay moved by layer 3
   bool projection = true;         // layer 2 first carries the excess to the surface by one Poisson solve
-  double projection_margin = 6.0;   // cells: the solve's box is the excess's box grown by this
+  double projection_margin = 1.0;   // cells: the solve's box reaches this far beyond the room nearest the deepest excess
   bool dilation = true;           // layer 2 also pours void outward (MODEL.md §3, decision)
   double dilation_sigma = 1.0;    // cells: σ of the blur that orients the dilation correction
   double dilation_tolerance = 1e-3;  // density: under-full cells with a smaller deficit are left as they are
