@@ -118,7 +118,7 @@ TEST(Engine, ChangedBlocksDriveTheIncrementalSurface) {
   // full extraction after every step of a press, and at rest the list is empty. With the pour
   // alone a local press changes fewer than half the blocks; layer 2's projection carries the
   // finger's excess through the slab to the surface around it (the box reaches the room
-  // nearest the deepest excess, and 6 cells beyond), and changes more of this small slab (6 × 6
+  // nearest the deepest excess, and a cell beyond), and changes more of this small slab (6 × 6
   // blocks wide; measured in session 14: 108 of its 144 blocks at most, in one step).
   for (const bool projection : {false, true}) {
     SCOPED_TRACE(projection ? "projection" : "the pour alone");
