@@ -1,21 +1,25 @@
-// Layer 2's projection (docs/model.md, "Layer 2's projection"): the sub-step's excess carried
-// to the free surface by one Poisson solve, whatever the depth of clay it has to cross, before
-// the pour and the dilation settle what is left near the surface.
+// Layer 2's projection (docs/model.md, "Layer 2's projection"): the excess the pour's first
+// iterations left, carried to the free surface by one Poisson solve whatever the depth of clay
+// it has to cross; the pour and the dilation then settle what is left near the surface.
 //
-// Over a box (the cells with excess above excess_tolerance, grown by projection_margin):
-//   - unknowns: the clay (ρ ≥ ½) and every cell with excess (ρ > 1 − cover);
-//   - fixed at 0: the cells outside the clay that no tool covers (the air around the surface);
-//   - walls: the rest (the inside of the tools), the box's outside, and the clay no path
-//     through the clay joins to the air (its excess waits for the pour).
-// The box's blocks that hold clay wake, with their neighbours, so that every cell a flow can
-// reach (clay, or air next to it) is in an active block.
-// φ solves (Aφ)_c = max(0, e_c) (vclay/poisson.h): the flow through each face is the drop of
-// φ across it, so each cell's net outflow is its excess and what leaves the clay enters the
-// air cells next to it. The flows, antisymmetric by face, move the clay and its properties
-// (eq. 4: ρν travels with the clay) in one gather, or in several equal parts where a cell
-// would give more than it holds in one: mass is exact whatever the solver's residual.
+// Over a box (the cells with more excess than kProjectionSource, grown by the room distance of
+// the deepest of them and by projection_margin):
+//   - unknowns: the clay (ρ ≥ ½) but the band's under-full cells;
+//   - fixed at 0: the air no tool covers (ρ < ½) and the band's under-full clay (room left, a
+//     face neighbour in that air): the surface fills from inside before clay goes out;
+//   - walls: the rest (the tools' inside), the box's outside, and the clay no path through
+//     the clay joins to a fixed cell (its excess waits for the pour);
+//   - thin tool cells (ρ < ½ over capacity, walls) give their excess through their faces to
+//     the cells next to them that are not walls, with the pour's weights away from the tools,
+//     and what they give joins the receivers' excess in the solve.
+// φ solves (Aφ)_c = max(0, e_c) (vclay/poisson.h) to a residual of kGiveFloor: the flow through
+// each face is the drop of φ across it, so each cell's net outflow is its excess and what
+// leaves the clay enters the fixed cells. The flows, antisymmetric by face, move the clay and
+// its properties (eq. 4: ρν travels with the clay) in one gather, or in several equal parts
+// where a cell would give more than it holds in one: mass is exact whatever the residual.
+// The box's blocks where clay can flow wake first (unknowns, givers, fixed cells next to them).
 //
-// Reads: ρ, ν, fields.phi (cover). Writes: ρ, ν, projection (the problem, φ), blocks.wake.
+// Reads: ρ, ν, fields.phi (cover, Φ), room.dist. Writes: ρ, ν, projection, blocks.wake.
 #include <algorithm>
 #include <cmath>
 #include <tbb/parallel_for.h>
@@ -27,7 +31,6 @@
 namespace vclay {
 
 namespace {
-
 
 // The cells with excess above `tol` in the active blocks: their box, the largest excess.
 struct Sources {
