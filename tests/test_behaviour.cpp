@@ -375,7 +375,7 @@ TEST(Behaviour, APressOnASmoothBallStaysSmoothAndLocal) {
   EXPECT_LE(far1, far0 + 0.1);
 }
 
-// The grab ends at 5.61° (session 13), over the bound (4.84° here): this test keeps the
+// The grab ends at 5.84° (session 14; 5.61° in session 13), over the bound (5.01° here): this test keeps the
 // figure from growing until it is met (docs/model.md, "Open problems").
 TEST(Behaviour, AGrabOnASmoothBallStaysSmooth) {
   // a grabbing sphere of radius 4 half in the ball's side, pulled 6 cells out over 30 steps
