@@ -71,7 +71,7 @@ TEST(Conserve, LayerTwoCountsItsGiversAndDrawers) {
 // within capacity, the mass is exact — where the pour alone, one cell an iteration, leaves
 // the middle over-full after its 16 iterations.
 TEST(Conserve, ProjectionCarriesDeepExcessToTheSurfaceInOneSubStep) {
-  auto run = [](bool projection, double& top, double& drift, double& axis, double& diagonal) {
+  auto run = [](bool projection, double& top, double& drift) {
     GridSpec g;
     g.size = {48, 48, 48};
     State s = make_state(g);
@@ -98,27 +98,15 @@ TEST(Conserve, ProjectionCarriesDeepExcessToTheSurfaceInOneSubStep) {
       m1 += v;
     }
     drift = std::abs(m1 - m0) / m0;
-    // where ρ crosses ½ going out from the centre, along +x and along (1, 1, 1)
-    auto crossing = [&](glm::dvec3 d) {
-      d = glm::normalize(d);
-      for (double r = 16.0; r < 23.0; r += 0.01) {
-        const glm::ivec3 x = glm::ivec3(glm::floor(c + r * d));
-        if (s.density[g.index(x.x, x.y, x.z)] < 0.5f) return r;
-      }
-      return 23.0;
-    };
-    axis = crossing({1, 0, 0});
-    diagonal = crossing({1, 1, 1});
   };
-  double top, drift, axis, diagonal;
-  run(true, top, drift, axis, diagonal);
-  std::printf("with the projection: largest ρ %.5f, mass drift %.2g, radius along x %.2f, along the diagonal %.2f\n", top, drift, axis,
-              diagonal);
+  double top, drift;
+  run(true, top, drift);
+  std::printf("with the projection: largest ρ %.5f, mass drift %.2g\n", top, drift);
   EXPECT_LE(top, 1.0 + 1e-3);
   EXPECT_LE(drift, 1e-6);
-  double top_off, drift_off, axis_off, diagonal_off;
-  run(false, top_off, drift_off, axis_off, diagonal_off);
-  std::printf("the pour alone: largest ρ %.5f, radius along x %.2f, along the diagonal %.2f\n", top_off, axis_off, diagonal_off);
+  double top_off, drift_off;
+  run(false, top_off, drift_off);
+  std::printf("the pour alone: largest ρ %.5f\n", top_off);
   EXPECT_GT(top_off, 1.05);
 }
 

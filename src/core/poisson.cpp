@@ -32,7 +32,6 @@ namespace {
 
 using Level = PoissonSolver::Level;
 
-
 std::size_t cells(glm::ivec3 n) { return std::size_t(n.x) * std::size_t(n.y) * std::size_t(n.z); }
 
 // Run fn(k) for every interior z-layer k of level L, in parallel.
@@ -274,7 +273,7 @@ PoissonStats PoissonSolver::solve(const PoissonProblem& pb, std::vector<float>& 
   auto precondition = [&] {
     F.b = r_;
     vcycle(0);
-    z_ = F.x;
+    z_.swap(F.x);  // the next V-cycle starts from zeros in F.x
   };
   st.residual = rmax();
   if (st.residual <= tolerance) {

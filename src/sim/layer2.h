@@ -24,11 +24,10 @@ bool pour_excess(State& s, Workspace& w);
 
 // projection.cpp — the sub-step's excess carried to the free surface by one Poisson solve
 // over the box of the excess (docs/model.md, "Layer 2's projection"); wakes the box's blocks
-// that hold clay. parts: the gathers the flows were split into; cells: the box's.
+// where clay flows. iterations: the solver's; cells: the box's.
 struct ProjectionResult {
   bool changed = false;
-  int iterations = 0, parts = 0;
-  double residual = 0.0;
+  int iterations = 0;
   std::int64_t cells = 0;
 };
 ProjectionResult project_excess(const Params& p, State& s, Workspace& w);

@@ -219,7 +219,6 @@ ProjectionResult project_excess(const Params& p, State& s, Workspace& w) {
   const double tol = kGiveFloor;
   const PoissonStats st = ps.solver.solve(pb, ps.phi, tol, 64);
   res.iterations = st.iterations;
-  res.residual = st.residual;
   res.cells = std::int64_t(N);
   for (float& v : ps.phi) v = std::max(v, 0.0f);  // φ ≥ 0: no air cell gives
 
@@ -250,7 +249,6 @@ ProjectionResult project_excess(const Params& p, State& s, Workspace& w) {
   double worst = 0.0;
   for (double v : slice) worst = std::max(worst, v);
   const int parts = std::clamp(int(std::ceil(worst)), 1, 8);
-  res.parts = parts;
   const double share = 1.0 / double(parts);
   for (int part = 0; part < parts; ++part) {
     res.changed |= gather_commit(s, w, [&](std::size_t b, BlockRange r) {
