@@ -68,24 +68,78 @@ std::size_t clay_cells(const State& s) {
   return n;
 }
 
-// Layer 1's pseudo-distances: one propagation per grabbing tool over the whole ball, then
-// eq. 6's weights and the displacement. Counter: cells × tools.
-void BM_PseudoDistance(benchmark::State& state) {
-  const int n = int(state.range(0)), count = int(state.range(1));
+// The clay as it was, to put back outside the timing of a stage that changes it.
+struct Snapshot {
+  std::vector<float> rho;
+  std::vector<std::vector<float>> props;
+  explicit Snapshot(const State& s) : rho(s.density), props(s.props) {}
+  void restore(State& s, Workspace& w) const {
+    s.density = rho;
+    s.props = props;
+    wake_all(s, w);
+  }
+};
+
+// Layer 1 on the ball of an N³ grid with these grabbing tools: the pseudo-distances, the
+// weights and the displacement, and with `whole` transport too (on a copy restored outside the
+// timing). Returns the clay cells.
+double run_layer1(benchmark::State& state, int n, const std::vector<Tool>& tools, bool whole) {
   State s = ball(n);
-  const std::vector<Tool> tools = grabbers_on(n, count);
   const SubStep sub = make_substep(tools, 0, 0, 1);
   Params p;
   Workspace w;
   wake_all(s, w);
+  const Snapshot start(s);
   for (auto _ : state) {
+    if (whole) {
+      state.PauseTiming();
+      start.restore(s, w);
+      state.ResumeTiming();
+    }
     pseudo_distances(p, sub, s, w);
     displacement_field(p, sub, s, w);
+    if (whole) benchmark::DoNotOptimize(transport(p, s, w));
     benchmark::DoNotOptimize(w.layer1.disp.x);
   }
-  state.counters["cell_tools"] = benchmark::Counter(double(clay_cells(s)) * count, benchmark::Counter::kIsIterationInvariantRate);
+  return double(clay_cells(s));
+}
+
+// Layer 1's pseudo-distances from grabbing spheres around the ball's equator, then eq. 6's
+// weights and the displacement. Counter: cells × tools.
+void BM_PseudoDistance(benchmark::State& state) {
+  const int n = int(state.range(0)), count = int(state.range(1));
+  const double cells = run_layer1(state, n, grabbers_on(n, count), false);
+  state.counters["cell_tools"] = benchmark::Counter(cells * count, benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK(BM_PseudoDistance)->Args({64, 1})->Args({64, 2})->Args({64, 8})->Args({96, 2})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Issue 15's layer 1 against the number of tools: `count` grabbing spheres (radius 3) spread
+// evenly over the ball's surface (a Fibonacci lattice), each pulling 0.4 cells outward, on
+// the 96³ ball. With the third argument 0: the pseudo-distances, the weights and the
+// displacement; with 1: the whole layer, transport too (on a copy restored outside the
+// timing). Counter: clay cells.
+std::vector<Tool> grabbers_spread(int n, int count) {
+  std::vector<Tool> tools;
+  const double c = 0.5 * n, r = 0.4 * n, golden = M_PI * (3.0 - std::sqrt(5.0));
+  for (int t = 0; t < count; ++t) {
+    const double z = count == 1 ? 1.0 : 1.0 - 2.0 * (t + 0.5) / count, rr = std::sqrt(1.0 - z * z);
+    const glm::dvec3 out{rr * std::cos(golden * t), rr * std::sin(golden * t), z};
+    const glm::dvec3 at = glm::dvec3(c) + (r - 1.0) * out;
+    tools.push_back(sphere_at(at, at + 0.4 * out, 3.0, true));
+  }
+  return tools;
+}
+
+void BM_Layer1Tools(benchmark::State& state) {
+  const int n = int(state.range(0)), count = int(state.range(1));
+  const double cells = run_layer1(state, n, grabbers_spread(n, count), state.range(2) != 0);
+  state.counters["cells"] = benchmark::Counter(cells, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_Layer1Tools)
+    ->ArgsProduct({{96}, {1, 5, 20, 40}, {0, 1}})
+    ->ArgNames({"n", "tools", "transport"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 // Layer 1's transport of the whole ball by the displacement of two grabbing tools (one
 // moving). Counter: clay cells.
@@ -98,13 +152,10 @@ void BM_Transport(benchmark::State& state) {
   Params p;
   Workspace w;
   wake_all(s, w);
-  const std::vector<float> rho = s.density;
-  const auto props = s.props;
+  const Snapshot start(s);
   for (auto _ : state) {
     state.PauseTiming();
-    s.density = rho;
-    s.props = props;
-    wake_all(s, w);
+    start.restore(s, w);
     pseudo_distances(p, sub, s, w);
     displacement_field(p, sub, s, w);
     state.ResumeTiming();

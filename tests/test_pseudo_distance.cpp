@@ -30,18 +30,23 @@ TEST(PseudoDistance, PseudoDistanceGrowsWithFluidityAndThinness) {
   const SubStep sub = grabbers_of(tools);
   pseudo_distances(Params{}, sub, s, w);
   const float expected[8] = {0, 1, 2, 3, 4, 6, 10, 11};
-  for (int i = 0; i < 8; ++i) EXPECT_FLOAT_EQ(w.layer1.dist[0][i], expected[i]) << "cell " << i;
+  for (int i = 0; i < 8; ++i) EXPECT_FLOAT_EQ(w.layer1.distance(1, 0, std::size_t(i)), expected[i]) << "cell " << i;
 }
 
-// The bucket queue gives Dijkstra's distances bit for bit: random densities and fluidities
-// (some very wet cells make steps long enough for the far heap), three grabbing tools. The
-// oracle is a plain Dijkstra with a binary heap over the whole grid, written here from
-// MODEL.md's eq. 3 and 5 (cost ℓ / ((1 − f)·min(ρ, 1)), ℓ into another tool's cells, never
-// through them), with the engine's float arithmetic, and docs/model.md's isotropic scaling:
-// each cell keeps its seed's offset (of equal paths the nearest seed, then the smallest
-// magnitudes x, y, z; an axis where two such differ in sign only keeps both signs), and its
-// distance is scaled by |offset| over the 26-neighbour path length of the offset.
-TEST(PseudoDistance, BucketQueueEqualsDijkstra) {
+// The labels are Dijkstra's distances bit for bit, for the 2 nearest tools of each group:
+// random densities and fluidities (some very wet cells make steps long enough for the far
+// heap), 3 and 5 grabbing tools (tool t in group t % 2: with 5, three share one propagation
+// and only 2 of them fit a cell, docs/model.md, "Layer 1's nearest tools"). The oracle is a
+// plain Dijkstra per tool with a binary heap over the whole grid, written here from MODEL.md's
+// eq. 3 and 5 (cost ℓ / ((1 − f)·min(ρ, 1)), ℓ into another tool's cells, never through them),
+// with the engine's float arithmetic, and docs/model.md's isotropic scaling: each cell keeps
+// its seed's offset (of equal paths the nearest seed, then the smallest magnitudes x, y, z; an
+// axis where two such differ in sign only keeps both signs), and its distance is scaled by
+// |offset| over the 26-neighbour path length of the offset. At every cell outside the tools
+// the engine keeps, per group, the 2 tools nearest by the oracle's path length (then by tool),
+// with the oracle's scaled distances; d_ij is the least distance i gives a cell of j (with 5
+// tools, i reaches j's cells only from where it is kept: never less than the oracle's).
+void expect_labels_equal_dijkstra(int count) {
   GridSpec g;
   g.size = {24, 20, 18};
   State s = make_state(g);
@@ -53,9 +58,9 @@ TEST(PseudoDistance, BucketQueueEqualsDijkstra) {
     float f = u(rng);
     s.props[kFluidity][c] = f < 0.05f ? 0.9999f : (f < 0.3f ? 0.9f * f : 0.0f);
   }
-  std::vector<Tool> tools(3);
-  const glm::dvec3 at[3] = {{4, 4, 4}, {19, 15, 9}, {10, 16, 14}};
-  for (int t = 0; t < 3; ++t) {
+  std::vector<Tool> tools(static_cast<std::size_t>(count));
+  const glm::dvec3 at[5] = {{4, 4, 4}, {19, 15, 9}, {10, 16, 14}, {18, 4, 12}, {6, 14, 6}};
+  for (int t = 0; t < count; ++t) {
     tools[t].shape.kind = ShapeKind::Sphere;
     tools[t].shape.radius = 2.0;
     tools[t].grab = true;
@@ -65,16 +70,23 @@ TEST(PseudoDistance, BucketQueueEqualsDijkstra) {
   Workspace w;
   ready(s, w);
   pseudo_distances(Params{}, sub, s, w);
-  const std::vector<std::vector<float>> fast(w.layer1.dist.begin(), w.layer1.dist.begin() + 3);
   // the oracle's tool cells: coverage ≥ ½ at the start pose
   std::vector<unsigned> owner(g.cells(), 0);  // bit t: a cell of tool t
-  for (int t = 0; t < 3; ++t)
+  for (int t = 0; t < count; ++t)
     for (int k = 0; k < g.size.z; ++k)
       for (int j = 0; j < g.size.y; ++j)
         for (int i = 0; i < g.size.x; ++i)
           if (coverage(tools[t], sub.grabbers[t].start, g.centre(i, j, k), g.cell) >= 0.5) owner[g.index(i, j, k)] |= 1u << t;
-  std::size_t finite = 0, far = 0;
-  for (int t = 0; t < 3; ++t) {
+  auto straight_over_path = [](glm::ivec3 m) {
+    m = glm::abs(m);
+    std::sort(&m[0], &m[0] + 3);  // m.z ≥ m.y ≥ m.x
+    if (m.z == 0) return 1.0;
+    const double path = double(m.z - m.y) + std::sqrt(2.0) * double(m.y - m.x) + std::sqrt(3.0) * double(m.x);
+    return glm::length(glm::dvec3(m)) / path;
+  };
+  std::vector<std::vector<float>> path(static_cast<std::size_t>(count)), scaled(static_cast<std::size_t>(count));
+  std::vector<std::vector<float>> between(static_cast<std::size_t>(count), std::vector<float>(static_cast<std::size_t>(count), kInf));
+  for (int t = 0; t < count; ++t) {
     std::vector<float> d(g.cells(), kInf);
     struct Seed { glm::ivec3 v{0}; glm::bvec3 both{false}; };
     std::vector<Seed> seed(g.cells());
@@ -115,8 +127,9 @@ TEST(PseudoDistance, BucketQueueEqualsDijkstra) {
             const double len = std::sqrt(double(di * di + dj * dj + dk * dk));
             float nd;
             const Seed o = step(seed[u], glm::ivec3(di, dj, dk));
-            if (owner[v] != 0) nd = du + float(len);
-            else {
+            if (owner[v] != 0) {
+              nd = du + float(len);
+            } else {
               const float rho = s.density[v], dry = 1.0f - s.props[kFluidity][v];
               if (rho < Params{}.rho_empty || dry <= 0.0f) continue;
               nd = (dry == 1.0f && rho >= 1.0f) ? du + float(len) : du + float(len / (double(dry) * std::min(double(rho), 1.0)));
@@ -128,24 +141,53 @@ TEST(PseudoDistance, BucketQueueEqualsDijkstra) {
             if (push) heap.push({nd, v});
           }
     }
-    for (std::size_t c = 0; c < g.cells(); ++c) {
-      if (d[c] == kInf || d[c] == 0.0f) continue;
-      glm::ivec3 m = glm::abs(seed[c].v);
-      std::sort(&m[0], &m[0] + 3);  // m.z ≥ m.y ≥ m.x
-      if (m.z == 0) continue;
-      const double path = double(m.z - m.y) + std::sqrt(2.0) * double(m.y - m.x) + std::sqrt(3.0) * double(m.x);
-      d[c] = float(double(d[c]) * (glm::length(glm::dvec3(m)) / path));
-    }
-    ASSERT_EQ(std::memcmp(fast[t].data(), d.data(), d.size() * sizeof(float)), 0) << "tool " << t;
-    for (float x : fast[t]) {
-      finite += std::isfinite(x);
-      far += std::isfinite(x) && x > 1024.0f;
+    path[t] = d;
+    for (std::size_t c = 0; c < g.cells(); ++c)
+      if (d[c] != kInf && d[c] != 0.0f) d[c] = float(double(d[c]) * straight_over_path(seed[c].v));
+    scaled[t] = d;
+    for (std::size_t c = 0; c < g.cells(); ++c)  // d_tj: the least distance t gives a cell of j not its own
+      for (int j = 0; j < count; ++j)
+        if (j != t && ((owner[c] >> j) & 1u) && !own(c)) between[t][j] = std::min(between[t][j], d[c]);
+  }
+  std::size_t labels = 0, dropped = 0, wrong = 0, far = 0;
+  for (std::size_t c = 0; c < g.cells(); ++c) {
+    if (owner[c] != 0) continue;
+    for (int grp = 0; grp < 2; ++grp) {
+      std::vector<std::pair<float, int>> near;  // the group's tools by path length, then tool
+      for (int t = grp; t < count; t += 2)
+        if (path[t][c] != kInf) near.push_back({path[t][c], t});
+      std::sort(near.begin(), near.end());
+      for (std::size_t r = 0; r < near.size(); ++r) {
+        const int t = near[r].second;
+        const float mine = w.layer1.distance(std::size_t(count), t, c);
+        if (r >= 2) { dropped += 1; wrong += mine != kInf; continue; }
+        ++labels;
+        wrong += std::memcmp(&mine, &scaled[t][c], sizeof mine) != 0;
+        far += mine > 1024.0f;
+      }
     }
   }
-  // the field is worth the comparison: most cells reached, some beyond the bucket window
-  EXPECT_GT(finite, 2 * g.cells());
+  std::printf("%d tools: %zu labels, %zu dropped, %zu wrong\n", count, labels, dropped, wrong);
+  EXPECT_EQ(wrong, 0u);
+  // the field is worth the comparison: most cells reached, some beyond the bucket window, and
+  // with 5 tools, many a third tool dropped
+  EXPECT_GT(labels, 2 * g.cells());
   EXPECT_GT(far, 10u);
+  if (count == 5) EXPECT_GT(dropped, g.cells() / 4);
+  std::size_t same = 0;
+  for (int t = 0; t < count; ++t)
+    for (int j = 0; j < count; ++j) {
+      if (j == t) continue;
+      const float want = std::max(1.0f, between[t][j]), mine = w.layer1.dist_between[t][j];
+      if (count == 3) EXPECT_FLOAT_EQ(mine, want) << t << " to " << j;
+      EXPECT_GE(mine, want) << t << " to " << j;
+      same += mine == want;
+    }
+  std::printf("d_ij as the oracle's: %zu of %d\n", same, count * (count - 1));
 }
+
+TEST(PseudoDistance, LabelsEqualDijkstraForThreeTools) { expect_labels_equal_dijkstra(3); }
+TEST(PseudoDistance, LabelsEqualDijkstraForTheTwoNearestOfFiveTools) { expect_labels_equal_dijkstra(5); }
 
 // Layer 1's isotropic distance (docs/model.md): in uniform full clay the distance from a tool
 // of one cell is the Euclidean distance from that cell, in every direction, where the
@@ -173,7 +215,7 @@ TEST(PseudoDistance, UniformClayGivesTheEuclideanDistanceFromTheSeed) {
         if (euclid == 0.0) continue;
         const double a = std::max({v.x, v.y, v.z}), c = std::min({v.x, v.y, v.z}), b = v.x + v.y + v.z - a - c;
         worst_path = std::max(worst_path, ((a - b) + std::sqrt(2.0) * (b - c) + std::sqrt(3.0) * c) / euclid - 1.0);
-        worst = std::max(worst, std::abs(double(w.layer1.dist[0][g.index(i, j, k)]) / euclid - 1.0));
+        worst = std::max(worst, std::abs(double(w.layer1.distance(1, 0, g.index(i, j, k))) / euclid - 1.0));
       }
   std::printf("distance / Euclidean − 1: at most %.2g (the path length alone: %.3f)\n", worst, worst_path);
   EXPECT_LT(worst, 1e-6);
@@ -201,7 +243,7 @@ TEST(PseudoDistance, MirroredPieceAndToolGiveAMirroredField) {
   for (int k = 0; k < g.size.z; ++k)
     for (int j = 0; j < g.size.y; ++j)
       for (int i = 0; i < 21; ++i) {
-        const float a = w.layer1.dist[0][g.index(i, j, k)], b = w.layer1.dist[0][g.index(20 - i, j, k)];
+        const float a = w.layer1.distance(1, 0, g.index(i, j, k)), b = w.layer1.distance(1, 0, g.index(20 - i, j, k));
         differ += std::memcmp(&a, &b, sizeof a) != 0;
         finite += std::isfinite(a);
       }

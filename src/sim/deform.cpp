@@ -33,6 +33,7 @@ namespace vclay {
 void displacement_field(const Params& p, const SubStep& sub, State& s, Workspace& w) {
   const GridSpec& g = s.grid;
   const int n = int(sub.grabbers.size());
+  const int groups = Layer1Scratch::group_count(std::size_t(n));
   // e_i = min_{j≠i} d_ij
   std::vector<float>& e = w.layer1.nearest_other;
   e.assign(std::size_t(n), kInf);
@@ -45,14 +46,46 @@ void displacement_field(const Params& p, const SubStep& sub, State& s, Workspace
   free_tool.assign(std::size_t(n), 0);
   for (int i = 0; i < n; ++i) free_tool[std::size_t(i)] = sub.grabbers[std::size_t(i)].tool->is_fixed() ? 0 : 1;
 
-  // whether tool t counts for the body at cell c: it may move, reaches c, and reaches another tool
-  auto votes = [&](int t, std::size_t c) {
-    return free_tool[std::size_t(t)] != 0 && w.layer1.dist[t][c] != kInf && e[std::size_t(t)] != kInf;
+  // The pieces: tools joined by a finite d_ij, in either direction, reach the same clay. A
+  // cell's tools for the body are those of its nearest tool's piece (docs/model.md, "Layer 1's
+  // nearest tools": a cell keeps only its nearest tools' distances, so the body's votes, its h
+  // and its motion are the piece's).
+  std::vector<int>& piece = w.layer1.piece;
+  piece.resize(std::size_t(n));
+  for (int i = 0; i < n; ++i) piece[std::size_t(i)] = i;
+  auto root = [&](int i) {
+    while (piece[std::size_t(i)] != i) i = piece[std::size_t(i)] = piece[std::size_t(piece[std::size_t(i)])];
+    return i;
   };
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      if (i != j && w.layer1.dist_between[i][j] != kInf) {
+        const int a = root(i), b = root(j);
+        if (a != b) piece[std::size_t(std::max(a, b))] = std::min(a, b);  // the least index roots a piece
+      }
+  for (int i = 0; i < n; ++i) piece[std::size_t(i)] = root(i);
+  std::vector<Layer1Scratch::Body>& bodies = w.layer1.bodies;
+  bodies.assign(std::size_t(n), {});
+  for (int i = 0; i < n; ++i) {
+    if (!free_tool[std::size_t(i)] || e[std::size_t(i)] == kInf) continue;
+    Layer1Scratch::Body& b = bodies[std::size_t(piece[std::size_t(i)])];
+    b.h = b.votes == 0 ? 0.5 * double(e[i]) : std::min(b.h, 0.5 * double(e[i]));
+    ++b.votes;
+    b.omega += sub.grabbers[std::size_t(i)].motion.omega;
+    b.v0 += sub.grabbers[std::size_t(i)].motion.v0;
+  }
+  for (Layer1Scratch::Body& b : bodies)
+    if (b.votes > 0) { b.omega /= double(b.votes); b.v0 /= double(b.votes); }
+  // whether tool t counts for the body: it may move and reaches another tool
+  auto votes = [&](int t) { return free_tool[std::size_t(t)] != 0 && e[std::size_t(t)] != kInf; };
 
+  constexpr int K = Layer1Scratch::kLabels;
   update_active(s, w);
   for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
-    std::vector<double>& k = thread_scratch(std::size_t(n));
+    std::vector<double>& scratch = thread_scratch(std::size_t(3 * groups * K));
+    double* k = scratch.data();                 // the labels' weights
+    double* dist = k + groups * K;              // their distances
+    double* tool = dist + groups * K;            // their tools (exact in a double)
     for (int kk = r.lo.z; kk < r.hi.z; ++kk)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
@@ -60,62 +93,72 @@ void displacement_field(const Params& p, const SubStep& sub, State& s, Workspace
           w.layer1.reached[c] = 0;
           w.layer1.disp[c] = glm::vec3(0.0f);
           if (s.density[c] < p.rho_empty) continue;
-          // weights
-          double ksum = 0.0, kB = 0.0;
-          bool body = false;
-          int reach = 0;  // the tools that count for the body here
+          const glm::dvec3 x = g.centre(i, j, kk);
+          glm::dvec3 delta{0.0};
+          double ksum = 0.0;
           if (std::int32_t slot = w.layer1.owner_slot[c]; slot != 0) {
-            std::fill(k.begin(), k.end(), 0.0);
-            for (int t : w.layer1.owner_list[std::size_t(slot - 1)]) k[t] = 1.0;
+            // a tool's own cell follows its tools alone
+            for (int t : w.layer1.owner_list[std::size_t(slot - 1)]) delta += sub.grabbers[std::size_t(t)].motion.velocity(x);
             ksum = double(w.layer1.owner_list[std::size_t(slot - 1)].size());
           } else {
+            // the labels the cell keeps, in tool order (every sum below runs in that order)
+            int labels = 0;
+            auto add = [&](int t, double d) {
+              int a = labels++;
+              for (; a > 0 && tool[a - 1] > double(t); --a) { tool[a] = tool[a - 1]; dist[a] = dist[a - 1]; }
+              tool[a] = double(t);
+              dist[a] = d;
+            };
+            for (int gi = 0; gi < groups; ++gi) {
+              const Layer1Scratch::Group& gr = w.layer1.groups[std::size_t(gi)];
+              if (gr.alone) {  // a group of one tool: tool gi
+                const Layer1Scratch::Label1& lab = gr.labels1[c];
+                if (lab.id(0) != 0) add(gi, lab.dist(0));
+                continue;
+              }
+              const Layer1Scratch::Labels& lab = gr.labels[c];
+              for (int q = 0; q < K; ++q)
+                if (const std::uint8_t id = lab.tool[q]; id != 0) add((id - 1) * groups + gi, lab.dist(q));
+            }
+            if (labels == 0) continue;  // no tool reaches this cell
             // the two smallest distances give m_i for every i
-            float d1 = kInf, d2 = kInf;
+            double d1 = kInf, d2 = kInf;
             int i1 = -1;
-            for (int t = 0; t < n; ++t) {
-              float d = w.layer1.dist[t][c];
-              if (d < d1) { d2 = d1; d1 = d; i1 = t; }
-              else if (d < d2) d2 = d;
+            for (int a = 0; a < labels; ++a) {
+              if (dist[a] < d1) { d2 = d1; d1 = dist[a]; i1 = int(tool[a]); }
+              else if (dist[a] < d2) d2 = dist[a];
             }
-            if (i1 < 0) continue;  // no tool reaches this cell
-            // the body: with three tools or more on the clay, a virtual tool whose cells are the
-            // clay beyond half-way from every tool to its nearest other one, moving with the
-            // tools' mean motion (docs/model.md)
-            double dB = 0.0, hB = kInf;
-            for (int t = 0; t < n; ++t) {
-              if (!votes(t, c)) continue;
-              const float d = w.layer1.dist[t][c];
-              ++reach;
-              dB = std::max(dB, 0.5 * double(e[t]) - double(d));
-              hB = std::min(hB, 0.5 * double(e[t]));
+            // the body: with three tools or more that may move in the nearest tool's piece, a
+            // virtual tool whose cells are the clay beyond half-way from every tool to its
+            // nearest other one, moving with those tools' mean motion (docs/model.md)
+            const Layer1Scratch::Body& piece_body = bodies[std::size_t(piece[std::size_t(i1)])];
+            const bool body = piece_body.votes >= 3;
+            double dB = 0.0;
+            const double hB = piece_body.h;
+            for (int a = 0; a < labels; ++a) {
+              const int t = int(tool[a]);
+              if (votes(t) && piece[std::size_t(t)] == piece[std::size_t(i1)]) dB = std::max(dB, 0.5 * double(e[std::size_t(t)]) - dist[a]);
             }
-            body = reach >= 3;
-            for (int t = 0; t < n; ++t) {
-              float d = w.layer1.dist[t][c];
-              if (d == kInf) { k[t] = 0.0; continue; }
-              double m = (t == i1) ? d2 : d1;
+            for (int a = 0; a < labels; ++a) {
+              const int t = int(tool[a]);
+              const double d = dist[a], m = (t == i1) ? d2 : d1, et = e[std::size_t(t)];
               double kt;
-              if (e[t] == kInf) kt = 0.5;
-              else if (body) kt = std::clamp(0.5 * (1.0 - (double(d) - std::min(m, dB)) / (0.5 * double(e[t]))), 0.0, 1.0);
-              else if (m == kInf) kt = 1.0;
-              else kt = std::clamp(0.5 * (1.0 - (double(d) - m) / double(e[t])), 0.0, 1.0);
-              k[t] = kt;
+              if (et == double(kInf)) kt = 0.5;
+              else if (body) kt = std::clamp(0.5 * (1.0 - (d - std::min(m, dB)) / (0.5 * et)), 0.0, 1.0);
+              else if (m == double(kInf)) kt = 1.0;
+              else kt = std::clamp(0.5 * (1.0 - (d - m) / et), 0.0, 1.0);
+              k[a] = kt;
               ksum += kt;
             }
+            for (int a = 0; a < labels; ++a)
+              if (k[a] > 0.0) delta += k[a] * sub.grabbers[std::size_t(int(tool[a]))].motion.velocity(x);
             if (body) {
-              kB = std::clamp(0.5 * (1.0 - (dB - double(d1)) / hB), 0.0, 1.0);
+              const double kB = std::clamp(0.5 * (1.0 - (dB - d1) / hB), 0.0, 1.0);
               ksum += kB;
+              if (kB > 0.0) delta += kB * (glm::cross(piece_body.omega, x) + piece_body.v0);
             }
           }
           if (ksum <= 0.0) continue;
-          glm::dvec3 x = g.centre(i, j, kk);
-          glm::dvec3 delta{0.0}, mean{0.0};
-          for (int t = 0; t < n; ++t) {
-            if (k[t] > 0.0) delta += k[t] * sub.grabbers[t].motion.velocity(x);
-            // the body's motion: the mean over the `reach` tools that counted for it
-            if (body && votes(t, c)) mean += sub.grabbers[t].motion.velocity(x);
-          }
-          if (body && kB > 0.0) delta += kB * (mean / double(reach));
           double dry = 1.0 - double(s.props[kFluidity][c]);
           w.layer1.disp[c] = glm::vec3(delta * (dry / (ksum * g.cell)));
           w.layer1.reached[c] = 1;

@@ -1,17 +1,24 @@
 // Layer 1, pseudo-distance (paper eq. 3 with fluidity, eq. 5; MODEL.md §3 layer 1).
 //
-// For every grabbing tool i, a shortest-path propagation over the 26-neighbourhood from the
+// For every grabbing tool i, a shortest-path distance over the 26-neighbourhood from the
 // tool's cells (cov ≥ ½ at the sub-step's start pose, d = 0). Stepping from a into a
 // non-empty neighbour b costs ℓ_ab / ((1 − f_b)·min(ρ_b, 1)); empty and fully liquid cells are
-// never entered. The propagation does not pass through other tools' cells but reaches them
-// at cost ℓ_ab, which gives d_ij, floored at one cell. Each cell keeps the offset from the
-// seed (tool cell) its path left from, and its distance is then scaled by the offset's
-// length over the 26-neighbour path length along it, so that in uniform clay it is the
-// Euclidean distance from the seed (docs/model.md, "Layer 1's isotropic distance").
+// never entered. A tool's paths do not pass through other tools' cells but reach them at cost
+// ℓ_ab, which gives d_ij (the least such offer), floored at one cell. Each label keeps the
+// offset from the seed (tool cell) its path left from, and its distance is then scaled by the
+// offset's length over the 26-neighbour path length along it, so that in uniform clay it is
+// the Euclidean distance from the seed (docs/model.md, "Layer 1's isotropic distance").
+//
+// Layer 1's nearest tools (docs/model.md): the tools are dealt into groups (tool t to group
+// t % groups), and each group is one multi-source Dijkstra over (cell, tool) labels in which a
+// cell keeps the kLabels = 2 nearest of the group's tools, by distance then tool. A tool's path
+// to a cell where it is among the 2 nearest passes only through cells where it is too, so
+// these labels are the distances a propagation of that tool alone gives, bit for bit; the
+// cost is that of two propagations per group, whatever the number of tools.
 //
 // Reads: ρ, f, grabbing tools' start poses. Writes: layer1 (owner_slot/owner_list/owner_boxes,
-// dist, ray, touched, buckets, far, dist_between), and wakes the blocks of the clay it reaches.
-// Each tool's propagation is serial (Dijkstra with a bucket queue); tools run in parallel.
+// groups: labels, rays, touched, buckets, far; dist_between), and wakes the blocks of the
+// clay it reaches. Each group's propagation is serial (a bucket queue); groups run in parallel.
 #include <algorithm>
 #include <cmath>
 #include <queue>
@@ -49,6 +56,7 @@ void mark_owners(const SubStep& sub, State& s, Workspace& w) {
           w.layer1.owner_list[std::size_t(slot - 1)].push_back(int(t));
         }
   }
+  w.layer1.owner_cells = lists;
 }
 
 bool owns(const Workspace& w, std::size_t c, int tool) {
@@ -147,68 +155,59 @@ double straight_over_path(PathOffset o) {
          (double(a - b) + std::sqrt(2.0) * double(b - c) + std::sqrt(3.0) * double(c));
 }
 
-void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w, int tool) {
+// One group's propagation: a Dijkstra over (cell, label) with Dial's bucket queue, where a cell
+// keeps the kLabels nearest of the group's tools (docs/model.md, "Layer 1's nearest tools").
+// (Labels: Layer1Scratch::Labels, or Label1 for a group of one tool; Rays to match.)
+template <class Labels, class Rays>
+void propagate_group(const Params& p, const SubStep& sub, const State& s, Workspace& w, int group, Labels* lab, Rays* rays) {
+  constexpr int K = Labels::K;
   const GridSpec& g = s.grid;
-  LazyInfFloats& dist = w.layer1.dist[tool];
-  LazyArray<std::uint32_t>& ray = w.layer1.ray[std::size_t(tool)];
-  // reset the blocks the last propagation set, and mark those this one sets
-  std::vector<std::uint8_t>& seen = w.layer1.touched_flag[tool];
-  std::vector<std::uint32_t>& touched = w.layer1.touched[tool];
-  seen.resize(g.block_count(), 0);
-  for (std::uint32_t b : touched) {
-    const BlockRange r = block_range(g, b);
-    for (int k = r.lo.z; k < r.hi.z; ++k)
-      for (int j = r.lo.y; j < r.hi.y; ++j)
-        for (int i = r.lo.x; i < r.hi.x; ++i) dist.set(g.index(i, j, k), kInf);
-    seen[b] = 0;
-  }
-  touched.clear();
+  const int groups = Layer1Scratch::group_count(sub.grabbers.size());
+  Layer1Scratch::Group& gr = w.layer1.groups[std::size_t(group)];
+  const int members = (int(sub.grabbers.size()) - group + groups - 1) / groups;  // tools group, group + groups, …
+  auto global = [&](int local) { return local * groups + group; };
+  std::vector<std::uint8_t>& seen = gr.touched_flag;
+  std::vector<std::uint32_t>& touched = gr.touched;
   const std::size_t nx = std::size_t(g.size.x), ny = std::size_t(g.size.y), nbx = std::size_t(g.blocks().x),
                     nby = std::size_t(g.blocks().y);
-  auto touch = [&](std::size_t c) {  // the first time cell c gets a distance
+  auto touch = [&](std::size_t c) {  // the first time cell c gets a label
     const std::size_t i = c % nx, j = (c / nx) % ny, k = c / (nx * ny);
     const std::size_t b = i / kBlock + nbx * (j / kBlock + nby * (k / kBlock));
     if (!seen[b]) { seen[b] = 1; touched.push_back(std::uint32_t(b)); }
   };
-  std::vector<float>& between = w.layer1.dist_between[tool];
-  between.assign(sub.grabbers.size(), kInf);
+  for (int l = 0; l < members; ++l) {
+    w.layer1.dist_between[std::size_t(global(l))].assign(sub.grabbers.size(), kInf);
+    Layer1Scratch::AtTools& at = w.layer1.at_tools[std::size_t(global(l))];
+    for (std::uint32_t slot : at.set) at.dist[slot] = kInf;
+    at.set.clear();
+    if (at.dist.size() < w.layer1.owner_cells) {
+      at.dist.resize(w.layer1.owner_cells, kInf);
+      at.ray.resize(w.layer1.owner_cells);
+    }
+  }
 
-  // Dial's bucket queue: bucket b holds the cells whose tentative distance d has
-  // floor(d) = b. Every step costs at least one cell (ℓ ≥ 1, (1 − f)·min(ρ, 1) ≤ 1), so when
-  // bucket b is reached its cells' distances are final and their order does not matter:
-  // the distances equal Dijkstra's bit for bit (each is the same minimum of the same sums).
-  // Buckets more than kWindow ahead wait in a heap (very wet or thin clay makes steps long).
+  // Dial's bucket queue over labels (entry = cell · K + slot): bucket b holds the labels whose
+  // tentative distance d has floor(d) = b. Every step costs at least one cell (ℓ ≥ 1,
+  // (1 − f)·min(ρ, 1) ≤ 1), so when bucket b is reached its labels are final and their order
+  // does not matter. Buckets more than kWindow ahead wait in a heap (very wet or thin clay).
   constexpr std::size_t kWindow = 1024;
-  ChunkBuckets& ring = w.layer1.buckets[std::size_t(tool)];
+  ChunkBuckets& ring = gr.buckets;
   ring.reset(kWindow);
-  // the far heap (a min-heap by distance, then cell), its memory kept between propagations
-  std::vector<Entry>& far = w.layer1.far[std::size_t(tool)];
+  std::vector<Entry>& far = gr.far;
   far.clear();
-  if (far.capacity() < 4096) far.reserve(4096);  // a few far cells need no allocation mid-stroke
+  if (far.capacity() < 4096) far.reserve(4096);  // a few far labels need no allocation mid-stroke
   const auto later = std::greater<Entry>();
   auto far_push = [&](Entry e) { far.push_back(e); std::push_heap(far.begin(), far.end(), later); };
   auto far_pop = [&] { std::pop_heap(far.begin(), far.end(), later); far.pop_back(); };
-  auto ring_push = [&](std::size_t b, std::uint32_t c) { ring.push(b % kWindow, c); };
   std::size_t cur = 0, queued = 0;
   // (distances beyond 1e15 cells share one bucket: only absurdly wet or thin clay gets there)
   auto bucket_of = [](float d) { return d < 1e15f ? std::size_t(d) : std::size_t(1e15); };
-  auto push = [&](float d, std::uint32_t c) {
+  auto push = [&](float d, std::size_t c, int slot) {
+    const std::uint32_t e = std::uint32_t(c * K + std::size_t(slot));
     std::size_t b = bucket_of(d);
-    if (b - cur < kWindow) { ring_push(b, c); ++queued; }
-    else far_push({d, c});
+    if (b - cur < kWindow) { ring.push(b % kWindow, e); ++queued; }
+    else far_push({d, e});
   };
-
-  const CellBox& box = w.layer1.owner_boxes[tool];
-  for (int k = box.lo.z; k < box.hi.z; ++k)
-    for (int j = box.lo.y; j < box.hi.y; ++j)
-      for (int i = box.lo.x; i < box.hi.x; ++i) {
-        std::size_t c = g.index(i, j, k);
-        if (!owns(w, c, tool)) continue;
-        dist.set(c, 0.0f);
-        ray[c] = PathOffset{}.bits;
-        touch(c);
-        push(0.0f, std::uint32_t(c));
-      }
 
   const Neighbour* nb = neighbours26();
   const long sy = g.size.x, sz = long(g.size.x) * g.size.y;
@@ -220,14 +219,25 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
   for (int q = 0; q < 26; ++q) packed[q] = PathOffset::packed_step(nb[q].di, nb[q].dj, nb[q].dk);
   const float* rho_of = s.density.data();
   const float* fluid_of = s.props[kFluidity].data();
-  // b reached at distance nd along offset o, where it holds db: o replaces b's offset when
-  // nd is less, and at the same distance when o's seed is nearer (or as near: both are kept).
-  // Every tie is broken by the values, never by the order cells are drained in, and a
-  // drained cell's offset is final (a tie comes from a cell at least one cell nearer).
-  auto take = [&](std::size_t b, float nd, float db, PathOffset o) {
-    ray[b] = nd < db ? o.bits : tie(PathOffset{ray[b]}, o).bits;
+  // the slot of L holding tool `id` (1-based), or -1
+  auto slot_of = [](const Labels& L, std::uint8_t id) {
+    for (int q = 0; q < K; ++q)
+      if (L.id(q) == id) return q;
+    return -1;
   };
-  // u's offset one step q further on
+  // label (id, nd) arriving at b, which holds none of id: the slot it takes (a free one, else
+  // the worst label's when (nd, id) comes before it, by distance then tool), or -1. The labels
+  // a cell ends with are then the K first of every offer, whatever the order of the offers.
+  auto free_slot = [](const Labels& L, float nd, std::uint8_t id) {
+    int worst = -1;
+    for (int q = 0; q < K; ++q) {
+      const std::uint8_t t = L.id(q);
+      if (t == 0) return q;
+      if (worst < 0 || L.dist(q) > L.dist(worst) || (L.dist(q) == L.dist(worst) && t > L.id(worst))) worst = q;
+    }
+    const float dw = L.dist(worst);
+    return (nd < dw || (nd == dw && id < L.id(worst))) ? worst : -1;
+  };
   auto stepped = [&](PathOffset ou, bool plain, int q) {
     return plain ? PathOffset{ou.bits + packed[q]} : ou.step(nb[q].di, nb[q].dj, nb[q].dk);
   };
@@ -240,115 +250,188 @@ void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w
     // full dry clay costs ℓ exactly: float(ℓ / (1·1)) is lenf[q]
     return (dry == 1.0f && rho >= 1.0f) ? dl : du + float(nb[q].length / (double(dry) * std::min(double(rho), 1.0)));
   };
-  auto relax = [&](float du, PathOffset ou, bool plain, std::size_t b, int q) __attribute__((always_inline)) {
-    // a step costs at least its length ((1 − f)·min(ρ, 1) ≤ 1, and rounding is monotone), so
-    // a cell that du + ℓ cannot improve or tie is left before anything else of it is read.
-    // (Own cells are seeds at 0, so they are never improved.)
-    const float db = dist[b];
-    const float dl = du + lenf[q];
-    if (dl > db) return;
-    if (dl == db) {
-      // a tie at best, and only through a step that costs ℓ (into a tool's cell, or clay
-      // whose cost rounds to ℓ): the offsets, compared first, settle most ties without
-      // reading more
-      const PathOffset o = stepped(ou, plain, q), mine{ray[b]};
-      if (o.bits == mine.bits) return;  // the same seed by another path: the commonest tie
-      const std::uint32_t next = tie(mine, o).bits;
-      if (next == mine.bits) return;
-      if (w.layer1.owner_slot[b] == 0 && through(du, dl, b, q) != db) return;
-      ray[b] = next;  // b is queued already (or another tool's cell), and reads it when drained
+  // label id (local tool l) at du with offset ou, one step q on to b
+  auto relax = [&](int l, std::uint8_t id, float du, PathOffset ou, bool plain, std::size_t b, int q)
+      __attribute__((always_inline)) {
+    const float dl = du + lenf[q];  // the least a step can cost
+    Labels& L = lab[b];
+    if constexpr (K == 1) {
+      if (dl > L.dist(0)) return;  // the commonest step (an empty cell reads +inf)
+    } else {
+      // the commonest step, settled without a branch on which slot is whose: b holds this
+      // tool's label at or below dl, or two labels both nearer than dl (empty slots read +inf)
+      static_assert(K == 2);
+      const float d0 = L.dist(0), d1 = L.dist(1);
+      const float bar = L.id(0) == id ? d0 : L.id(1) == id ? d1 : std::max(d0, d1);
+      if (dl > bar) return;
+    }
+    const int sl = slot_of(L, id);
+    if (sl >= 0) {  // b holds this tool's label (a seed at 0 if b is its cell): improve it, or break a tie of its offsets
+      const float db = L.dist(sl);
+      if (dl > db) return;
+      if (dl == db) {
+        // a tie at best, and only through a step that costs ℓ: the offsets, compared first,
+        // settle most ties without reading more
+        const PathOffset o = stepped(ou, plain, q), mine{rays[b].ray[sl]};
+        if (o.bits == mine.bits) return;  // the same seed by another path: the commonest tie
+        const std::uint32_t next = tie(mine, o).bits;
+        if (next == mine.bits) return;
+        if (through(du, dl, b, q) != db) return;
+        rays[b].ray[sl] = next;  // b is queued already, and reads it when drained
+        return;
+      }
+      const float nd = through(du, dl, b, q);
+      if (nd > db) return;
+      const PathOffset o = stepped(ou, plain, q);
+      if (nd == db) { rays[b].ray[sl] = tie(PathOffset{rays[b].ray[sl]}, o).bits; return; }
+      rays[b].ray[sl] = o.bits;
+      L.set(sl, nd);
+      // already queued in the same bucket of the ring: that entry reads the new distance
+      const std::size_t bn = bucket_of(nd);
+      if (bucket_of(db) == bn && bn - cur < kWindow) return;
+      push(nd, b, sl);
       return;
     }
     if (w.layer1.owner_slot[b] != 0) {
-      // another tool's cell: reached at cost ℓ, never passed (d_ij is read off these cells
-      // after the propagation)
-      if (db == kInf) touch(b);
-      ray[b] = stepped(ou, plain, q).bits;
-      dist.set(b, dl);
+      // another tool's cell (its own cells hold its label at 0), reached at cost ℓ and never
+      // passed: d_ij is read off these ends of its paths after the propagation
+      const int t = global(l);
+      if (owns(w, b, t)) return;  // (a cell of more than K of the group's tools)
+      Layer1Scratch::AtTools& at = w.layer1.at_tools[std::size_t(t)];
+      const std::uint32_t slot = std::uint32_t(w.layer1.owner_slot[b] - 1);
+      const float db = at.dist[slot];
+      if (dl < db) {
+        if (db == kInf) at.set.push_back(slot);
+        at.dist[slot] = dl;
+        at.ray[slot] = stepped(ou, plain, q).bits;
+      } else if (dl == db) {
+        at.ray[slot] = tie(PathOffset{at.ray[slot]}, stepped(ou, plain, q)).bits;
+      }
       return;
     }
+    // a new label for b
     const float nd = through(du, dl, b, q);
     if (nd == kInf) return;
-    if (nd == db) {  // b is queued already, and reads its offset when drained
-      take(b, nd, db, stepped(ou, plain, q));
-      return;
-    }
-    if (nd < db) {
-      if (db == kInf) touch(b);
-      take(b, nd, db, stepped(ou, plain, q));
-      dist.set(b, nd);
-      // already queued in the same bucket of the ring: that entry reads the new distance
-      // when its bucket comes (a bucket's distances are final by then), so a second entry
-      // would only repeat its relaxations
-      const std::size_t bn = bucket_of(nd);
-      if (db != kInf && bucket_of(db) == bn && bn - cur < kWindow) return;
-      push(nd, std::uint32_t(b));
-    }
+    const int fs = free_slot(L, nd, id);
+    if (fs < 0) return;
+    const bool was = L.id(fs) != 0;
+    const float db = L.dist(fs);
+    if (L.id(0) == 0) touch(b);
+    L.set_id(fs, id);
+    rays[b].ray[fs] = stepped(ou, plain, q).bits;
+    L.set(fs, nd);
+    // the label it replaced is queued in the same bucket: that entry reads this one
+    const std::size_t bn = bucket_of(nd);
+    if (was && bucket_of(db) == bn && bn - cur < kWindow) return;
+    push(nd, b, fs);
   };
+
+  // the seeds: each tool's cells, at 0
+  for (int l = 0; l < members; ++l) {
+    const int t = global(l);
+    const CellBox& box = w.layer1.owner_boxes[std::size_t(t)];
+    for (int k = box.lo.z; k < box.hi.z; ++k)
+      for (int j = box.lo.y; j < box.hi.y; ++j)
+        for (int i = box.lo.x; i < box.hi.x; ++i) {
+          std::size_t c = g.index(i, j, k);
+          if (!owns(w, c, t)) continue;
+          Labels& L = lab[c];
+          const int fs = free_slot(L, 0.0f, std::uint8_t(l + 1));
+          if (fs < 0) continue;  // (more than K of the group's tools own this cell)
+          if (L.id(0) == 0) touch(c);
+          L.set_id(fs, std::uint8_t(l + 1));
+          L.set(fs, 0.0f);
+          rays[c].ray[fs] = PathOffset{}.bits;
+          push(0.0f, c, fs);
+        }
+  }
+
   while (queued > 0 || !far.empty()) {
     if (queued == 0) cur = bucket_of(far.front().d);  // jump over empty buckets
     while (!far.empty() && bucket_of(far.front().d) - cur < kWindow) {
       const Entry e = far.front();
       far_pop();
-      if (e.d == dist[e.cell]) { ring_push(bucket_of(e.d), e.cell); ++queued; }
+      const Labels& L = lab[e.entry / K];
+      if (L.id(int(e.entry % K)) != 0 && e.d == L.dist(int(e.entry % K))) { ring.push(bucket_of(e.d) % kWindow, e.entry); ++queued; }
     }
-    // cells pushed now land in later buckets, never in this one
+    // labels pushed now land in later buckets, never in this one
     queued -= ring.size(cur % kWindow);
-    ring.drain(cur % kWindow, [&](std::uint32_t u) {
-      const float du = dist[u];
-      if (bucket_of(du) != cur) return;  // improved since: a later copy in an earlier bucket ran
-      const PathOffset ou{ray[u]};
+    ring.drain(cur % kWindow, [&](std::uint32_t e) {
+      const std::size_t u = e / K;
+      const int sl = int(e % K);
+      const Labels& L = lab[u];
+      const float du = L.dist(sl);
+      if (bucket_of(du) != cur) return;  // improved or replaced since: a later copy in an earlier bucket ran
+      const std::uint8_t id = L.id(sl);
+      const int l = id - 1;
+      const PathOffset ou{rays[u].ray[sl]};
       const bool plain = ou.plain();
       int i = int(u % g.size.x), j = int((u / g.size.x) % g.size.y), k = int(u / (std::size_t(g.size.x) * g.size.y));
       if (i > 0 && j > 0 && k > 0 && i < g.size.x - 1 && j < g.size.y - 1 && k < g.size.z - 1) {
-        for (int q = 0; q < 26; ++q) relax(du, ou, plain, std::size_t(long(u) + off[q]), q);
+        for (int q = 0; q < 26; ++q) relax(l, id, du, ou, plain, std::size_t(long(u) + off[q]), q);
       } else {
         for (int q = 0; q < 26; ++q) {
           int ni = i + nb[q].di, nj = j + nb[q].dj, nk = k + nb[q].dk;
-          if (g.inside(ni, nj, nk)) relax(du, ou, plain, g.index(ni, nj, nk), q);
+          if (g.inside(ni, nj, nk)) relax(l, id, du, ou, plain, g.index(ni, nj, nk), q);
         }
       }
     });
-    // the drained bucket's chunks went back to the pool, for the buckets ahead: the queue
-    // holds only the buckets ahead (a few shells of the front), not every cell it ever queued
     ++cur;
   }
   // Isotropy (docs/model.md, "Layer 1's isotropic distance"): a path over the 26 neighbours
   // is up to 15 % longer than the straight line from its seed, by its direction on the grid,
-  // so a pull along a diagonal would reach a different share of the clay than the same pull
-  // along an axis. Each distance is scaled by that ratio for its offset from its seed: in clay
-  // of uniform cost with the seed in sight this is the Euclidean distance from the seed, and
-  // elsewhere the path keeps its extra cost.
-  {
-    for (std::uint32_t b : touched) {
-      const BlockRange r = block_range(g, b);
-      for (int k = r.lo.z; k < r.hi.z; ++k)
-        for (int j = r.lo.y; j < r.hi.y; ++j)
-          for (int i = r.lo.x; i < r.hi.x; ++i) {
-            const std::size_t c = g.index(i, j, k);
-            const float d = dist[c];
-            if (d == kInf || d == 0.0f) continue;
-            dist.set(c, float(double(d) * straight_over_path(PathOffset{ray[c]})));
-          }
-    }
-  }
-  // d_ij: the smallest distance this propagation gave a cell of tool j that is not also its
-  // own (the same minimum of the same sums as taking it at each step into such a cell)
-  for (std::size_t j = 0; j < sub.grabbers.size(); ++j) {
-    if (int(j) == tool) continue;
-    const CellBox& bj = w.layer1.owner_boxes[j];
-    for (int k = bj.lo.z; k < bj.hi.z; ++k)
-      for (int jj = bj.lo.y; jj < bj.hi.y; ++jj)
-        for (int i = bj.lo.x; i < bj.hi.x; ++i) {
-          const std::size_t c = g.index(i, jj, k);
-          if (w.layer1.owner_slot[c] == 0) continue;
-          const float d = dist[c];
-          if (d < between[j] && owns(w, c, int(j)) && !owns(w, c, tool)) between[j] = d;
+  // so each distance is scaled by that ratio for its offset from its seed: in clay of uniform
+  // cost with the seed in sight this is the Euclidean distance from the seed, and elsewhere
+  // the path keeps its extra cost.
+  for (std::uint32_t b : touched) {
+    const BlockRange r = block_range(g, b);
+    for (int k = r.lo.z; k < r.hi.z; ++k)
+      for (int j = r.lo.y; j < r.hi.y; ++j)
+        for (int i = r.lo.x; i < r.hi.x; ++i) {
+          const std::size_t c = g.index(i, j, k);
+          Labels& L = lab[c];
+          for (int q = 0; q < K; ++q)
+            if (L.id(q) != 0 && L.dist(q) != 0.0f) L.set(q, float(double(L.dist(q)) * straight_over_path(PathOffset{rays[c].ray[q]})));
         }
   }
-  for (std::size_t j = 0; j < between.size(); ++j)
-    if (int(j) != tool && between[j] < 1.0f) between[j] = 1.0f;
-  between[tool] = kInf;
+  // d_ij: the least distance a path of tool i gave a cell of tool j that is not also its own
+  // (made isotropic as the labels are)
+  for (int l = 0; l < members; ++l) {
+    std::vector<float>& between = w.layer1.dist_between[std::size_t(global(l))];
+    const Layer1Scratch::AtTools& at = w.layer1.at_tools[std::size_t(global(l))];
+    for (std::uint32_t slot : at.set) {
+      const float d = float(double(at.dist[slot]) * straight_over_path(PathOffset{at.ray[slot]}));
+      for (int j : w.layer1.owner_list[slot]) between[std::size_t(j)] = std::min(between[std::size_t(j)], d);
+    }
+    for (std::size_t j = 0; j < between.size(); ++j)
+      if (between[j] < 1.0f) between[j] = 1.0f;  // touching or overlapping tools
+    between[std::size_t(global(l))] = kInf;
+  }
+}
+
+// One group's propagation, on the labels of its size: one label a cell for a group of one tool.
+void propagate(const Params& p, const SubStep& sub, const State& s, Workspace& w, int group) {
+  const GridSpec& g = s.grid;
+  const int groups = Layer1Scratch::group_count(sub.grabbers.size());
+  Layer1Scratch::Group& gr = w.layer1.groups[std::size_t(group)];
+  const bool alone = (int(sub.grabbers.size()) - group + groups - 1) / groups == 1;
+  // reset the blocks the last propagation set (in its layout), and mark those this one sets
+  gr.touched_flag.resize(g.block_count(), 0);
+  for (std::uint32_t b : gr.touched) {
+    const BlockRange r = block_range(g, b);
+    for (int k = r.lo.z; k < r.hi.z; ++k)
+      for (int j = r.lo.y; j < r.hi.y; ++j)
+        for (int i = r.lo.x; i < r.hi.x; ++i) {
+          const std::size_t c = g.index(i, j, k);
+          if (gr.alone) gr.labels1[c].clear(0);
+          else for (int q = 0; q < Layer1Scratch::kLabels; ++q) gr.labels[c].clear(q);
+        }
+    gr.touched_flag[b] = 0;
+  }
+  gr.touched.clear();
+  gr.alone = alone;
+  if (alone) propagate_group(p, sub, s, w, group, gr.labels1.data(), gr.rays1.data());
+  else propagate_group(p, sub, s, w, group, gr.labels.data(), gr.rays.data());
 }
 
 }  // namespace
@@ -357,27 +440,23 @@ void pseudo_distances(const Params& p, const SubStep& sub, State& s, Workspace& 
   w.prepare_layer1(s);
   mark_owners(sub, s, w);
   const std::size_t n = sub.grabbers.size();
-  while (w.layer1.dist.size() < n) {
-    w.layer1.dist.emplace_back();
-    w.layer1.dist.back().reset(s.grid.cells());
-    w.layer1.ray.emplace_back();
-    w.layer1.ray.back().reset(s.grid.cells());
-  }
-  if (w.layer1.touched.size() < n) {
-    w.layer1.touched.resize(n);
-    w.layer1.touched_flag.resize(n);
-  }
-  if (w.layer1.buckets.size() < n) {
-    w.layer1.buckets.resize(n);
-    w.layer1.far.resize(n);
+  const int groups = n == 0 ? 0 : Layer1Scratch::group_count(n);
+  while (w.layer1.groups.size() < std::size_t(groups)) {
+    w.layer1.groups.emplace_back();
+    Layer1Scratch::Group& gr = w.layer1.groups.back();
+    gr.labels.reset(s.grid.cells());
+    gr.rays.reset(s.grid.cells());
+    gr.labels1.reset(s.grid.cells());
+    gr.rays1.reset(s.grid.cells());
   }
   w.layer1.dist_between.resize(n);
-  tbb::parallel_for(std::size_t(0), n, [&](std::size_t t) { propagate(p, sub, s, w, int(t)); });
+  if (w.layer1.at_tools.size() < n) w.layer1.at_tools.resize(n);
+  tbb::parallel_for(0, groups, [&](int gi) { propagate(p, sub, s, w, gi); });
   // the clay the tools reach moves: wake its blocks. A block the propagation touched that
   // holds no clay (a static base's floor, seeded whole) has nothing to move; it wakes only if
   // a neighbour does (transport's inflow reaches it through the awake blocks' dilation).
-  for (std::size_t t = 0; t < n; ++t)
-    for (std::uint32_t b : w.layer1.touched[t])
+  for (int gi = 0; gi < groups; ++gi)
+    for (std::uint32_t b : w.layer1.groups[std::size_t(gi)].touched)
       if (w.blocks.occupied.flag[b]) w.blocks.wake[b] = 1;
 }
 

@@ -51,10 +51,9 @@ void ToolFieldScratch::reset(std::size_t n) {
 void Layer1Scratch::reset() {
   owner_slot.reset(0);
   owner_boxes.clear();
-  dist.clear();
-  ray.clear();
-  touched.clear();
-  touched_flag.clear();
+  groups.clear();
+  at_tools.clear();
+  owner_cells = 0;
   dist_between.clear();
   disp.reset(0);
   reached.reset(0);

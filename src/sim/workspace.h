@@ -15,7 +15,9 @@
 // buffers are LazyArrays: their memory pages become resident only where a pass writes, so
 // scratch costs memory in proportion to the blocks that have ever been awake, not the grid.
 #pragma once
+#include <algorithm>
 #include <array>
+#include <bit>
 #include <cstdint>
 #include <limits>
 #include <vector>
@@ -170,22 +172,88 @@ struct Layer1Scratch {
   std::vector<std::vector<int>> owner_list;  // grabbing tools (sub-step order) owning the cell
                                              // (entries past the sub-step's last slot are spare memory)
   std::vector<CellBox> owner_boxes;
-  std::vector<LazyInfFloats> dist;           // pseudo-distance per grabbing tool (cells), +inf unreached
-  std::vector<LazyArray<std::uint32_t>> ray;  // per grabbing tool: each reached cell's offset from its path's seed (a PathOffset)
-  std::vector<std::vector<std::uint32_t>> touched;      // blocks where each distance field set cells
-  std::vector<std::vector<std::uint8_t>> touched_flag;  // the same as flags per block
-  std::vector<ChunkBuckets> buckets;         // each propagation's bucket queue (its ring of buckets)
-  struct FarEntry {  // a cell waiting beyond the bucket window
+  // The grabbing tools' propagations (docs/model.md, "Layer 1's nearest tools"): tool t is in
+  // group t % groups, as the group's tool t / groups; each group is one multi-source
+  // propagation that keeps at each cell the kLabels nearest of its tools. Groups run in
+  // parallel; their number is a function of the tool count alone (group_count).
+  static constexpr int kLabels = 2;
+  static int group_count(std::size_t tools) { return tools <= 1 ? 1 : std::max(2, int((tools + 254) / 255)); }
+  struct FarEntry {  // a label waiting beyond the bucket window
     float d;
-    std::uint32_t cell;
-    bool operator>(const FarEntry& o) const { return d > o.d || (d == o.d && cell > o.cell); }
+    std::uint32_t entry;  // cell · kLabels + slot
+    bool operator>(const FarEntry& o) const { return d > o.d || (d == o.d && entry > o.entry); }
   };
-  std::vector<std::vector<FarEntry>> far;    // each propagation's heap of far cells
+  struct Labels {  // a cell's labels, in one place (every step into the cell reads them)
+    static constexpr int K = kLabels;
+    std::uint32_t bits[K];        // the labels' pseudo-distances (cells) as float bits XOR +inf's:
+                                  // zero pages read +inf, no label
+    std::uint8_t tool[K];         // 1 + the label's tool within the group; 0: no label
+    float dist(int q) const { return std::bit_cast<float>(bits[q] ^ LazyInfFloats::kInfBits); }
+    void set(int q, float d) { bits[q] = std::bit_cast<std::uint32_t>(d) ^ LazyInfFloats::kInfBits; }
+    std::uint8_t id(int q) const { return tool[q]; }
+    void set_id(int q, std::uint8_t t) { tool[q] = t; }
+    void clear(int q) { bits[q] = 0; tool[q] = 0; }
+  };
+  struct Rays {                   // each label's offset from its path's seed (a PathOffset), read
+    std::uint32_t ray[kLabels];   // only where a step improves or ties the label
+  };
+  // A group of one tool keeps one label a cell, its distance alone (4 bytes: the hot data of
+  // a propagation of one tool, as small as it can be).
+  struct Label1 {
+    static constexpr int K = 1;
+    std::uint32_t bits[1];
+    float dist(int) const { return std::bit_cast<float>(bits[0] ^ LazyInfFloats::kInfBits); }
+    void set(int, float d) { bits[0] = std::bit_cast<std::uint32_t>(d) ^ LazyInfFloats::kInfBits; }
+    std::uint8_t id(int) const { return bits[0] != 0 ? 1 : 0; }
+    void set_id(int, std::uint8_t) {}
+    void clear(int) { bits[0] = 0; }
+  };
+  struct Ray1 {
+    std::uint32_t ray[1];
+  };
+  struct Group {
+    LazyArray<Labels> labels;
+    LazyArray<Rays> rays;
+    LazyArray<Label1> labels1;               // in place of labels and rays for a group of one tool
+    LazyArray<Ray1> rays1;
+    bool alone = false;                      // the last propagation was of one tool (labels1)
+    std::vector<std::uint32_t> touched;      // blocks where labels were set
+    std::vector<std::uint8_t> touched_flag;  // the same as flags per block
+    ChunkBuckets buckets;                    // the bucket queue (its ring of buckets)
+    std::vector<FarEntry> far;               // the heap of labels beyond the window
+  };
+  std::vector<Group> groups;
+  // per grabbing tool, its paths' ends in other tools' cells (by owner slot − 1): the least
+  // distance and that path's offset, as a label would keep them (d_ij is read off these)
+  struct AtTools {
+    std::vector<float> dist;
+    std::vector<std::uint32_t> ray;
+    std::vector<std::uint32_t> set;  // the slots reached
+  };
+  std::vector<AtTools> at_tools;
+  std::size_t owner_cells = 0;       // tool cells (owner slots in use)
   std::vector<std::vector<float>> dist_between;  // d_ij (cells), floored at 1, +inf unreachable
+  // tool t's pseudo-distance at cell c (+inf where its group keeps no label of it): for tests
+  float distance(std::size_t tools, int t, std::size_t c) const {
+    const int n = group_count(tools);
+    const Group& gr = groups[std::size_t(t % n)];
+    if (gr.alone) return gr.labels1[c].dist(0);
+    const Labels& l = gr.labels[c];
+    for (int k = 0; k < kLabels; ++k)
+      if (l.tool[k] == std::uint8_t(t / n + 1)) return l.dist(k);
+    return std::numeric_limits<float>::infinity();
+  }
   // deform.cpp: δ per cell (cells), valid on the active blocks from displacement_field to
   // transport, and where it was set this sub-step (1)
   std::vector<float> nearest_other;          // e_i = min over j ≠ i of d_ij
   std::vector<std::uint8_t> free_tool;       // 1: the tool may move (not a static region): a vote for the body
+  std::vector<int> piece;                    // per tool: its piece (tools joined by a finite d_ij), a tool's index
+  struct Body {                              // per piece: the body's data (docs/model.md, "Layer 1's body")
+    int votes = 0;                           // tools that may move and reach another
+    double h = 0.0;                          // the least h_i = ½ e_i of those
+    glm::dvec3 omega{0.0}, v0{0.0};          // their mean screw (δ_B = ω × x + v0)
+  };
+  std::vector<Body> bodies;
   DispField disp;
   LazyArray<std::uint8_t> reached;
   bool ready(std::size_t n) const { return owner_slot.size() == n; }

@@ -357,6 +357,16 @@ struct Later {  // the smallest distance first, ties by cell index
   bool operator()(const HeapEntry& a, const HeapEntry& b) const { return a.d > b.d || (a.d == b.d && a.cell > b.cell); }
 };
 
+// |v| over the length of the cheapest 26-neighbour path along v (1 for v = 0)
+double straight_over_path(const SeedOffset& o) {
+  std::array<int, 3> m{std::abs(o.v[0]), std::abs(o.v[1]), std::abs(o.v[2])};
+  std::sort(m.begin(), m.end());  // m[2] ≥ m[1] ≥ m[0]
+  if (m[2] == 0) return 1.0;
+  const double path = double(m[2] - m[1]) + std::sqrt(2.0) * double(m[1] - m[0]) + std::sqrt(3.0) * double(m[0]);
+  const double straight = std::sqrt(double(m[0]) * m[0] + double(m[1]) * m[1] + double(m[2]) * m[2]);
+  return straight / path;
+}
+
 // Pseudo-distance of tool `t` (eq. 3 with fluidity, eq. 5): Dijkstra over the 26-neighbourhood
 // from the tool's cells (d = 0). A step into a non-empty, not fully liquid cell b costs
 // ℓ / ((1 − f_b)·min(ρ_b, 1)); a step into a cell of another tool costs ℓ and stops there.
@@ -365,10 +375,14 @@ struct Later {  // the smallest distance first, ties by cell index
 // two such seeds differ only in sign keeps both signs), and its distance is then scaled by
 // |v| over the length of the cheapest 26-neighbour path along v (docs/model.md, "Layer 1's
 // isotropic distance"). Magnitudes saturate at 255 cells.
-// Returns the distances; `between[j]` gets d_tj (floored at one cell, ∞ if unreachable).
-std::vector<float> pseudo_distance(const Params& p, const State& s, const std::vector<std::vector<char>>& own,
-                                   const std::vector<char>& any_tool, std::size_t t,
-                                   std::vector<float>& between) {
+// Returns the path lengths (`raw`, before the scaling), the scaled distances and the seeds.
+struct Field {
+  std::vector<float> raw, d;
+  std::vector<SeedOffset> seed;
+};
+// With `kept`, only the cells where it is set step into other tools' cells (d_ij below).
+Field pseudo_distance(const Params& p, const State& s, const std::vector<char>& own_t, const std::vector<char>& any_tool,
+                      const std::vector<char>* kept = nullptr) {
   const Cells g(s.grid);
   std::vector<float> d(g.count, kInfinity);
   std::vector<SeedOffset> seed(g.count);
@@ -386,7 +400,7 @@ std::vector<float> pseudo_distance(const Params& p, const State& s, const std::v
   };
   std::priority_queue<HeapEntry, std::vector<HeapEntry>, Later> heap;
   for (std::size_t c = 0; c < g.count; ++c)
-    if (own[t][c]) {
+    if (own_t[c]) {
       d[c] = 0.0f;
       heap.push({0.0f, std::uint32_t(c)});
     }
@@ -401,6 +415,7 @@ std::vector<float> pseudo_distance(const Params& p, const State& s, const std::v
       const float via = e.d + float(o.length);  // the cheapest a step can be
       if (via > d[b]) return;
       if (any_tool[b]) {  // a tool's cell: reached at cost ℓ, never passed through
+        if (kept && !(*kept)[e.cell]) return;
         arrive(b, via, one_step_on(seed[e.cell], o));
         d[b] = via;
         return;
@@ -419,23 +434,13 @@ std::vector<float> pseudo_distance(const Params& p, const State& s, const std::v
       }
     });
   }
-  for (std::size_t c = 0; c < g.count; ++c) {
-    if (d[c] == kInfinity || d[c] == 0.0f) continue;
-    std::array<int, 3> m{std::abs(seed[c].v[0]), std::abs(seed[c].v[1]), std::abs(seed[c].v[2])};
-    std::sort(m.begin(), m.end());  // m[2] ≥ m[1] ≥ m[0]
-    if (m[2] == 0) continue;
-    const double path = double(m[2] - m[1]) + std::sqrt(2.0) * double(m[1] - m[0]) + std::sqrt(3.0) * double(m[0]);
-    const double straight = std::sqrt(double(m[0]) * m[0] + double(m[1]) * m[1] + double(m[2]) * m[2]);
-    d[c] = float(double(d[c]) * (straight / path));
-  }
-  between.assign(own.size(), kInfinity);
-  for (std::size_t j = 0; j < own.size(); ++j) {
-    if (j == t) continue;
-    for (std::size_t c = 0; c < g.count; ++c)
-      if (own[j][c] && !own[t][c]) between[j] = std::min(between[j], d[c]);
-    if (between[j] < 1.0f) between[j] = 1.0f;  // touching or overlapping tools
-  }
-  return d;
+  Field f;
+  f.raw = d;
+  for (std::size_t c = 0; c < g.count; ++c)
+    if (d[c] != kInfinity && d[c] != 0.0f) d[c] = float(double(d[c]) * straight_over_path(seed[c]));
+  f.d = std::move(d);
+  f.seed = std::move(seed);
+  return f;
 }
 
 // Layer 1: pseudo-distances, weights, displacement, donor-cell transport. Returns whether the
@@ -450,12 +455,73 @@ bool layer1(const Params& p, const Sub& ss, State& s, std::vector<char>& fed, Ne
     each_cell(g, [&](int i, int j, int k, std::size_t c) {
       if (coverage(*ss.grabbers[t].tool, ss.grabbers[t].start, g.centre(i, j, k), g.h) >= 0.5) own[t][c] = any_tool[c] = 1;
     });
-  std::vector<std::vector<float>> dist(nt), between(nt);
-  for (std::size_t t = 0; t < nt; ++t) dist[t] = pseudo_distance(p, s, own, any_tool, t, between[t]);
+  std::vector<Field> field(nt);
+  for (std::size_t t = 0; t < nt; ++t) field[t] = pseudo_distance(p, s, own[t], any_tool);
+  // Layer 1's nearest tools (docs/model.md): tool t is in group t % G; a cell outside the tools
+  // keeps, of each group, the 2 tools of least path length (then the least index)
+  const std::size_t groups = nt <= 1 ? 1 : std::max<std::size_t>(2, (nt + 254) / 255);
+  std::vector<std::vector<char>> kept(nt, std::vector<char>(g.count, 0));
+  for (std::size_t c = 0; c < g.count; ++c) {
+    for (std::size_t t = 0; t < nt; ++t) kept[t][c] = own[t][c];  // a tool's own cells: its seeds
+    if (any_tool[c]) continue;
+    for (std::size_t gr = 0; gr < groups; ++gr) {
+      std::size_t first = nt, second = nt;
+      for (std::size_t t = gr; t < nt; t += groups) {
+        const float d = field[t].raw[c];
+        if (d == kInfinity) continue;
+        if (first == nt || d < field[first].raw[c]) { second = first; first = t; }
+        else if (second == nt || d < field[second].raw[c]) second = t;
+      }
+      if (first < nt) kept[first][c] = 1;
+      if (second < nt) kept[second][c] = 1;
+    }
+  }
+  std::vector<std::vector<float>> dist(nt, std::vector<float>(g.count, kInfinity));
+  for (std::size_t t = 0; t < nt; ++t)
+    for (std::size_t c = 0; c < g.count; ++c)
+      if (kept[t][c] && !any_tool[c]) dist[t][c] = field[t].d[c];
+  // d_ij: the least distance tool i gives a cell of tool j (not also i's), its paths stepping
+  // into j's cells only from cells where i is kept (or its own): the same propagation again,
+  // with that rule (the kept cells' distances are the same)
+  std::vector<std::vector<float>> between(nt, std::vector<float>(nt, kInfinity));
+  for (std::size_t t = 0; t < nt; ++t) {
+    const Field ends = pseudo_distance(p, s, own[t], any_tool, &kept[t]);
+    for (std::size_t c = 0; c < g.count; ++c)
+      for (std::size_t jj = 0; jj < nt; ++jj)
+        if (jj != t && own[jj][c] && !own[t][c]) between[t][jj] = std::min(between[t][jj], ends.d[c]);
+  }
+  for (std::size_t t = 0; t < nt; ++t)
+    for (std::size_t j = 0; j < nt; ++j)
+      if (j != t && between[t][j] < 1.0f) between[t][j] = 1.0f;  // touching or overlapping tools
   std::vector<double> e(nt, double(kInfinity));  // e_i = min_{j≠i} d_ij
   for (std::size_t i = 0; i < nt; ++i)
     for (std::size_t j = 0; j < nt; ++j)
       if (i != j) e[i] = std::min(e[i], double(between[i][j]));
+  // the pieces: tools joined by a finite d_ij; each piece's body (docs/model.md, "Layer 1's
+  // body"): its tools that may move and reach another, the least h_i = ½ e_i of them, and
+  // their mean screw
+  std::vector<std::size_t> piece(nt);
+  for (std::size_t t = 0; t < nt; ++t) piece[t] = t;
+  for (bool merged = true; merged;) {  // the least index of the tools joined to each
+    merged = false;
+    for (std::size_t i = 0; i < nt; ++i)
+      for (std::size_t j = 0; j < nt; ++j)
+        if (i != j && between[i][j] != kInfinity && piece[i] != piece[j]) {
+          piece[i] = piece[j] = std::min(piece[i], piece[j]);
+          merged = true;
+        }
+  }
+  auto votes = [&](std::size_t t) { return !ss.grabbers[t].tool->is_fixed() && e[t] != double(kInfinity); };
+  std::vector<int> piece_votes(nt, 0);
+  std::vector<double> piece_h(nt, double(kInfinity));
+  std::vector<glm::dvec3> piece_omega(nt, glm::dvec3(0.0)), piece_v0(nt, glm::dvec3(0.0));
+  for (std::size_t t = 0; t < nt; ++t) {
+    if (!votes(t)) continue;
+    ++piece_votes[piece[t]];
+    piece_h[piece[t]] = std::min(piece_h[piece[t]], 0.5 * e[t]);
+    piece_omega[piece[t]] += ss.grabbers[t].motion.omega;
+    piece_v0[piece[t]] += ss.grabbers[t].motion.v0;
+  }
 
   // displacement δ (cells) of every clay cell a tool reaches (eq. 6, 7, (1 − f))
   std::vector<float> disp[3];
@@ -465,26 +531,31 @@ bool layer1(const Params& p, const Sub& ss, State& s, std::vector<char>& fed, Ne
     if (double(s.density[c]) < p.rho_empty) return;
     double ksum = 0.0, kB = 0.0;
     bool body = false;
+    glm::dvec3 delta{0.0};
     if (any_tool[c]) {  // a tool's own cell follows its tools alone
-      for (std::size_t t = 0; t < nt; ++t) {
-        k[t] = own[t][c] ? 1.0 : 0.0;
-        ksum += k[t];
-      }
+      const glm::dvec3 x = g.centre(i, j, kk);
+      for (std::size_t t = 0; t < nt; ++t)
+        if (own[t][c]) {
+          delta += ss.grabbers[t].motion.velocity(x);
+          ksum += 1.0;
+        }
     } else {
       // the body (docs/model.md): with three tools or more that may move (no static region)
-      // reaching the cell, a virtual tool
-      // of the clay beyond half-way from every tool to its nearest other one, h_t = ½ e_t,
-      // at pseudo-distance d_B = max(0, max_t (h_t − d_t)), moving with the tools' mean motion
-      int reach = 0;
-      double dB = 0.0, hB = kInfinity, dmin = kInfinity;
-      for (std::size_t t = 0; t < nt; ++t) {
-        dmin = std::min(dmin, double(dist[t][c]));
-        if (dist[t][c] == kInfinity || e[t] == double(kInfinity) || ss.grabbers[t].tool->is_fixed()) continue;
-        ++reach;
-        dB = std::max(dB, 0.5 * e[t] - double(dist[t][c]));
-        hB = std::min(hB, 0.5 * e[t]);
-      }
-      body = reach >= 3;
+      // in the piece of the cell's nearest tool, a virtual tool of the clay beyond half-way
+      // from every tool to its nearest other one, h_t = ½ e_t, at pseudo-distance
+      // d_B = max(0, max_t (h_t − d_t)) over the piece's tools the cell keeps, moving with the
+      // mean screw of the piece's tools
+      double dmin = kInfinity;
+      std::size_t nearest = nt;
+      for (std::size_t t = 0; t < nt; ++t)
+        if (double(dist[t][c]) < dmin) { dmin = double(dist[t][c]); nearest = t; }
+      if (nearest == nt) return;  // no tool reaches this cell
+      const std::size_t P = piece[nearest];
+      body = piece_votes[P] >= 3;
+      double dB = 0.0;
+      const double hB = piece_h[P];
+      for (std::size_t t = 0; t < nt; ++t)
+        if (dist[t][c] != kInfinity && votes(t) && piece[t] == P) dB = std::max(dB, 0.5 * e[t] - double(dist[t][c]));
       for (std::size_t t = 0; t < nt; ++t) {
         const float d = dist[t][c];
         k[t] = 0.0;
@@ -502,19 +573,16 @@ bool layer1(const Params& p, const Sub& ss, State& s, std::vector<char>& fed, Ne
         kB = std::clamp(0.5 * (1.0 - (dB - dmin) / hB), 0.0, 1.0);
         ksum += kB;
       }
-    }
-    if (ksum <= 0.0) return;
-    const glm::dvec3 x = g.centre(i, j, kk);
-    glm::dvec3 delta{0.0}, mean{0.0};
-    int reached_by = 0;
-    for (std::size_t t = 0; t < nt; ++t) {
-      if (k[t] > 0.0) delta += k[t] * ss.grabbers[t].motion.velocity(x);  // eq. 7, the screw
-      if (body && !ss.grabbers[t].tool->is_fixed() && dist[t][c] != kInfinity && e[t] != double(kInfinity)) {
-        mean += ss.grabbers[t].motion.velocity(x);
-        ++reached_by;
+      if (ksum <= 0.0) return;
+      const glm::dvec3 x = g.centre(i, j, kk);
+      for (std::size_t t = 0; t < nt; ++t)
+        if (k[t] > 0.0) delta += k[t] * ss.grabbers[t].motion.velocity(x);  // eq. 7, the screw
+      if (body && kB > 0.0) {
+        const double n = double(piece_votes[P]);
+        delta += kB * (glm::cross(piece_omega[P] / n, x) + piece_v0[P] / n);
       }
     }
-    if (body && kB > 0.0) delta += kB * (mean / double(reached_by));
+    if (ksum <= 0.0) return;
     const double dry = 1.0 - double(s.props[kFluidity][c]);
     const glm::vec3 v = glm::vec3(delta * (dry / (ksum * g.h)));
     disp[0][c] = v.x;

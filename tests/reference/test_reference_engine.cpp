@@ -216,6 +216,38 @@ const char* const kCarve = R"({
   "steps": 40
 })";
 
+// Seven grabbing tools, six pulling a ball on a static stand (tool t in group t % 2: four
+// share one propagation, where a cell keeps the 2 nearest, docs/model.md, "Layer 1's nearest
+// tools"), one of them turning; with the body (three tools or more that may move).
+const char* const kSevenTools = R"({
+  "grid": {"size": [40, 40, 36], "cell": 1.0},
+  "clay": [
+    {"shape": "sphere", "center": [20, 20, 17], "radius": 10},
+    {"shape": "box", "min": [8, 8, 3], "max": [32, 32, 7]}
+  ],
+  "tools": [
+    {"name": "stand", "shape": "box", "half": [16, 16, 1.5], "path": [{"step": 0, "pos": [20, 20, 1.5]}]},
+    {"name": "east", "shape": "sphere", "radius": 2.5, "path": [{"step": 0, "pos": [31, 20, 17]}, {"step": 20, "pos": [35, 20, 18]}]},
+    {"name": "west", "shape": "sphere", "radius": 2.5, "path": [{"step": 0, "pos": [9, 20, 17]}, {"step": 20, "pos": [5, 21, 17]}]},
+    {"name": "north", "shape": "sphere", "radius": 2.5, "path": [{"step": 0, "pos": [20, 31, 17]}, {"step": 20, "pos": [20, 35, 16]}]},
+    {"name": "south", "shape": "sphere", "radius": 2.5, "path": [{"step": 0, "pos": [20, 9, 17]}, {"step": 20, "pos": [20, 6, 17]}]},
+    {"name": "top", "shape": "capsule", "radius": 2, "half_length": 3,
+     "path": [{"step": 0, "pos": [20, 20, 28], "rot": [0, 90, 0]}, {"step": 20, "pos": [21, 20, 31], "rot": [0, 90, 40]}]},
+    {"name": "side", "shape": "sphere", "radius": 2, "path": [{"step": 0, "pos": [27, 27, 20]}, {"step": 20, "pos": [30, 30, 22]}]}
+  ],
+  "steps": 20
+})";
+
+TEST(ReferenceEngine, OptimisedEngineAgreesWithTheReferenceWithSevenTools) {
+  Result<Scene> r = parse_scene(kSevenTools, "seven-tools.json");
+  ASSERT_TRUE(std::holds_alternative<Scene>(r)) << std::get<InputError>(r).text();
+  const Scene sc = std::get<Scene>(std::move(r));
+  const Agreement a = run_both(sc, 2, 5);
+  print("seven", a);
+  EXPECT_GE(a.motion, 1e-2);
+  expect_agreement(a);
+}
+
 TEST(ReferenceEngine, OptimisedEngineAgreesWithTheReferenceOnTheExampleScenes) {
   for (const Case& c : kCases) {
     SCOPED_TRACE(c.scene);
