@@ -135,9 +135,10 @@ void BM_Layer1Tools(benchmark::State& state) {
   const double cells = run_layer1(state, n, grabbers_spread(n, count), state.range(2) != 0);
   state.counters["cells"] = benchmark::Counter(cells, benchmark::Counter::kIsIterationInvariantRate);
 }
+// (N, tools, transport); 64/5/1 is the one ctest's run keeps working
 BENCHMARK(BM_Layer1Tools)
     ->ArgsProduct({{96}, {1, 5, 20, 40}, {0, 1}})
-    ->ArgNames({"n", "tools", "transport"})
+    ->Args({64, 5, 1})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
