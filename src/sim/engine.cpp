@@ -335,15 +335,19 @@ const StepReport& Engine::step() {
 
   // the blocks that changed stay awake (with their neighbours) for the next step; what a
   // stage left NaN or negative there is repaired and counted
+  // (a block the projection's flows only crossed changed too, below the pour's floor: it is
+  // listed, but does not keep itself awake)
   w.blocks.recent.swap(w.blocks.changed_now);
   std::fill(w.blocks.changed_now.begin(), w.blocks.changed_now.end(), 0);
   changed_.clear();
-  for (std::size_t b = 0; b < w.blocks.recent.size(); ++b)
-    if (w.blocks.recent[b]) {
+  for (std::size_t b = 0; b < w.blocks.recent.size(); ++b) {
+    if (w.blocks.recent[b] || w.blocks.quiet[b]) {
       changed_.push_back(std::uint32_t(b));
       repair_block(s, b, rep.health);
       rep.health.over_capacity += over_capacity(s, w, b);
     }
+    w.blocks.quiet[b] = 0;
+  }
   std::fill(w.blocks.wake.begin(), w.blocks.wake.end(), 0);
 
   in.settled = !changed && step_is_idle(tools_, n);

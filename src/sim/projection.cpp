@@ -212,7 +212,15 @@ ProjectionResult project_excess(const Params& p, State& s, Workspace& w) {
           }
       f[b] = flows;
     });
-    for (std::uint32_t b : list) w.blocks.wake[b] |= f[b];
+    ps.wake_before.resize(list.size());
+    ps.changed_before.resize(list.size());
+    for (std::size_t t = 0; t < list.size(); ++t) {
+      const std::uint32_t b = list[t];
+      ps.wake_before[t] = w.blocks.wake[b];
+      ps.changed_before[t] = w.blocks.changed_now[b];
+      w.blocks.change[b] = 0.0f;
+      w.blocks.wake[b] |= f[b];
+    }
     update_active(s, w);
   }
 
@@ -250,6 +258,7 @@ ProjectionResult project_excess(const Params& p, State& s, Workspace& w) {
   for (double v : slice) worst = std::max(worst, v);
   const int parts = std::clamp(int(std::ceil(worst)), 1, 8);
   const double share = 1.0 / double(parts);
+  w.blocks.measure_change = true;
   for (int part = 0; part < parts; ++part) {
     res.changed |= gather_commit(s, w, [&](std::size_t b, BlockRange r) {
       const glm::ivec3 lo = glm::max(r.lo, box.lo), hi = glm::min(r.hi, box.hi);
@@ -281,6 +290,22 @@ ProjectionResult project_excess(const Params& p, State& s, Workspace& w) {
           });
     });
   }
+  w.blocks.measure_change = false;
+  // The blocks the flows only crossed (each cell's in and out the same, to the solve's floor:
+  // the clay between the excess and the surface) go back to sleep for the rest of the step if
+  // nothing else woke or changed them: what changed there is below the pour's floor
+  // (kGiveFloor), which no later pass would move. They count as changed all the same
+  // (blocks.quiet: Engine::changed lists them), but do not keep themselves awake.
+  bool slept = false;
+  for (std::size_t t = 0; t < ps.blocks.size(); ++t) {
+    const std::uint32_t b = ps.blocks[t];
+    if (!w.blocks.wake[b] || ps.wake_before[t] || ps.changed_before[t] || double(w.blocks.change[b]) > kGiveFloor) continue;
+    w.blocks.wake[b] = 0;
+    if (w.blocks.changed_now[b]) w.blocks.quiet[b] = 1;
+    w.blocks.changed_now[b] = 0;
+    slept = true;
+  }
+  if (slept) update_active(s, w);
   return res;
 }
 

@@ -19,6 +19,9 @@ void Schedule::reset(const GridSpec& g) {
   changed_now.assign(nb, 0);
   wake.assign(nb, 0);
   spill.assign(nb, 0);
+  change.assign(nb, 0.0f);
+  quiet.assign(nb, 0);
+  measure_change = false;
   placed_before.clear();
   sum.assign(nb, 0.0);
   max.assign(nb, 0.0);
@@ -216,6 +219,7 @@ void commit_block(State& s, Workspace& w, std::size_t b) {
   const int P = s.components();
   const BlockRange r = block_range(g, b);
   bool changed = false, occupied = false, worked = false;
+  float most = 0.0f;  // the largest change of a cell's ρ or ν (with measure_change)
   if (!w.next.gathered[b]) {  // the gather left the block as it is
     for (int k = r.lo.z; k < r.hi.z && !occupied; ++k)
       for (int j = r.lo.y; j < r.hi.y && !occupied; ++j)
@@ -234,6 +238,10 @@ void commit_block(State& s, Workspace& w, std::size_t b) {
           continue;
         }
         float rho = w.next.density[x];
+        if (w.blocks.measure_change) {
+          most = std::max(most, std::fabs(rho - s.density[c]));
+          for (int q = 0; q < P; ++q) most = std::max(most, std::fabs(w.next.props[q][x] - s.props[q][c]));
+        }
         if (rho != s.density[c]) {
           // the smoothing's worked cells (SmoothScratch)
           if (w.smooth.record && std::fabs(double(rho) - double(s.density[c])) > w.smooth.tolerance) {
@@ -254,6 +262,7 @@ void commit_block(State& s, Workspace& w, std::size_t b) {
   w.blocks.changed[b] = changed;
   if (changed) w.pour.plan.dirty[b] = w.dilation.plan.dirty[b] = 1;
   w.blocks.changed_now[b] |= changed;
+  if (w.blocks.measure_change) w.blocks.change[b] += most;
   if (worked) w.smooth.block[b] = 1;
 }
 

@@ -99,6 +99,13 @@ struct Schedule {
   std::vector<std::uint8_t> changed_now;  // blocks changed so far in this step
   std::vector<std::uint8_t> wake;         // blocks woken during this step
   std::vector<std::uint8_t> spill;        // blocks whose cells held back a flow into a sleeping block
+  // with measure_change, each commit adds to change[b] the largest change of a cell's ρ or ν
+  // in block b (layer 2's projection: the blocks its flows only cross, docs/model.md)
+  bool measure_change = false;
+  std::vector<float> change;
+  // blocks whose only change this step was below the pour's floor, from the projection's flows
+  // crossing them: they count as changed (Engine::changed) but do not keep themselves awake
+  std::vector<std::uint8_t> quiet;
   std::vector<CellBox> tool_region;       // this sub-step's tools (start and end poses), grown,
                                           // but not the deform tools that stay where they were
   std::vector<Placement> placed_before;   // the deform tools of the previous sub-step, end poses
@@ -310,6 +317,7 @@ struct ProjectionScratch {
   std::vector<double> slice;          // per z-layer reductions
   std::vector<double> give;           // a thin tool cell's excess over its weights' sum
   std::vector<std::uint32_t> blocks;  // the blocks that meet the box
+  std::vector<std::uint8_t> wake_before, changed_before;  // per listed block, its flags before the projection woke it
 };
 
 // ---- blur.cpp: ρ̃, the density blurred by a Gaussian (read by the dilation) ----
