@@ -91,6 +91,16 @@ Replay::Report Replay::report(Simulation& sim, glm::ivec3 grid, int fb_w, int fb
   // Where the time goes: the simulation's steps and surface updates, the window's frames.
   auto [step_ms, mesh_ms] = sim.timings();
   const std::size_t steps_timed = step_ms.size(), meshes = mesh_ms.size();
+  // the steps over 100 ms (issue 15's bound), and the sub-steps of the slowest one: a step
+  // waits for the pointer's whole travel since the last, so a slow step makes the next longer
+  std::size_t over_100 = 0, slowest = 0;
+  for (std::size_t i = 0; i < step_ms.size(); ++i) {
+    over_100 += step_ms[i] > 100.0;
+    if (step_ms[i] > step_ms[slowest]) slowest = i;
+  }
+  const std::vector<int> substeps = sim.step_substeps();
+  const int slowest_substeps = slowest < substeps.size() ? substeps[slowest] : 0;
+  const int most_substeps = substeps.empty() ? 0 : *std::max_element(substeps.begin(), substeps.end());
   const double step_med = quantile(step_ms, 0.5), step_max = step_ms.empty() ? 0.0 : step_ms.back();
   const double mesh_med = quantile(mesh_ms, 0.5), frame_med = quantile(frame_ms_, 0.5);
   char json[1536];
@@ -98,10 +108,12 @@ Replay::Report Replay::report(Simulation& sim, glm::ivec3 grid, int fb_w, int fb
                 "{\"grid\": [%d, %d, %d], \"inputs\": %zu, \"unanswered\": %zu, \"seconds\": %.3f, \"frames\": %ld, "
                 "\"fps\": %.2f, \"steps_per_s\": %.2f, \"latency_ms\": {\"mean\": %.2f, \"median\": %.2f, "
                 "\"p90\": %.2f, \"p99\": %.2f, \"max\": %.2f}, \"steps\": %zu, \"step_ms\": {\"median\": %.2f, "
-                "\"max\": %.2f}, \"surface_updates\": %zu, \"surface_ms_median\": %.2f, \"frame_ms_median\": %.2f, "
+                "\"max\": %.2f, \"over_100\": %zu, \"slowest_substeps\": %d, \"most_substeps\": %d}, "
+                "\"surface_updates\": %zu, \"surface_ms_median\": %.2f, \"frame_ms_median\": %.2f, "
                 "\"rate\": %.1f, \"window\": [%d, %d]}\n",
                 grid.x, grid.y, grid.z, inputs, waiting_.size(), seconds, frames_, fps_replay, sps, mean, median, p90, p99,
-                worst, steps_timed, step_med, step_max, meshes, mesh_med, frame_med, rate, fb_w, fb_h);
+                worst, steps_timed, step_med, step_max, over_100, slowest_substeps, most_substeps, meshes, mesh_med,
+                frame_med, rate, fb_w, fb_h);
   char line[512];
   std::snprintf(line, sizeof line,
                 "latency over %zu inputs: median %.1f ms, p90 %.1f ms, max %.1f ms; %.1f frames/s, %.1f steps/s "

@@ -132,6 +132,11 @@ std::pair<std::vector<double>, std::vector<double>> Simulation::timings() {
   return {step_ms_, mesh_ms_};
 }
 
+std::vector<int> Simulation::step_substeps() {
+  std::lock_guard lock(mutex_);
+  return step_substeps_;
+}
+
 DocumentExtras Simulation::extras_locked() const {
   DocumentExtras e;
   e.params = sculpt_.params();
@@ -165,7 +170,10 @@ void Simulation::tick() {
   if (sculpt_.busy()) {
     const auto t0 = Clock::now();
     sculpt_.step();
-    if (timing_) step_ms_.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    if (timing_) {
+      step_ms_.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+      step_substeps_.push_back(sculpt_.engine().last().substeps);
+    }
     mesh_stale_ = true;
     ++changes_;
     const auto now = Clock::now();

@@ -87,6 +87,7 @@ class Simulation {
   // The latency harness: how long each step and each surface update took (milliseconds).
   void record_timing(bool on);
   std::pair<std::vector<double>, std::vector<double>> timings();
+  std::vector<int> step_substeps();  // the engine's sub-steps of each timed step, in order
   double steps_per_second() const { return sps_.load(); }
 
   // Runs an edit `f` on the sculpt between ticks; the surface is rebuilt after it.
@@ -130,6 +131,7 @@ class Simulation {
   Mesher mesher_;
   bool timing_ = false;
   std::vector<double> step_ms_, mesh_ms_;  // (mutex_)
+  std::vector<int> step_substeps_;          // the engine's sub-steps of each timed step (mutex_)
   double rate_;
   long ticks_ = 0;
   bool mesh_stale_ = true;

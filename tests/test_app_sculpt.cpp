@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <string>
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "support.h"
 
@@ -148,6 +149,33 @@ TEST(AppSculptReplay, GrabDragChangesClayConservesMassDeterministic) {
   EXPECT_NEAR(total_mass(sa), total_mass(start), 1e-5 * total_mass(start));
   // The clay moved toward the drag (screen right).
   EXPECT_GT(glm::length(centre_of_mass(sa) - centre_of_mass(start)), 0.05);
+}
+
+// The latency report of a real-time replay (docs/app.md, "Latency and frame rate"): every
+// input answered, its figures in order, and the steps' sub-steps counted (a Grab drag moves
+// the tool every step: at least one sub-step in the slowest).
+TEST(AppSculptReplay, LatencyReportCountsTheStepsAndTheirSubSteps) {
+  if (!have_xvfb()) VCLAY_MISSING("xvfb-run is not installed");
+  test::TempDir dir;
+  test::write_text(dir / "drag.jsonl", grab_drag());
+  const std::string cmd = "xvfb-run -a -s '-screen 0 1280x800x24' '" + std::string(VCLAY_BINARY) + "' sculpt --replay '" +
+                          (dir / "drag.jsonl") + "' --latency-report '" + (dir / "lat.json") + "' --exit-after-replay >'" +
+                          (dir / "out.txt") + "' 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << test::read_text(dir / "out.txt");
+  const nlohmann::json r = nlohmann::json::parse(test::read_text(dir / "lat.json"));
+  EXPECT_EQ(r["inputs"].get<int>(), 21);  // the press (Begin) and the 20 moves (the release ends, no input to show)
+  EXPECT_EQ(r["unanswered"].get<int>(), 0);
+  const auto& lat = r["latency_ms"];
+  EXPECT_GT(lat["median"].get<double>(), 0.0);
+  EXPECT_LE(lat["median"].get<double>(), lat["p90"].get<double>());
+  EXPECT_LE(lat["p90"].get<double>(), lat["max"].get<double>());
+  const auto& st = r["step_ms"];
+  EXPECT_GT(r["steps"].get<int>(), 10);
+  EXPECT_LE(st["over_100"].get<int>(), r["steps"].get<int>());
+  EXPECT_LE(st["median"].get<double>(), st["max"].get<double>());
+  EXPECT_GE(st["slowest_substeps"].get<int>(), 0);
+  EXPECT_GE(st["most_substeps"].get<int>(), 1);
+  EXPECT_LE(st["slowest_substeps"].get<int>(), st["most_substeps"].get<int>());
 }
 
 // A recorded left drag on the turntable's rim, sweeping 88° about its axis, replayed on the
