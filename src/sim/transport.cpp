@@ -70,8 +70,10 @@ inline double face_flux(const State& s, const GridSpec& g, std::size_t c, std::s
   return face_density(s, n, c, d * stride[a], m >= 0 && m < g.size[a], u) * -u;
 }
 
-// Whether the face neighbour of cell ijk, at coordinate m along axis a, is in an active block.
+// Whether the face neighbour of cell ijk, at coordinate m along axis a, is in an active block
+// (the cell's own block, which is, when m stays in it).
 inline bool face_active(const GridSpec& g, const Workspace& w, const int ijk[3], int a, int m) {
+  if (m / kBlock == ijk[a] / kBlock) return true;
   int x[3] = {ijk[0], ijk[1], ijk[2]};
   x[a] = m;
   return active_at(g, w, x[0], x[1], x[2]);
