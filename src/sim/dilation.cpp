@@ -1,6 +1,6 @@
 // Layer 2's dilation (MODEL.md's decision): under-full cells inside the surface draw their
 // deficit from their outer neighbours, down the gradient of ρ̃. Reads: ρ, ν, fields.phi (cover),
-// blur.density. Writes: ρ, ν, dilation (draws, drawers, drop_mask, plan), plan.give/norm/limiter.
+// blur.density. Writes: ρ, ν, dilation (draws, asked, drawers, drop_mask, plan), plan.give/norm/limiter.
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -117,6 +117,7 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
           std::size_t n = g.index(i, j, k);
           const bool asked = cell_bit(near, r, i, j, k) && s.density[n] >= p.rho_empty;
           double req = asked ? asked_of(i, j, k, n) : 0.0;
+          w.dilation.asked[n] = req;  // pass 3 gives this (the same state: a gather reads before it commits)
           w.plan.limiter[n] = req > double(s.density[n]) ? float(double(s.density[n]) / req) : 1.0f;
         }
   });
@@ -134,7 +135,7 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
               in.add(q, double(w.plan.give[c]) * wt / double(w.plan.norm[c]) * double(w.plan.limiter[n]), n);
             }, [](int, std::size_t) {});
           }
-          if (s.density[c] >= p.rho_empty && cover_of(w, c) == 0.0f) return asked_of(i, j, k, c) * double(w.plan.limiter[c]);
+          if (s.density[c] >= p.rho_empty && cover_of(w, c) == 0.0f) return w.dilation.asked[c] * double(w.plan.limiter[c]);
           return 0.0;
         });
   });

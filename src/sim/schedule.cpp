@@ -76,6 +76,7 @@ void PourScratch::reset(const GridSpec& g) {
 
 void DilationScratch::reset(const GridSpec& g) {
   draws.reset(g.cells());
+  asked.reset(g.cells());
   drawers.assign(g.block_count(), {});
   drop_mask.assign(g.block_count(), {});
   plan.reset(g.block_count());

@@ -342,6 +342,7 @@ struct PourScratch {
 // ---- dilation.cpp: layer 2's dilation ----
 struct DilationScratch {
   LazyArray<std::uint8_t> draws;  // 1 where a cell draws void
+  LazyArray<double> asked;        // what the drawers around a cell ask of it (pass 2, read by pass 3)
   std::vector<CellMask> drawers;  // per block, the drawers as the last plan of the block found them
   // Per block, for the blur of this sub-step (BlurScratch::epoch): which cells have been
   // checked for a neighbour whose ρ̃ is lower by more than the dilation margin (`checked`), and
