@@ -326,7 +326,21 @@ void propagate_group(const Params& p, const SubStep& sub, const State& s, Worksp
     push(nd, b, fs);
   };
 
-  // the seeds: each tool's cells, at 0
+  // the seeds: each tool's cells, at 0. A cell whose six face neighbours are the tool's too
+  // (or the grid's wall) is queued for nothing: its steps lead into the tool's own cells, or
+  // diagonally past a face neighbour that is a seed one step nearer (1 against √2, √2 against
+  // √3), so it gives no cell its distance, nor a tie (a static base's slab: most of its cells).
+  auto inner = [&](int i, int j, int k, int t) {
+    const int x[3] = {i, j, k};
+    for (int a = 0; a < 3; ++a)
+      for (int d : {-1, 1}) {
+        int y[3] = {x[0], x[1], x[2]};
+        y[a] += d;
+        if (y[a] < 0 || y[a] >= g.size[a]) continue;
+        if (!owns(w, g.index(y[0], y[1], y[2]), t)) return false;
+      }
+    return true;
+  };
   for (int l = 0; l < members; ++l) {
     const int t = global(l);
     const CellBox& box = w.layer1.owner_boxes[std::size_t(t)];
@@ -342,7 +356,7 @@ void propagate_group(const Params& p, const SubStep& sub, const State& s, Worksp
           L.set_id(fs, std::uint8_t(l + 1));
           L.set(fs, 0.0f);
           rays[c].ray[fs] = PathOffset{}.bits;
-          push(0.0f, c, fs);
+          if (!inner(i, j, k, t)) push(0.0f, c, fs);
         }
   }
 
