@@ -95,6 +95,14 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
   for (std::uint32_t b : w.blocks.active.list) any |= w.blocks.changed[b] != 0;
   if (!any) return false;
   narrow_active(g, w);
+  // room for what pass 2 finds asked of each cell, one block's worth per active block
+  for (std::size_t t = 0; t < w.blocks.active.list.size(); ++t) w.dilation.asked_slot[w.blocks.active.list[t]] = std::int32_t(t);
+  // (pass 2 writes every cell of every active block before pass 3 reads any)
+  const std::size_t need = w.blocks.active.list.size() * kBlockCells;
+  if (w.dilation.asked.size() < need) w.dilation.asked.resize(need + need / 8);
+  auto asked_at = [&](std::size_t b, const BlockRange& r, int i, int j, int k) -> double& {
+    return w.dilation.asked[std::size_t(w.dilation.asked_slot[b]) * std::size_t(kBlockCells) + std::size_t(mask_index(r, i, j, k))];
+  };
 
   // what neighbour drawers ask of cell n (same arithmetic in passes 2 and 3)
   auto asked_of = [&](int i, int j, int k, std::size_t n) {
@@ -117,7 +125,7 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
           std::size_t n = g.index(i, j, k);
           const bool asked = cell_bit(near, r, i, j, k) && s.density[n] >= p.rho_empty;
           double req = asked ? asked_of(i, j, k, n) : 0.0;
-          w.dilation.asked[n] = req;  // pass 3 gives this (the same state: a gather reads before it commits)
+          asked_at(b, r, i, j, k) = req;  // pass 3 gives this (the same state: a gather reads before it commits)
           w.plan.limiter[n] = req > double(s.density[n]) ? float(double(s.density[n]) / req) : 1.0f;
         }
   });
@@ -135,7 +143,7 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
               in.add(q, double(w.plan.give[c]) * wt / double(w.plan.norm[c]) * double(w.plan.limiter[n]), n);
             }, [](int, std::size_t) {});
           }
-          if (s.density[c] >= p.rho_empty && cover_of(w, c) == 0.0f) return w.dilation.asked[c] * double(w.plan.limiter[c]);
+          if (s.density[c] >= p.rho_empty && cover_of(w, c) == 0.0f) return asked_at(b, r, i, j, k) * double(w.plan.limiter[c]);
           return 0.0;
         });
   });

@@ -76,7 +76,8 @@ void PourScratch::reset(const GridSpec& g) {
 
 void DilationScratch::reset(const GridSpec& g) {
   draws.reset(g.cells());
-  asked.reset(g.cells());
+  asked.clear();
+  asked_slot.assign(g.block_count(), -1);
   drawers.assign(g.block_count(), {});
   drop_mask.assign(g.block_count(), {});
   plan.reset(g.block_count());

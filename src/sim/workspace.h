@@ -342,7 +342,10 @@ struct PourScratch {
 // ---- dilation.cpp: layer 2's dilation ----
 struct DilationScratch {
   LazyArray<std::uint8_t> draws;  // 1 where a cell draws void
-  LazyArray<double> asked;        // what the drawers around a cell ask of it (pass 2, read by pass 3)
+  // what the drawers around a cell ask of it (pass 2, read by pass 3): per block of the active
+  // set (narrowed to the blocks around drawers), at asked_slot[b] · 512 + the cell's place
+  std::vector<double> asked;
+  std::vector<std::int32_t> asked_slot;
   std::vector<CellMask> drawers;  // per block, the drawers as the last plan of the block found them
   // Per block, for the blur of this sub-step (BlurScratch::epoch): which cells have been
   // checked for a neighbour whose ρ̃ is lower by more than the dilation margin (`checked`), and
