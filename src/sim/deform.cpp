@@ -1,15 +1,18 @@
 // Layer 1, displacement (paper eq. 6 and 7, the (1 − f) factor of eq. 1; MODEL.md §3).
 //
-// For a clay cell reached by at least one grabbing tool, each tool i with finite d_i gets
+// For a clay cell reached by at least one grabbing tool, each tool i the cell keeps (its two
+// nearest of each group, docs/model.md, "Layer 1's nearest tools"; the others weigh 0) gets
 //   m_i = min_{j≠i} d_j,  e_i = min_{j≠i} d_ij,  k_i = clamp(½·(1 − (d_i − m_i)/e_i), 0, 1)
 // (k_i = ½ when e_i = ∞); a tool's own cells follow it alone.
 //
-// The body (docs/model.md, "Layer 1's body"): where three tools or more that may move (static
-// regions, a base or a pin, do not count) reach a cell, a virtual tool B joins the sum. Its
+// The body (docs/model.md, "Layer 1's body"): where the piece of the cell's nearest tool (the
+// tools joined by finite d_ij) has three tools or more that may move (static regions, a base
+// or a pin, do not count), a virtual tool B joins the sum. Its
 // cells are the clay beyond half-way from every tool to its nearest other one (d_i ≥ h_i =
 // ½ e_i for all i), so its pseudo-distance is
 //   d_B = max(0, max_i (h_i − d_i)),  d_iB = h_i
-// (max and min over those tools), and it moves with their mean motion δ_B = mean_i δ_i:
+// (the max over those the cell keeps, h_B the least h_i of the piece), and it moves with their
+// mean motion δ_B = mean_i δ_i = (mean ω_i) × x + mean v_i:
 //   k_i = clamp(½·(1 − (d_i − min(m_i, d_B))/h_i), 0, 1),
 //   k_B = clamp(½·(1 − (d_B − min_i d_i)/min_i h_i), 0, 1).
 // Four tools pulling a ball apart then draw four arms from a body that stays (δ_B = 0), and
@@ -21,8 +24,8 @@
 // tool's rigid motion M_i, whose flow over the step carries x to M_i(x); docs/model.md says why
 // not the chord M_i(x) − x).
 //
-// Reads: layer1.dist, dist_between, owner_*, ρ, f. Writes: layer1.disp (cells), reached, nearest_other,
-// free_tool.
+// Reads: layer1.groups' labels (each cell's nearest tools), dist_between, owner_*, ρ, f. Writes:
+// layer1.disp (cells), reached, nearest_other, free_tool, piece, bodies.
 #include <algorithm>
 #include <cmath>
 

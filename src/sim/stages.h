@@ -28,16 +28,17 @@ bool apply_material_tools(const Params& p, const SubStep& sub, State& s, Workspa
 // capacity 1 − cover, MODEL.md §3 layer 2). Reads: tool end poses. Writes: fields.
 void update_tool_fields(const Params& p, const SubStep& sub, State& s, Workspace& w);
 
-// pseudo_distance.cpp — layer 1, eq. 3 with eq. 5's fluidity cost: per grabbing tool, the
-// pseudo-distance over the clay from its cells at the start pose, and d_ij between tools.
-// Reads: ρ, f, grabbing tools' start poses. Writes: layer1.owner_*, dist, touched*, buckets,
-// far, dist_between; blocks.wake.
+// pseudo_distance.cpp — layer 1, eq. 3 with eq. 5's fluidity cost: the grabbing tools'
+// pseudo-distances over the clay from their cells at the start pose, each cell keeping the
+// two nearest tools of each of two groups (docs/model.md, "Layer 1's nearest tools"), and
+// d_ij between tools. Reads: ρ, f, grabbing tools' start poses. Writes: layer1.owner_*,
+// groups (labels, rays, touched, buckets, far), at_tools, dist_between; blocks.wake.
 void pseudo_distances(const Params& p, const SubStep& sub, State& s, Workspace& w);
 
 // deform.cpp — layer 1, eq. 6 (weights, with the body where three tools or more reach a cell),
 // eq. 7 (rigid displacement) and eq. 1's (1 − f): the displacement δ of every reached clay
-// cell. Reads: layer1.dist, dist_between, owner_*, ρ, f. Writes: layer1.disp, reached,
-// nearest_other, free_tool.
+// cell. Reads: layer1.groups' labels, dist_between, owner_*, ρ, f. Writes: layer1.disp,
+// reached, nearest_other, free_tool, piece, bodies.
 void displacement_field(const Params& p, const SubStep& sub, State& s, Workspace& w);
 
 // transport.cpp — layer 1: second-order (superbee-limited), mass-conserving transport of ρ and
