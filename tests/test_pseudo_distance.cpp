@@ -189,6 +189,34 @@ void expect_labels_equal_dijkstra(int count) {
 TEST(PseudoDistance, LabelsEqualDijkstraForThreeTools) { expect_labels_equal_dijkstra(3); }
 TEST(PseudoDistance, LabelsEqualDijkstraForTheTwoNearestOfFiveTools) { expect_labels_equal_dijkstra(5); }
 
+// Two tools of one group that own the same cells both seed them (those cells then hold two
+// labels at 0): a third tool of the group, kept next to them, still reaches them for d_ij.
+// Uniform clay; tools 0 and 2 one box (cells x, y, z in 4..7), tool 4 a box beside it (x 8..11,
+// y 9..12): the cell (8, 8) is a face from tool 4 and a diagonal from the pair, so tool 4 is
+// kept there and steps on into the pair's corner, d_40 = (1 + √2)·|(2, 1, 0)|/(1 + √2) = √5;
+// tools 1 and 3 far off.
+TEST(PseudoDistance, ToolsSharingTheirCellsAreReachedByTheirGroup) {
+  GridSpec g;
+  g.size = {24, 24, 12};
+  State s = make_state(g);
+  std::fill(s.density.begin(), s.density.end(), 1.0f);
+  const glm::dvec3 at[5] = {{6, 6, 6}, {20, 20, 6}, {6, 6, 6}, {20, 3, 6}, {10, 11, 6}};
+  std::vector<Tool> tools(5);
+  for (int t = 0; t < 5; ++t) {
+    tools[t].shape.kind = ShapeKind::Box;
+    tools[t].shape.half = {2, 2, 2};
+    tools[t].grab = true;
+    tools[t].path = {key(0, at[t]), key(1, at[t] + glm::dvec3(0, 0, 0.3))};
+  }
+  Workspace w;
+  ready(s, w);
+  pseudo_distances(Params{}, grabbers_of(tools), s, w);
+  const auto& d = w.layer1.dist_between;
+  std::printf("d_40 %.4f, d_42 %.4f (√5 = %.4f), d_04 %.4f\n", d[4][0], d[4][2], std::sqrt(5.0), d[0][4]);
+  EXPECT_FLOAT_EQ(d[4][0], float(std::sqrt(5.0)));
+  EXPECT_FLOAT_EQ(d[4][2], float(std::sqrt(5.0)));
+}
+
 // Layer 1's isotropic distance (docs/model.md): in uniform full clay the distance from a tool
 // of one cell is the Euclidean distance from that cell, in every direction, where the
 // 26-neighbour path length alone is up to 15 % longer (direction (3, 2, 1)); and a piece and

@@ -259,10 +259,12 @@ void propagate_group(const Params& p, const SubStep& sub, const State& s, Worksp
       if (dl > L.dist(0)) return;  // the commonest step (an empty cell reads +inf)
     } else {
       // the commonest step, settled without a branch on which slot is whose: b holds this
-      // tool's label at or below dl, or two labels both nearer than dl (empty slots read +inf)
+      // tool's label at or below dl, or two labels both nearer than dl (empty slots read +inf).
+      // Two labels at 0 are two of the group's tools seeding their shared cell, which another
+      // tool of the group still reaches for d_ij (below): no label away from a tool is at 0.
       static_assert(K == 2);
-      const float d0 = L.dist(0), d1 = L.dist(1);
-      const float bar = L.id(0) == id ? d0 : L.id(1) == id ? d1 : std::max(d0, d1);
+      const float d0 = L.dist(0), d1 = L.dist(1), farther = std::max(d0, d1);
+      const float bar = L.id(0) == id ? d0 : L.id(1) == id ? d1 : farther == 0.0f ? kInf : farther;
       if (dl > bar) return;
     }
     const int sl = slot_of(L, id);
