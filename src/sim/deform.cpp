@@ -121,7 +121,7 @@ void displacement_field(const Params& p, const SubStep& sub, State& s, Workspace
               }
               const Layer1Scratch::Labels& lab = gr.labels[c];
               for (int q = 0; q < K; ++q)
-                if (const std::uint8_t id = lab.tool[q]; id != 0) add((id - 1) * groups + gi, lab.dist(q));
+                if (const std::uint8_t id = lab.id(q); id != 0) add((id - 1) * groups + gi, lab.dist(q));
             }
             if (labels == 0) continue;  // no tool reaches this cell
             // the two smallest distances give m_i for every i

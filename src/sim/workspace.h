@@ -247,7 +247,7 @@ struct Layer1Scratch {
     if (gr.alone) return gr.labels1[c].dist(0);
     const Labels& l = gr.labels[c];
     for (int k = 0; k < kLabels; ++k)
-      if (l.tool[k] == std::uint8_t(t / n + 1)) return l.dist(k);
+      if (l.id(k) == std::uint8_t(t / n + 1)) return l.dist(k);
     return std::numeric_limits<float>::infinity();
   }
   // deform.cpp: δ per cell (cells), valid on the active blocks from displacement_field to

@@ -238,14 +238,18 @@ const char* const kSevenTools = R"({
   "steps": 20
 })";
 
-TEST(ReferenceEngine, OptimisedEngineAgreesWithTheReferenceWithSevenTools) {
-  Result<Scene> r = parse_scene(kSevenTools, "seven-tools.json");
+// A scene written here, compared after `warmup` steps over `steps`, which must move clay.
+void expect_agreement_on(const char* json, const char* name, int warmup, int steps, double min_motion) {
+  Result<Scene> r = parse_scene(json, std::string(name) + ".json");
   ASSERT_TRUE(std::holds_alternative<Scene>(r)) << std::get<InputError>(r).text();
-  const Scene sc = std::get<Scene>(std::move(r));
-  const Agreement a = run_both(sc, 2, 5);
-  print("seven", a);
-  EXPECT_GE(a.motion, 1e-2);
+  const Agreement a = run_both(std::get<Scene>(r), warmup, steps);
+  print(name, a);
+  EXPECT_GE(a.motion, min_motion);
   expect_agreement(a);
+}
+
+TEST(ReferenceEngine, OptimisedEngineAgreesWithTheReferenceWithSevenTools) {
+  expect_agreement_on(kSevenTools, "seven", 2, 5, 1e-2);
 }
 
 TEST(ReferenceEngine, OptimisedEngineAgreesWithTheReferenceOnTheExampleScenes) {
@@ -261,13 +265,7 @@ TEST(ReferenceEngine, OptimisedEngineAgreesWithTheReferenceOnTheExampleScenes) {
 }
 
 TEST(ReferenceEngine, OptimisedEngineAgreesWithTheReferenceCarvingAndPainting) {
-  Result<Scene> r = parse_scene(kCarve, "carve.json");
-  ASSERT_TRUE(std::holds_alternative<Scene>(r)) << std::get<InputError>(r).text();
-  const Scene sc = std::get<Scene>(std::move(r));
-  const Agreement a = run_both(sc, 0, 5);
-  print("carve", a);
-  EXPECT_GE(a.motion, 2e-2);  // measured 0.045
-  expect_agreement(a);
+  expect_agreement_on(kCarve, "carve", 0, 5, 2e-2);  // motion measured 0.045
 }
 
 // The known difference of the header comment: in `hole` the optimised engine's sleeping blocks
