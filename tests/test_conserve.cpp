@@ -70,22 +70,29 @@ TEST(Conserve, LayerTwoCountsItsGiversAndDrawers) {
 // radius 20, 20 cells deep, reach the surface in one sub-step's layer 2 — every cell ends
 // within capacity, the mass is exact — where the pour alone, one cell an iteration, leaves
 // the middle over-full after its 16 iterations.
+// A ball of radius 20 cells centred in a 48³ grid, by coverage (clamp(½ − sdf, 0, 1)), with
+// the cube [lo, hi)³ at density ρ inside (none when lo = hi); its initial mass set.
+State ball_of_radius_20(int lo = 0, int hi = 0, float rho = 1.0f) {
+  GridSpec g;
+  g.size = {48, 48, 48};
+  State s = make_state(g);
+  const glm::dvec3 c(24.0);
+  for (int k = 0; k < 48; ++k)
+    for (int j = 0; j < 48; ++j)
+      for (int i = 0; i < 48; ++i) {
+        const bool cube = i >= lo && i < hi && j >= lo && j < hi && k >= lo && k < hi;
+        s.density[g.index(i, j, k)] = cube ? rho : float(std::clamp(0.5 - (glm::length(glm::dvec3(i, j, k) + 0.5 - c) - 20.0), 0.0, 1.0));
+      }
+  double m0 = 0.0;
+  for (float v : s.density) m0 += v;
+  s.initial_mass = m0;
+  return s;
+}
+
 TEST(Conserve, ProjectionCarriesDeepExcessToTheSurfaceInOneSubStep) {
   auto run = [](bool projection, double& top, double& drift) {
-    GridSpec g;
-    g.size = {48, 48, 48};
-    State s = make_state(g);
-    const glm::dvec3 c(24.0);
-    for (int k = 0; k < 48; ++k)
-      for (int j = 0; j < 48; ++j)
-        for (int i = 0; i < 48; ++i)
-          s.density[g.index(i, j, k)] = float(std::clamp(0.5 - (glm::length(glm::dvec3(i, j, k) + 0.5 - c) - 20.0), 0.0, 1.0));
-    for (int k = 23; k < 26; ++k)
-      for (int j = 23; j < 26; ++j)
-        for (int i = 23; i < 26; ++i) s.density[g.index(i, j, k)] = 2.0f;
-    double m0 = 0.0;
-    for (float v : s.density) m0 += v;
-    s.initial_mass = m0;
+    State s = ball_of_radius_20(23, 26, 2.0f);
+    const double m0 = s.initial_mass;
     Workspace w;
     ready(s, w);
     Params p;
@@ -108,6 +115,59 @@ TEST(Conserve, ProjectionCarriesDeepExcessToTheSurfaceInOneSubStep) {
   run(false, top_off, drift_off);
   std::printf("the pour alone: largest ρ %.5f\n", top_off);
   EXPECT_GT(top_off, 1.05);
+}
+
+// The void's projection (docs/model.md, "The void's projection"): a stretch's deficit 16 cells
+// deep in a ball (8³ cells at ρ = ½) is filled in one sub-step from the ball's band, which gives
+// way evenly: the surface recedes the same along the axes and the diagonals. The dilation
+// alone (one cell an iteration) leaves most of it where it was.
+TEST(Conserve, VoidProjectionFillsDeepVoidFromTheSurfaceInOneSubStep) {
+  const glm::dvec3 c(24.0);
+  const State start = ball_of_radius_20();
+  struct Result {
+    double deep_deficit = 0.0, drift = 0.0, lowest = 1.0, axis_loss = 0.0, diagonal_loss = 0.0;
+  };
+  auto run = [&](bool void_projection) {
+    State s = ball_of_radius_20(20, 28, 0.5f);
+    const GridSpec& g = s.grid;
+    const double m0 = s.initial_mass;
+    Workspace w;
+    ready(s, w);
+    Params p;
+    p.void_projection = void_projection;
+    conserve_volume(p, s, w);
+    Result r;
+    double m1 = 0.0;
+    for (int k = 0; k < 48; ++k)
+      for (int j = 0; j < 48; ++j)
+        for (int i = 0; i < 48; ++i) {
+          const double v = s.density[g.index(i, j, k)];
+          m1 += v;
+          r.lowest = std::min(r.lowest, v);
+          const glm::dvec3 d = glm::dvec3(i, j, k) + 0.5 - c;
+          const double rad = glm::length(d);
+          if (rad < 16.0) r.deep_deficit += 1.0 - v;
+          // the clay the band gave, in cones of 20° about the axes and about the diagonals
+          if (rad < 18.0) continue;
+          const glm::dvec3 a = glm::abs(d) / rad;
+          const double lost = double(start.density[g.index(i, j, k)]) - v;
+          if (std::max({a.x, a.y, a.z}) > std::cos(glm::radians(20.0))) r.axis_loss += lost;
+          if ((a.x + a.y + a.z) / std::sqrt(3.0) > std::cos(glm::radians(20.0))) r.diagonal_loss += lost;
+        }
+    r.drift = std::abs(m1 - m0) / m0;
+    return r;
+  };
+  const Result on = run(true), off = run(false);
+  std::printf("deficit deeper than 4 cells: %.4f with the void's projection, %.1f the dilation alone (256 at the start); "
+              "mass drift %.2g; lowest ρ %.4f; the band gave %.3f in the axes' cones, %.3f in the diagonals'\n",
+              on.deep_deficit, off.deep_deficit, on.drift, on.lowest, on.axis_loss, on.diagonal_loss);
+  EXPECT_LE(std::abs(on.deep_deficit), 1e-2);  // filled, not over-filled (the solve's residual, 10⁻⁴ a cell)
+  EXPECT_GE(off.deep_deficit, 100.0);
+  EXPECT_LE(on.drift, 1e-6);
+  EXPECT_GE(on.lowest, 0.0);
+  // the six axis cones and the eight diagonal ones cover about the same solid angle each
+  // (6 × 0.379 and 8 × 0.379 sr): per cone the band gave about the same
+  EXPECT_NEAR(on.axis_loss / 6.0, on.diagonal_loss / 8.0, 0.1 * on.axis_loss / 6.0);
 }
 
 // The room distance's bit-mask searches give the breadth-first distances of a plain queue

@@ -95,7 +95,9 @@ TEST(Engine, ALocalEditWakesOnlyItsBlocks) {
     std::size_t occupied = 0;
     for (std::uint8_t f : e.occupied_blocks()) occupied += f;
     EXPECT_GE(std::size_t(all.last().active_blocks), occupied);
-    if (!projection) EXPECT_LE(e.last().active_blocks, 4 * 27) << "of " << all.last().active_blocks;
+    if (!projection) {
+      EXPECT_LE(e.last().active_blocks, 4 * 27) << "of " << all.last().active_blocks;
+    }
   }
 }
 
@@ -138,7 +140,9 @@ TEST(Engine, ChangedBlocksDriveTheIncrementalSurface) {
     }
     std::printf("press (%s): at most %zu of %zu blocks changed in a step\n", projection ? "projection" : "the pour alone", most,
                 e.clay().grid.block_count());
-    if (!projection) EXPECT_LT(most, e.clay().grid.block_count() / 2) << "a local press should change few blocks";
+    if (!projection) {
+      EXPECT_LT(most, e.clay().grid.block_count() / 2) << "a local press should change few blocks";
+    }
     for (int i = 0; i < 60 && !e.last().at_rest; ++i) e.step();
     ASSERT_TRUE(e.last().at_rest);
     EXPECT_TRUE(e.changed_blocks().empty());

@@ -173,13 +173,17 @@ void expect_labels_equal_dijkstra(int count) {
   // with 5 tools, many a third tool dropped
   EXPECT_GT(labels, 2 * g.cells());
   EXPECT_GT(far, 10u);
-  if (count == 5) EXPECT_GT(dropped, g.cells() / 4);
+  if (count == 5) {
+    EXPECT_GT(dropped, g.cells() / 4);
+  }
   std::size_t same = 0;
   for (int t = 0; t < count; ++t)
     for (int j = 0; j < count; ++j) {
       if (j == t) continue;
       const float want = std::max(1.0f, between[t][j]), mine = w.layer1.dist_between[t][j];
-      if (count == 3) EXPECT_FLOAT_EQ(mine, want) << t << " to " << j;
+      if (count == 3) {
+        EXPECT_FLOAT_EQ(mine, want) << t << " to " << j;
+      }
       EXPECT_GE(mine, want) << t << " to " << j;
       same += mine == want;
     }

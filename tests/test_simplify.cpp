@@ -1,8 +1,8 @@
 // Simplification (src/surface/simplify.cpp): simplified surfaces of example scenes and of
 // seeded random fields stay closed, 2-manifold, oriented and free of self-intersections —
-// by vclay's own checks and by Open3D's is_watertight (which includes its quadratic
-// self-intersection test) — and the self-intersection check agrees with Open3D's on meshes
-// that do intersect.
+// by vclay's own checks and by Open3D's (its manifold tests and its self-intersection test,
+// less the coplanar pairs that test reports apart: kOpen3D) — and the self-intersection check
+// agrees with Open3D's on meshes that do intersect.
 #include <cstdlib>
 #include <sstream>
 #include <nlohmann/json.hpp>
@@ -14,16 +14,44 @@
 namespace vclay {
 namespace {
 
+// Open3D's self-intersection test reports some pairs of coplanar triangles that do not meet
+// (isl-org/Open3D#6462, open): a flat face where the clay meets the grid's floor gives one. The
+// script tests each pair it reports that lies in one plane by separating axes (touching counts
+// as meeting, as in Open3D), drops the pairs that are apart, and reports how many it dropped;
+// watertight is then Open3D's definition (edge- and vertex-manifold, no boundary, no
+// self-intersection) with that answer.
 const char* kOpen3D = R"(
 import json, sys
+import numpy as np
 import open3d as o3d
 o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)
+
+def coplanar_apart(a, b):
+    n = np.cross(a[1] - a[0], a[2] - a[0])
+    size = np.linalg.norm(n)
+    if size == 0.0 or np.max(np.abs((b - a[0]) @ n)) > 1e-9 * size * max(1.0, np.max(np.abs(a))):
+        return False
+    axis = int(np.argmax(np.abs(n)))
+    a2, b2 = np.delete(a, axis, 1), np.delete(b, axis, 1)
+    for t in (a2, b2):
+        for i in range(3):
+            e = t[(i + 1) % 3] - t[i]
+            d = np.array([-e[1], e[0]])
+            pa, pb = a2 @ d, b2 @ d
+            if pa.max() < pb.min() or pb.max() < pa.min():
+                return True
+    return False
+
 for path in sys.argv[1:]:
     m = o3d.io.read_triangle_mesh(path)
-    print(json.dumps({"file": path, "triangles": len(m.triangles),
-                      "edge_manifold": bool(m.is_edge_manifold(allow_boundary_edges=False)),
-                      "vertex_manifold": bool(m.is_vertex_manifold()), "orientable": bool(m.is_orientable()),
-                      "self_intersecting": bool(m.is_self_intersecting()), "watertight": bool(m.is_watertight())}), flush=True)
+    v, t = np.asarray(m.vertices), np.asarray(m.triangles)
+    pairs = np.asarray(m.get_self_intersecting_triangles())
+    dropped = sum(1 for i, j in pairs if coplanar_apart(v[t[i]], v[t[j]]))
+    crossing = len(pairs) > dropped
+    edge, vertex = bool(m.is_edge_manifold(allow_boundary_edges=False)), bool(m.is_vertex_manifold())
+    print(json.dumps({"file": path, "triangles": len(m.triangles), "edge_manifold": edge, "vertex_manifold": vertex,
+                      "orientable": bool(m.is_orientable()), "self_intersecting": crossing,
+                      "coplanar_pairs_apart": dropped, "watertight": edge and vertex and not crossing}), flush=True)
 )";
 
 bool open3d_available() {

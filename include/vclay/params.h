@@ -15,6 +15,7 @@ struct Params {
   bool projection = true;         // layer 2 first carries the excess to the surface by one Poisson solve
   double projection_margin = 1.0;   // cells: the solve's box reaches this far beyond the room nearest the deepest excess
   bool dilation = true;           // layer 2 also pours void outward (MODEL.md §3, decision)
+  bool void_projection = true;    // …and carries the void to the surface by one Poisson solve after the excess
   double dilation_sigma = 1.0;    // cells: σ of the blur that orients the dilation correction
   double dilation_tolerance = 1e-3;  // density: under-full cells with a smaller deficit are left as they are
   double dilation_margin = 0.02;  // density: a neighbour is "outer" when its blurred density is lower by more

@@ -297,6 +297,7 @@ constexpr ParamField kParamFields[] = {
     {"tension", &Params::tension},
     {"projection", &Params::projection},
     {"projection_margin", &Params::projection_margin},
+    {"void_projection", &Params::void_projection},
     {"dilation", &Params::dilation},
     {"dilation_sigma", &Params::dilation_sigma},
     {"dilation_tolerance", &Params::dilation_tolerance},

@@ -13,9 +13,11 @@
 // draw their deficit from their outer neighbours, down the gradient of ρ̃ (ρ blurred by a
 // Gaussian of σ = dilation_sigma): weights s·(ρ̃_c − ρ̃_n)₊/ℓ, never more than a neighbour
 // holds. The void so moves outward to the surface and the clay thins instead of swelling.
-// Projection (projection.cpp, docs/model.md "Layer 2's projection"): at the start of
-// iteration kProjectionAfter the excess left, deep in the clay, goes to the surface in one
-// Poisson solve; the room distance is then taken again.
+// Projections (projection.cpp, docs/model.md "Layer 2's projection", "The void's projection"):
+// at the start of iteration kVoidProjectionAt the deep void goes to the surface band, which
+// gives the clay, and at the start of iteration kProjectionAfter the excess left, deep in the
+// clay, goes to the surface, each in one Poisson solve; the room distance (and after the void
+// ρ̃) is then taken again.
 // Iterations stop when every cell's excess is ≤ excess_tolerance and the total is
 // ≤ volume_tolerance·mass, when nothing changes, or after volume_iterations; what is left
 // waits for the next step.
@@ -93,19 +95,24 @@ ConserveResult conserve_volume(const Params& p, State& s, Workspace& w) {
   bool have_room_distance = false, have_blur = false;
   w.pour.plan.fresh = w.dilation.plan.fresh = true;
   for (int it = 0; it < p.volume_iterations; ++it) {
+    // a projection: its statistics, and what its change takes again
+    auto project = [&](ProjectionResult (*solve)(const Params&, State&, Workspace&), bool blur_again) {
+      update_active(s, w);
+      const ProjectionResult pr = solve(p, s, w);
+      res.projection_iterations += pr.iterations;
+      res.projection_cells += pr.cells;
+      if (!pr.changed) return;
+      res.changed = true;
+      have_room_distance = false;
+      if (blur_again) have_blur = false;
+      w.pour.plan.fresh = w.dilation.plan.fresh = true;
+    };
+    // the void deep in the clay goes to the kept band in one solve, then the room distance and
+    // ρ̃ are taken again
+    if (p.dilation && p.void_projection && it == kVoidProjectionAt) project(project_void, true);
     // the excess the pour's first iterations left (deep in the clay) goes to the surface in one
     // solve; the pour and the dilation then settle it there, down a new room distance
-    if (p.projection && it == kProjectionAfter) {
-      update_active(s, w);
-      const ProjectionResult pr = project_excess(p, s, w);
-      res.projection_iterations = pr.iterations;
-      res.projection_cells = pr.cells;
-      if (pr.changed) {
-        res.changed = true;
-        have_room_distance = false;
-        w.pour.plan.fresh = w.dilation.plan.fresh = true;
-      }
-    }
+    if (p.projection && it == kProjectionAfter) project(project_excess, false);
     update_active(s, w);
     if (!have_room_distance) { room_distance(p, s, w); have_room_distance = true; }
     double max_e, total;

@@ -22,19 +22,6 @@ namespace {
   return q.stencil * drop / q.length;
 }
 
-// The dilation also fills band cells closer than this to a deform tool (cells).
-constexpr float kDilateBandNearTool = 2.0f;
-
-// Whether cell (i,j,k) lies on the surface band: a face neighbour (inside the grid; the grid's
-// faces are walls) is outside the surface (ρ < ½). Its fraction places the surface between cell
-// centres.
-inline bool on_band(const GridSpec& g, const State& s, int i, int j, int k) {
-  const std::size_t c = g.index(i, j, k), sy = std::size_t(g.size.x), sz = sy * std::size_t(g.size.y);
-  return (i > 0 && s.density[c - 1] < 0.5f) || (i + 1 < g.size.x && s.density[c + 1] < 0.5f) ||
-         (j > 0 && s.density[c - sy] < 0.5f) || (j + 1 < g.size.y && s.density[c + sy] < 0.5f) ||
-         (k > 0 && s.density[c - sz] < 0.5f) || (k + 1 < g.size.z && s.density[c + sz] < 0.5f);
-}
-
 }  // namespace
 
 // One dilation iteration. Returns whether any cell changed.

@@ -13,6 +13,36 @@ namespace vclay {
   return cover_of(w, n) > 0.0f ? 0.0 : std::max(0.0, 1.0 - double(s.density[n]));
 }
 
+// The dilation also fills band cells closer than this to a deform tool (cells).
+inline constexpr float kDilateBandNearTool = 2.0f;
+
+// Whether cell (i,j,k) lies on the surface band: a face neighbour (inside the grid; the grid's
+// faces are walls) is outside the surface (ρ < ½). Its fraction places the surface between cell
+// centres.
+inline bool on_band(const GridSpec& g, const State& s, int i, int j, int k) {
+  const std::size_t c = g.index(i, j, k), sy = std::size_t(g.size.x), sz = sy * std::size_t(g.size.y);
+  return (i > 0 && s.density[c - 1] < 0.5f) || (i + 1 < g.size.x && s.density[c + 1] < 0.5f) ||
+         (j > 0 && s.density[c - sy] < 0.5f) || (j + 1 < g.size.y && s.density[c + sy] < 0.5f) ||
+         (k > 0 && s.density[c - sz] < 0.5f) || (k + 1 < g.size.z && s.density[c + sz] < 0.5f);
+}
+
+// The surface band that keeps its fractions: band clay (ρ ≥ ½, no tool) at least
+// kDilateBandNearTool from every deform tool. The dilation does not fill it; the void's
+// projection takes the clay it gives from it.
+inline bool kept_band(const State& s, const Workspace& w, int i, int j, int k) {
+  const std::size_t c = s.grid.index(i, j, k);
+  return cover_of(w, c) == 0.0f && s.density[c] >= 0.5f && !(w.fields.phi[c] < kDilateBandNearTool) && on_band(s.grid, s, i, j, k);
+}
+
+// A cell the dilation fills (but for its ρ̃ test): clay (½ ≤ ρ < 1 − dilation_tolerance) no tool
+// covers, off the kept band.
+inline bool void_source(const Params& p, const State& s, const Workspace& w, int i, int j, int k) {
+  const std::size_t c = s.grid.index(i, j, k);
+  const double rho = s.density[c];
+  if (cover_of(w, c) > 0.0f || rho < 0.5 || 1.0 - rho <= p.dilation_tolerance) return false;
+  return !(!(w.fields.phi[c] < kDilateBandNearTool) && on_band(s.grid, s, i, j, k));
+}
+
 // blur.cpp — ρ̃ over the active blocks and the blocks next to them (the dilation reads a
 // cell's 26 neighbours): a separable Gaussian of σ = dilation_sigma.
 void blur_density(const Params& p, State& s, Workspace& w);
@@ -31,6 +61,32 @@ struct ProjectionResult {
   std::int64_t cells = 0;
 };
 ProjectionResult project_excess(const Params& p, State& s, Workspace& w);
+// The void (the deficit of clay a stretch leaves inside it) carried to the kept band by one
+// solve, which gives it the clay: the surface gives way (docs/model.md, "The void's
+// projection"). The band gives no more than it holds (an obstacle problem, by active sets).
+ProjectionResult project_void(const Params& p, State& s, Workspace& w);
+// The layer-2 iteration at whose start the void is projected.
+inline constexpr int kVoidProjectionAt = 0;
+// The void's box: the box of its sources grown by this (cells) and projection_margin at
+// first, and then until it reaches kVoidBoxDepths times the deepest source's depth under the
+// band (faces).
+inline constexpr int kVoidReach = 8;
+inline constexpr double kVoidBoxDepths = 1.5;
+// The void's solve stops at this residual (density): below the dilation's tolerance, so what
+// it leaves is left as it is.
+inline constexpr double kVoidFloor = 1e-4;
+// The void's box grows no larger than this (cells): the solve's time (about 0.5 µs a cell).
+inline constexpr std::int64_t kVoidMaxCells = std::int64_t(1) << 18;
+// The void's solves: a band cell that would give more than it holds gives all it holds, and
+// the band around it the rest, for at most this many solves.
+inline constexpr int kVoidSolves = 3;
+// The void's sources: a deficit above this (density; a stretch's thin deficit, spread over much
+// of the clay, is the dilation's) …
+inline constexpr double kVoidSource = 0.05;
+// The void is projected once a source's deficit exceeds this (density).
+inline constexpr double kVoidTrigger = 0.1;
+// … and clay this many cells along each axis on either side.
+inline constexpr int kVoidDepth = 3;
 // The pour's iterations before the projection: excess they carry out is near the surface,
 // and what is left is deep (docs/model.md, "Layer 2's projection").
 inline constexpr int kProjectionAfter = 4;

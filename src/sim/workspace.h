@@ -313,7 +313,8 @@ struct ProjectionScratch {
   PoissonSolver solver;               // its levels, kept from sub-step to sub-step
   std::vector<float> phi;             // the solution over the box
   std::vector<std::uint32_t> queue;   // the search for the clay joined to the air
-  std::vector<std::uint8_t> joined;
+  std::vector<std::uint8_t> joined;   // and their depth (faces from a fixed cell, + 1)
+  std::vector<std::uint8_t> kind_before;  // the void's: the kinds before a solve's band cells became unknowns
   std::vector<double> slice;          // per z-layer reductions
   std::vector<double> give;           // a thin tool cell's excess over its weights' sum
   std::vector<std::uint32_t> blocks;  // the blocks that meet the box

@@ -1150,78 +1150,160 @@ struct Conserve {
   // covers; the rest are walls, and so is clay not joined to the fixed cells through clay. φ solves A φ = excess (vclay/poisson.h,
   // the solver the engine uses); the drop of φ across each face flows through it, in equal
   // parts where a cell would give more than it holds in one.
-  bool project() {
+  //
+  // The void (void_mode, docs/model.md "The void's projection"): the sources are the cells the
+  // dilation fills with a deficit above 0.05 and clay 3 cells along each axis on either side,
+  // projected once one's deficit exceeds 0.1 (solved to a residual of 10⁻⁴);
+  // the kept band (band clay at least 2 cells from every deform tool) is fixed and gives; the
+  // box is theirs grown by 8 + projection_margin, and then until it reaches 1.5 times as far as
+  // the deepest source lies under the band (2^18 cells at most); the air and the tools are walls. A band cell that would give more
+  // than it holds gives all it holds (an unknown whose outflow is its clay) and the solve is
+  // taken again, 3 solves at most; then every flow is scaled so that none overdraws.
+  bool on_band(int i, int j, int k) const {
+    static constexpr int kFaces[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+    for (const auto& f : kFaces)
+      if (g.inside(i + f[0], j + f[1], k + f[2]) && s.density[g.at(i + f[0], j + f[1], k + f[2])] < 0.5f) return true;
+    return false;
+  }
+  bool kept_band(int i, int j, int k, std::size_t c) const {
+    return tf.cover[c] == 0.0f && s.density[c] >= 0.5f && !(tf.phi[c] < 2.0f) && on_band(i, j, k);
+  }
+  bool void_source(int i, int j, int k, std::size_t c) const {
+    const double rho = s.density[c];
+    if (tf.cover[c] > 0.0f || rho < 0.5 || 1.0 - rho <= p.dilation_tolerance) return false;
+    if (1.0 - rho <= 0.05) return false;  // the engine's kVoidSource
+    // deep: the 3 cells along each axis on either side hold clay (the engine's kVoidDepth)
+    static constexpr int kFaces[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+    for (const auto& f : kFaces)
+      for (int d = 1; d <= 3; ++d)
+        if (!g.inside(i + d * f[0], j + d * f[1], k + d * f[2]) || s.density[g.at(i + d * f[0], j + d * f[1], k + d * f[2])] < 0.5f) return false;
+    return true;
+  }
+
+  bool project(bool void_mode) {
     const double mass = s.initial_mass + s.added - s.removed;
     double max_e = 0.0, total = 0.0;
     float depth = 0.0f;  // the largest distance from a source to the nearest room
     int lo[3] = {g.nx, g.ny, g.nz}, hi[3] = {0, 0, 0};
     each_cell(g, [&](int i, int j, int k, std::size_t c) {
-      const double e = double(s.density[c]) - (1.0 - double(tf.cover[c]));
+      double e = double(s.density[c]) - (1.0 - double(tf.cover[c]));
+      if (void_mode) {
+        if (!void_source(i, j, k, c)) return;
+        e = -e;
+      }
       if (e <= 0.0) return;
       total += e;
       max_e = std::max(max_e, e);
       if (e <= std::max(p.excess_tolerance, 0.01)) return;  // the engine's kProjectionSource
-      if (room_dist[c] != kInfinity) depth = std::max(depth, room_dist[c]);
+      if (!void_mode && room_dist[c] != kInfinity) depth = std::max(depth, room_dist[c]);
       const int x[3] = {i, j, k};
       for (int a = 0; a < 3; ++a) {
         lo[a] = std::min(lo[a], x[a]);
         hi[a] = std::max(hi[a], x[a] + 1);
       }
     });
-    if (max_e <= p.excess_tolerance && total <= p.volume_tolerance * std::max(mass, 1.0)) return false;
+    if (!void_mode && max_e <= p.excess_tolerance && total <= p.volume_tolerance * std::max(mass, 1.0)) return false;
     if (hi[0] <= lo[0]) return false;
-    const int m = int(std::ceil(double(depth) + p.projection_margin));
+    if (void_mode && max_e <= 0.1) return false;  // the engine's kVoidTrigger
+    const int slo[3] = {lo[0], lo[1], lo[2]}, shi[3] = {hi[0], hi[1], hi[2]};
     const int ext[3] = {g.nx, g.ny, g.nz};
-    for (int a = 0; a < 3; ++a) {
-      lo[a] = std::max(lo[a] - m, 0);
-      hi[a] = std::min(hi[a] + m, ext[a]);
-    }
+    // the void's box starts 8 + projection_margin beyond its sources (the engine's kVoidReach) and
+    // grows until it reaches 1.5 times as far as the deepest source lies under the band (faces)
+    double reach = void_mode ? 8.0 : double(depth);
     PoissonProblem pb;
-    pb.size = glm::ivec3(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]);
-    const std::size_t N = std::size_t(pb.size.x) * std::size_t(pb.size.y) * std::size_t(pb.size.z);
-    pb.kind.assign(N, kPoissonWall);
-    pb.rhs.assign(N, 0.0f);
+    std::size_t N = 0;
     auto inside = [&](int i, int j, int k) { return i >= lo[0] && j >= lo[1] && k >= lo[2] && i < hi[0] && j < hi[1] && k < hi[2]; };
     auto local = [&](int i, int j, int k) {
       return std::size_t(i - lo[0]) + std::size_t(pb.size.x) * (std::size_t(j - lo[1]) + std::size_t(pb.size.y) * std::size_t(k - lo[2]));
     };
     static constexpr int kFaces[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
-    each_cell(g, [&](int i, int j, int k, std::size_t c) {
-      if (!inside(i, j, k)) return;
-      const double rho = s.density[c], cover = tf.cover[c];
-      const double e = rho - (1.0 - cover);
-      // the band's under-full clay (a face neighbour in the air, no tool) is fixed like the air
-      bool band = false;
-      if (rho >= 0.5 && cover == 0.0 && e < -p.excess_tolerance)
+    // the unknowns joined to a fixed cell through unknowns (6-connected), and their depth: the
+    // fewest faces from a fixed cell
+    std::vector<int> depth_of(N, 0);
+    auto wall_unjoined = [&] {
+      std::fill(depth_of.begin(), depth_of.end(), 0);
+      std::deque<std::array<int, 3>> queue;
+      each_cell(g, [&](int i, int j, int k, std::size_t) {
+        if (inside(i, j, k) && pb.kind[local(i, j, k)] == kPoissonFixed) queue.push_back({i, j, k});
+      });
+      while (!queue.empty()) {
+        const auto [i, j, k] = queue.front();
+        queue.pop_front();
         for (const auto& f : kFaces) {
-          const int a = i + f[0], b = j + f[1], cc = k + f[2];
-          if (g.inside(a, b, cc) && s.density[g.at(a, b, cc)] < 0.5f && tf.cover[g.at(a, b, cc)] == 0.0f) band = true;
+          const int a = i + f[0], b = j + f[1], c = k + f[2];
+          if (!inside(a, b, c) || pb.kind[local(a, b, c)] != kPoissonUnknown || depth_of[local(a, b, c)]) continue;
+          depth_of[local(a, b, c)] = pb.kind[local(i, j, k)] == kPoissonFixed ? 1 : depth_of[local(i, j, k)] + 1;
+          queue.push_back({a, b, c});
         }
-      if (rho >= 0.5 && !band) {
-        pb.kind[local(i, j, k)] = kPoissonUnknown;
-        pb.rhs[local(i, j, k)] = float(std::max(e, 0.0));
-      } else if (cover == 0.0) {
-        pb.kind[local(i, j, k)] = kPoissonFixed;
       }
-    });
-    // the unknowns joined to a fixed cell through unknowns (6-connected)
-    std::vector<char> joined(N, 0);
-    std::deque<std::array<int, 3>> queue;
-    each_cell(g, [&](int i, int j, int k, std::size_t) {
-      if (inside(i, j, k) && pb.kind[local(i, j, k)] == kPoissonFixed) queue.push_back({i, j, k});
-    });
-    while (!queue.empty()) {
-      const auto [i, j, k] = queue.front();
-      queue.pop_front();
-      for (const auto& f : kFaces) {
-        const int a = i + f[0], b = j + f[1], c = k + f[2];
-        if (!inside(a, b, c) || pb.kind[local(a, b, c)] != kPoissonUnknown || joined[local(a, b, c)]) continue;
-        joined[local(a, b, c)] = 1;
-        queue.push_back({a, b, c});
+      for (std::size_t u = 0; u < N; ++u)
+        if (pb.kind[u] == kPoissonUnknown && !depth_of[u]) pb.kind[u] = kPoissonWall;
+    };
+    // the void sources joined to the band, and the deepest's depth (254 at most; an unjoined one
+    // counts as 255)
+    auto joined_sources = [&](int& deepest) {
+      long count = 0;
+      deepest = 0;
+      for (std::size_t u = 0; u < N; ++u) {
+        if (pb.rhs[u] >= 0.0f) continue;
+        if (pb.kind[u] != kPoissonUnknown) { deepest = 255; continue; }
+        ++count;
+        deepest = std::max(deepest, std::min(depth_of[u], 254));
       }
+      return count;
+    };
+    for (;;) {
+      const int m = int(std::ceil(reach + p.projection_margin));
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::max(slo[a] - m, 0);
+        hi[a] = std::min(shi[a] + m, ext[a]);
+      }
+      pb.size = glm::ivec3(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]);
+      N = std::size_t(pb.size.x) * std::size_t(pb.size.y) * std::size_t(pb.size.z);
+      pb.kind.assign(N, kPoissonWall);
+      pb.rhs.assign(N, 0.0f);
+      each_cell(g, [&](int i, int j, int k, std::size_t c) {
+        if (!inside(i, j, k)) return;
+        const double rho = s.density[c], cover = tf.cover[c];
+        const double e = rho - (1.0 - cover);
+        if (void_mode) {  // the clay no tool covers: the kept band gives, the sources take
+          if (cover > 0.0 || rho < 0.5) return;
+          if (kept_band(i, j, k, c)) {
+            pb.kind[local(i, j, k)] = kPoissonFixed;
+          } else {
+            pb.kind[local(i, j, k)] = kPoissonUnknown;
+            pb.rhs[local(i, j, k)] = void_source(i, j, k, c) ? float(e) : 0.0f;
+          }
+          return;
+        }
+        // the band's under-full clay (a face neighbour in the air, no tool) is fixed like the air
+        bool band = false;
+        if (rho >= 0.5 && cover == 0.0 && e < -p.excess_tolerance)
+          for (const auto& f : kFaces) {
+            const int a = i + f[0], b = j + f[1], cc = k + f[2];
+            if (g.inside(a, b, cc) && s.density[g.at(a, b, cc)] < 0.5f && tf.cover[g.at(a, b, cc)] == 0.0f) band = true;
+          }
+        if (rho >= 0.5 && !band) {
+          pb.kind[local(i, j, k)] = kPoissonUnknown;
+          pb.rhs[local(i, j, k)] = float(std::max(e, 0.0));
+        } else if (cover == 0.0) {
+          pb.kind[local(i, j, k)] = kPoissonFixed;
+        }
+      });
+      depth_of.assign(N, 0);
+      wall_unjoined();
+      if (!void_mode || (lo[0] == 0 && lo[1] == 0 && lo[2] == 0 && hi[0] == ext[0] && hi[1] == ext[1] && hi[2] == ext[2])) break;
+      int deepest = 0;
+      joined_sources(deepest);
+      if (reach >= 1.5 * double(deepest)) break;
+      // but no larger than 2^18 cells (the engine's kVoidMaxCells)
+      const double next = std::max(2.0 * reach, 1.5 * double(std::min(deepest, 128)));
+      const int mm = int(std::ceil(next + p.projection_margin));
+      double cells = 1.0;
+      for (int a = 0; a < 3; ++a) cells *= double(std::min(shi[a] + mm, ext[a]) - std::max(slo[a] - mm, 0));
+      if (cells > double(1 << 18)) break;
+      reach = next;
     }
-    for (std::size_t u = 0; u < N; ++u)
-      if (pb.kind[u] == kPoissonUnknown && !joined[u]) pb.kind[u] = kPoissonWall;
     // thin clay in a tool's cells (ρ < ½ over capacity) gives its excess through its faces to
     // the cells next to it that are not walls, away from the tools and into clay before air;
     // what it gives joins their excess
@@ -1230,7 +1312,7 @@ struct Conserve {
     };
     std::vector<double> give(N, 0.0);
     each_cell(g, [&](int i, int j, int k, std::size_t c) {
-      if (!inside(i, j, k)) return;
+      if (void_mode || !inside(i, j, k)) return;
       const double rho = s.density[c], e = rho - (1.0 - double(tf.cover[c]));
       if (pb.kind[local(i, j, k)] != kPoissonWall || rho >= 0.5 || e <= 0.0) return;
       Paired wt;
@@ -1241,7 +1323,7 @@ struct Conserve {
       if (wt.sum() > 0.0) give[local(i, j, k)] = e / wt.sum();
     });
     each_cell(g, [&](int i, int j, int k, std::size_t c) {
-      if (!inside(i, j, k) || pb.kind[local(i, j, k)] != kPoissonUnknown) return;
+      if (void_mode || !inside(i, j, k) || pb.kind[local(i, j, k)] != kPoissonUnknown) return;
       Paired in;
       for (const auto& f : kFaces) {
         const int a = i + f[0], b = j + f[1], cc = k + f[2];
@@ -1249,10 +1331,6 @@ struct Conserve {
       }
       pb.rhs[local(i, j, k)] = float(double(pb.rhs[local(i, j, k)]) + in.sum());
     });
-    std::vector<float> phi;
-    PoissonSolver solver;
-    solver.solve(pb, phi, 1e-6, 64);  // the engine's kGiveFloor
-    for (float& v : phi) v = std::max(v, 0.0f);
     // fn(face, neighbour, its box index) for the faces of (i,j,k) to cells that are not walls
     auto each_open_face = [&](int i, int j, int k, auto&& fn) {
       for (const auto& f : kFaces) {
@@ -1261,13 +1339,58 @@ struct Conserve {
         fn(f, g.at(a, b, c), local(a, b, c));
       }
     };
+    std::vector<float> phi;
+    PoissonSolver solver;
+    double scale = 1.0;
+    for (int solve = 0;; ++solve) {
+      solver.solve(pb, phi, void_mode ? 1e-4 : 1e-6, 64);  // the engine's kVoidFloor, kGiveFloor
+      if (!void_mode) {
+        for (float& v : phi) v = std::max(v, 0.0f);
+        break;
+      }
+      for (float& v : phi) v = std::min(v, 0.0f);
+      const bool convert = solve + 1 < 3;  // the engine's kVoidSolves
+      const std::vector<std::uint8_t> kind_before = pb.kind;
+      bool over = false;
+      double least = 1.0;
+      each_cell(g, [&](int i, int j, int k, std::size_t c) {
+        if (!inside(i, j, k) || pb.kind[local(i, j, k)] != kPoissonFixed) return;
+        double out = 0.0;
+        each_open_face(i, j, k, [&](const int*, std::size_t, std::size_t v) { out += std::max(0.0, -double(phi[v])); });
+        const double hold = s.density[c];
+        if (out <= hold) return;
+        least = std::min(least, hold / out);
+        if (convert) {
+          pb.kind[local(i, j, k)] = kPoissonUnknown;
+          pb.rhs[local(i, j, k)] = float(hold);
+          over = true;
+        }
+      });
+      if (!over) {
+        scale = least;
+        break;
+      }
+      // if the band left would not reach every source, this solve is kept, scaled
+      int deepest = 0;
+      const long before = joined_sources(deepest);
+      wall_unjoined();
+      if (joined_sources(deepest) < before) {
+        for (std::size_t u = 0; u < N; ++u)
+          if (pb.kind[u] != kind_before[u] && kind_before[u] == kPoissonFixed) pb.rhs[u] = 0.0f;
+        pb.kind = kind_before;
+        scale = least;
+        break;
+      }
+    }
+    if (scale < 1.0)
+      for (float& v : phi) v = float(double(v) * scale);
     double worst = 0.0;
     each_cell(g, [&](int i, int j, int k, std::size_t c) {
-      if (!inside(i, j, k) || pb.kind[local(i, j, k)] != kPoissonUnknown) return;
+      if (!inside(i, j, k) || pb.kind[local(i, j, k)] == kPoissonWall) return;
       const std::size_t u = local(i, j, k);
       double out = 0.0;
       each_open_face(i, j, k, [&](const int*, std::size_t, std::size_t v) { out += std::max(0.0, double(phi[u]) - double(phi[v])); });
-      worst = std::max(worst, out / double(s.density[c]));
+      if (out > 0.0) worst = std::max(worst, out / double(s.density[c]));
     });
     const int parts = std::clamp(int(std::ceil(worst)), 1, 8);
     const double share = 1.0 / double(parts);
@@ -1313,7 +1436,13 @@ struct Conserve {
     for (int it = 0; it < p.volume_iterations; ++it) {
       // after the pour's first iterations, the excess left goes to the surface in one solve
       // (the engine's kProjectionAfter), and the room distance is taken again
-      if (p.projection && it == 4 && project()) compute_room_distance();
+      if (p.projection && it == 4 && project(false)) compute_room_distance();
+      // and the void the dilation's first iterations left goes to the kept band in one solve;
+      // the room distance and ρ̃ are taken again
+      if (p.dilation && p.void_projection && it == 0 && project(true)) {
+        compute_room_distance();
+        have_blur = false;
+      }
       double max_excess = 0.0, total = 0.0;
       plan_pour(max_excess, total);
       const bool settled = max_excess <= p.excess_tolerance && total <= p.volume_tolerance * std::max(mass, 1.0);
