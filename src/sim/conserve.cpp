@@ -14,8 +14,8 @@
 // Gaussian of σ = dilation_sigma): weights s·(ρ̃_c − ρ̃_n)₊/ℓ, never more than a neighbour
 // holds. The void so moves outward to the surface and the clay thins instead of swelling.
 // Projections (projection.cpp, docs/model.md "Layer 2's projection", "The void's projection"):
-// at the start of iteration kVoidProjectionAt the deep void goes to the surface band, which
-// gives the clay, and at the start of iteration kProjectionAfter the excess left, deep in the
+// at the start of iteration kVoidProjectionAt of a step's last sub-step the deep void goes to
+// the surface band, which gives the clay, and at the start of iteration kProjectionAfter the excess left, deep in the
 // clay, goes to the surface, each in one Poisson solve; the room distance (and after the void
 // ρ̃) is then taken again.
 // Iterations stop when every cell's excess is ≤ excess_tolerance and the total is
@@ -89,7 +89,7 @@ std::int64_t flagged_cells(const Workspace& w, const std::vector<CellMask>& bits
   return n;
 }
 
-ConserveResult conserve_volume(const Params& p, State& s, Workspace& w) {
+ConserveResult conserve_volume(const Params& p, State& s, Workspace& w, bool last_substep) {
   ConserveResult res;
   const double mass = s.initial_mass + s.added - s.removed;
   bool have_room_distance = false, have_blur = false;
@@ -107,9 +107,10 @@ ConserveResult conserve_volume(const Params& p, State& s, Workspace& w) {
       if (blur_again) have_blur = false;
       w.pour.plan.fresh = w.dilation.plan.fresh = true;
     };
-    // the void deep in the clay goes to the kept band in one solve, then the room distance and
+    // the void deep in the clay goes to the kept band in one solve, once a step (in its last
+    // sub-step: a step of many sub-steps does not solve in each), then the room distance and
     // ρ̃ are taken again
-    if (p.dilation && p.void_projection && it == kVoidProjectionAt) project(project_void, true);
+    if (p.dilation && p.void_projection && last_substep && it == kVoidProjectionAt) project(project_void, true);
     // the excess the pour's first iterations left (deep in the clay) goes to the surface in one
     // solve; the pour and the dilation then settle it there, down a new room distance
     if (p.projection && it == kProjectionAfter) project(project_excess, false);

@@ -317,7 +317,7 @@ const StepReport& Engine::step() {
     changed |= timed(rep.ms.tension, [&] { return surface_tension(params_, s, w, moved ? TensionPass::AfterTransport : TensionPass::NoTransport); });
 
     // layer 2: volume conservation
-    const ConserveResult cr = timed(rep.ms.conserve, [&] { return conserve_volume(params_, s, w); });
+    const ConserveResult cr = timed(rep.ms.conserve, [&] { return conserve_volume(params_, s, w, sub + 1 == rep.substeps); });
     changed |= cr.changed;
     // layer 3 again: the band that this sub-step worked relaxes toward its own smoothed
     // surface; then the fog that layer 2 and the smoothing stranded (band cells whose surface

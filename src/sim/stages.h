@@ -87,6 +87,8 @@ struct ConserveResult {
   int projection_iterations = 0;      // the projection's solver iterations (projection.cpp)
   std::int64_t projection_cells = 0;  // the cells of its box
 };
-ConserveResult conserve_volume(const Params& p, State& s, Workspace& w);
+// last_substep: whether this is the step's last sub-step, the one in which the void is
+// projected (once a step, docs/model.md "The void's projection").
+ConserveResult conserve_volume(const Params& p, State& s, Workspace& w, bool last_substep = true);
 
 }  // namespace vclay

@@ -1429,7 +1429,7 @@ struct Conserve {
 
   // Layer 2 of one sub-step: iterations of pour then draw until every cell's excess and the
   // total are within tolerance and nothing changes, or the budget is spent.
-  void run(int& iterations, double& excess_left) {
+  void run(int& iterations, double& excess_left, bool last_substep) {
     const double mass = s.initial_mass + s.added - s.removed;
     bool have_blur = false;
     compute_room_distance();  // once per sub-step, from the clay layer 2 starts with
@@ -1437,9 +1437,9 @@ struct Conserve {
       // after the pour's first iterations, the excess left goes to the surface in one solve
       // (the engine's kProjectionAfter), and the room distance is taken again
       if (p.projection && it == 4 && project(false)) compute_room_distance();
-      // and the void the dilation's first iterations left goes to the kept band in one solve;
-      // the room distance and ρ̃ are taken again
-      if (p.dilation && p.void_projection && it == 0 && project(true)) {
+      // and the deep void goes to the kept band in one solve, in the step's last sub-step (the
+      // engine's once a step); the room distance and ρ̃ are taken again
+      if (p.dilation && p.void_projection && last_substep && it == 0 && project(true)) {
         compute_room_distance();
         have_blur = false;
       }
@@ -1489,7 +1489,7 @@ Report step(const Params& p, const std::vector<Tool>& tools, State& s) {
     tension(p, tf, fed, moved, s, next, false);
     Conserve layer2(p, tf, s, next);
     int iterations = 0;
-    layer2.run(iterations, rep.excess_left);
+    layer2.run(iterations, rep.excess_left, sub + 1 == rep.substeps);
     next.worked = nullptr;
     smooth(p, tf, worked, s, next);             // the band the sub-step worked
     tension(p, tf, fed, false, s, next, true);  // the fog layer 2 and the smoothing stranded
