@@ -57,6 +57,9 @@ ojson describe(const Document& d, const std::string& path) {
     j["bbox"] = nullptr;
   // of the ½ surface by marching cubes, degrees (docs/surface.md, "Roughness"); 0 without clay
   j["roughness_deg"] = surface_roughness(s);
+  // voids closed inside the clay (ρ < ½ regions that do not reach the grid's faces)
+  j["pieces"] = piece_count(s);
+  j["bubbles"] = bubble_count(s);
   if (d.extras.params) {
     Scene scene;
     scene.grid = s.grid;
@@ -92,7 +95,10 @@ void print_text(const ojson& j) {
   std::printf("channels:  %s\n", channels.c_str());
   if (j["bbox"].is_null()) std::printf("clay:      none\n");
   else std::printf("clay box:  %s – %s (world units)\n", num(j["bbox"]["min"]).c_str(), num(j["bbox"]["max"]).c_str());
-  if (!j["bbox"].is_null()) std::printf("roughness: %.2f° (the ½ surface, marching cubes)\n", j["roughness_deg"].get<double>());
+  if (!j["bbox"].is_null()) {
+    std::printf("roughness: %.2f° (the ½ surface, marching cubes)\n", j["roughness_deg"].get<double>());
+    std::printf("pieces:    %s (ρ ≥ ½, 26-connected); bubbles inside: %s\n", num(j["pieces"]).c_str(), num(j["bubbles"]).c_str());
+  }
   if (j["tools"].is_null()) {
     std::printf("scene:     no parameters or tools stored\n");
   } else {

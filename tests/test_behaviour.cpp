@@ -182,6 +182,10 @@ TEST(Behaviour, FourToolsDrawFourArmsFromAFullBody) {
     EXPECT_GE(r1 - r0, 0.75 * travel) << t.name << ": its clay lags behind the tool";
   }
   EXPECT_EQ(piece_count(r.final, 27), 1);
+  // and solid: the arms' roots, which the stretch thins, are not hollow (four bubbles of 604
+  // triangles each without the void's projection, docs/model.md)
+  std::printf("bubbles inside the clay: %d\n", bubble_count(r.final));
+  EXPECT_EQ(bubble_count(r.final), 0);
   // the body stays full: its core, within 4 cells of the centre in the tools' plane
   double lowest = 1.0;
   for (int a = 0; a < 16; ++a)
@@ -323,6 +327,7 @@ TEST(Behaviour, StretchedBarGetsThinner) {
   int area0 = cells_at_least(r.initial, 40, 0.5f), area1 = cells_at_least(r.final, 40, 0.5f);
   EXPECT_LT(area1, 0.85 * area0) << "middle cross-section should shrink";
   EXPECT_EQ(piece_count(r.final, 27), 1);
+  EXPECT_EQ(bubble_count(r.final), 0) << "the stretched middle is solid (3 bubbles without the void's projection)";
   EXPECT_NEAR(enclosed_volume(r.final) / total_mass(r.final), 1.0, 0.03);
 }
 

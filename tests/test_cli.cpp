@@ -14,6 +14,7 @@
 
 #include "run_vclay.h"
 #include "temp_dir.h"
+#include "vclay/measure.h"
 #include "vclay/document.h"
 #include "vclay/scene.h"
 #include "vclay/surface.h"
@@ -210,6 +211,8 @@ TEST(CliRun, ContinuesFromADocument) {
   EXPECT_EQ(j["at_rest"], false);  // the clay still moves after the finger's last step
   EXPECT_EQ(j["roughness_deg"].get<double>(), surface_roughness(a));
   EXPECT_GT(j["roughness_deg"].get<double>(), 0.0);
+  EXPECT_EQ(j["pieces"].get<int>(), piece_count(a));
+  EXPECT_EQ(j["bubbles"].get<int>(), bubble_count(a));
 }
 
 // `vclay info` says whether a document opens at rest: a run that ends with the clay at rest

@@ -93,6 +93,25 @@ TEST(SurfaceTiny, FilledBox) {
   EXPECT_NEAR(mesh_volume(t), enclosed_volume(s), 1e-3 * enclosed_volume(s));
 }
 
+// bubble_count (vclay/measure.h): voids closed inside the clay, not the air around it. A
+// filled box with two hollow cells inside, apart, has two; one hollow on the grid's face none;
+// two hollows touching at an edge only are two (6-connected).
+TEST(SurfaceTiny, BubblesAreTheVoidsClosedInsideTheClay) {
+  State s = box_state({12, 12, 12}, {1, 1, 1}, {11, 11, 11});
+  EXPECT_EQ(bubble_count(s), 0);
+  s.density[s.grid.index(4, 4, 4)] = 0.0f;
+  s.density[s.grid.index(7, 7, 7)] = 0.2f;
+  EXPECT_EQ(bubble_count(s), 2);
+  s.density[s.grid.index(5, 5, 4)] = 0.0f;  // an edge from (4, 4, 4): a third bubble
+  EXPECT_EQ(bubble_count(s), 3);
+  s.density[s.grid.index(5, 4, 4)] = 0.0f;  // a face between them: one
+  EXPECT_EQ(bubble_count(s), 2);
+  State open = box_state({12, 12, 12}, {0, 0, 0}, {12, 12, 12});
+  open.density[open.grid.index(0, 5, 5)] = 0.0f;  // on the grid's face: the outside
+  EXPECT_EQ(bubble_count(open), 0);
+  EXPECT_EQ(piece_count(s), 1);
+}
+
 TEST(SurfaceTiny, EmptyAndFullGrids) {
   State empty = box_state({9, 9, 9}, {0, 0, 0}, {0, 0, 0});
   EXPECT_EQ(extract_surface(empty).triangle_count(), 0u);

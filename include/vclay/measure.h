@@ -16,6 +16,9 @@ double fog_mass(const State& s);      // mass in cells with ρ < ½ and no 26-ne
 double enclosed_volume(const State& s);
 // Connected pieces of cells with ρ ≥ ½ (26-connected) holding at least `min_cells` cells.
 int piece_count(const State& s, int min_cells = 1);
+// Bubbles: connected regions of cells with ρ < ½ (6-connected: the ½ surface's inside is
+// 26-connected) that do not reach the grid's faces — voids closed inside the clay.
+int bubble_count(const State& s);
 // Trilinear interpolation of ρ at a world point (0 outside the grid).
 double sample_density(const State& s, const glm::dvec3& world);
 // Centre of mass (world units).

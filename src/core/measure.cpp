@@ -204,6 +204,39 @@ int piece_count(const State& s, int min_cells) {
   return pieces;
 }
 
+int bubble_count(const State& s) {
+  const GridSpec& g = s.grid;
+  std::vector<std::uint8_t> seen(g.cells(), 0);
+  std::vector<std::size_t> stack;
+  // fills the region of ρ < ½ from `start`; returns whether it reaches the grid's faces
+  auto fill = [&](std::size_t start) {
+    bool open = false;
+    seen[start] = 1;
+    stack.assign(1, start);
+    while (!stack.empty()) {
+      const std::size_t c = stack.back();
+      stack.pop_back();
+      const int i = int(c % std::size_t(g.size.x)), j = int((c / std::size_t(g.size.x)) % std::size_t(g.size.y)),
+                k = int(c / (std::size_t(g.size.x) * std::size_t(g.size.y)));
+      if (i == 0 || j == 0 || k == 0 || i + 1 == g.size.x || j + 1 == g.size.y || k + 1 == g.size.z) open = true;
+      const int step[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+      for (const auto& d : step) {
+        const int a = i + d[0], b = j + d[1], e = k + d[2];
+        if (!g.inside(a, b, e)) continue;
+        const std::size_t n = g.index(a, b, e);
+        if (seen[n] || s.density[n] >= 0.5f) continue;
+        seen[n] = 1;
+        stack.push_back(n);
+      }
+    }
+    return open;
+  };
+  int bubbles = 0;
+  for (std::size_t c = 0; c < g.cells(); ++c)
+    if (!seen[c] && s.density[c] < 0.5f && !fill(c)) ++bubbles;
+  return bubbles;
+}
+
 double sample_density(const State& s, const glm::dvec3& world) {
   const GridSpec& g = s.grid;
   glm::dvec3 u = world / g.cell - 0.5;
