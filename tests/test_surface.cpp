@@ -112,6 +112,29 @@ TEST(SurfaceTiny, BubblesAreTheVoidsClosedInsideTheClay) {
   EXPECT_EQ(piece_count(s), 1);
 }
 
+// Issue 16, "Shading without lattice artefacts": the vertex normals of a smooth ball made by
+// coverage follow the sphere, not the cell lattice. With plain central differences of ρ they
+// leaned up to 14.9° off the radius (mean 7.1°: the rings a fresh ball showed); with the
+// Sobel gradient 2.7° (mean 1.4°).
+TEST(SurfaceNormals, ASmoothBallsNormalsFollowTheSphere) {
+  const glm::dvec3 c(32.0);
+  const State s = test::field_state({64, 64, 64}, 1.0, [&](int i, int j, int k) {
+    return std::clamp(0.5 - (glm::length(glm::dvec3(i, j, k) + 0.5 - c) - 20.0), 0.0, 1.0);
+  });
+  const SurfaceMesh m = extract_surface(s);
+  double sum = 0.0, worst = 0.0;
+  for (std::size_t v = 0; v < m.vertex_count(); ++v) {
+    const glm::dvec3 radial = glm::normalize(glm::dvec3(m.positions[v]) - c), n = glm::normalize(glm::dvec3(m.normals[v]));
+    const double angle = glm::degrees(std::acos(std::clamp(glm::dot(radial, n), -1.0, 1.0)));
+    sum += angle;
+    worst = std::max(worst, angle);
+  }
+  const double mean = sum / double(m.vertex_count());
+  std::printf("normals of a ball of radius 20 against its radii: mean %.2f°, largest %.2f° (%zu vertices)\n", mean, worst, m.vertex_count());
+  EXPECT_LE(mean, 2.0);
+  EXPECT_LE(worst, 4.0);
+}
+
 TEST(SurfaceTiny, EmptyAndFullGrids) {
   State empty = box_state({9, 9, 9}, {0, 0, 0}, {0, 0, 0});
   EXPECT_EQ(extract_surface(empty).triangle_count(), 0u);

@@ -176,11 +176,21 @@ void extract_block(const State& s, const CaseTable& table, std::size_t b, BlockM
   const std::vector<float>& fl = s.props[std::size_t(kFluidity)];
   const std::vector<float>* col[3] = {&s.props[std::size_t(kColour)], &s.props[std::size_t(kColour + 1)],
                                       &s.props[std::size_t(kColour + 2)]};
-  // gradient of ρ at local corner q by central differences (unscaled)
+  // gradient of ρ at local corner q (unscaled): central differences along each axis, averaged
+  // across it with weights (1, 2, 1) in each of the two other axes (a Sobel gradient: the ρ of a
+  // smooth surface is clamped to 0 and 1 a cell away from it, and a plain central difference
+  // that reaches a clamped cell turns toward the lattice's axes — the rings a smooth ball
+  // showed)
   auto gradient = [&](glm::ivec3 q) {
-    return glm::vec3(sc.rho[L(q.x + 1, q.y, q.z)] - sc.rho[L(q.x - 1, q.y, q.z)],
-                     sc.rho[L(q.x, q.y + 1, q.z)] - sc.rho[L(q.x, q.y - 1, q.z)],
-                     sc.rho[L(q.x, q.y, q.z + 1)] - sc.rho[L(q.x, q.y, q.z - 1)]);
+    glm::vec3 gsum(0.0f);
+    for (int b = -1; b <= 1; ++b)
+      for (int a = -1; a <= 1; ++a) {
+        const float w = float((2 - std::abs(a)) * (2 - std::abs(b)));
+        gsum.x += w * (sc.rho[L(q.x + 1, q.y + a, q.z + b)] - sc.rho[L(q.x - 1, q.y + a, q.z + b)]);
+        gsum.y += w * (sc.rho[L(q.x + a, q.y + 1, q.z + b)] - sc.rho[L(q.x + a, q.y - 1, q.z + b)]);
+        gsum.z += w * (sc.rho[L(q.x + a, q.y + b, q.z + 1)] - sc.rho[L(q.x + a, q.y + b, q.z - 1)]);
+      }
+    return gsum;
   };
   // the vertex on the edge from corner c0 + (x,y,z) along dir
   auto make_vertex = [&](int x, int y, int z, int dir, bool a_inside) {
