@@ -19,6 +19,13 @@
 // where a cell would give more than it holds in one: mass is exact whatever the residual.
 // The box's blocks where clay can flow wake first (unknowns, givers, fixed cells next to them).
 //
+// The void (project_void, docs/model.md "The void's projection") goes the other way, by the
+// same problem and flows: the sources are the deep deficits (draws_void), (Aφ)_c = −deficit_c
+// there, the kept band (kept_band) is fixed at 0 and gives the clay, the air is a wall; a band
+// cell asked for more than it holds gives all it holds and the solve is taken again
+// (kVoidSolves), then every flow is scaled so that none overdraws; the box grows until it
+// reaches kVoidBoxDepths times the deepest source's depth (kVoidMaxCells at most).
+//
 // Reads: ρ, ν, fields.phi (cover, Φ), room.dist. Writes: ρ, ν, projection, blocks.wake.
 #include <algorithm>
 #include <cmath>
