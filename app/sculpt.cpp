@@ -273,7 +273,7 @@ void Sculpt::begin_edit(const std::string& label, bool save_tools) {
 void Sculpt::commit() {
   if (!pending_) return;
   if (dirty_blocks_.size() != engine_.clay().grid.block_count()) mark_all_blocks();
-  history_.commit(engine_.clay(), dirty_blocks_, pending_label_, std::move(pending_tools_));
+  if (history_.commit(engine_.clay(), dirty_blocks_, pending_label_, std::move(pending_tools_))) entered();
   pending_tools_.reset();
   std::fill(dirty_blocks_.begin(), dirty_blocks_.end(), 0);
   pending_ = false;
@@ -356,7 +356,8 @@ void Sculpt::apply(const Command& c) {
         if (i < tools_.size() && is_pin(tools_[i])) keep.push_back(i);
       selected_ = std::move(keep);
       settle_left_ = 0;
-      dirty_ = true;
+      since_save_ += c.type == Command::Undo ? -1 : 1;
+      dirty_ = !save_reachable_ || since_save_ != 0;
       ++edits_;
       return;
     }
@@ -584,6 +585,7 @@ void Sculpt::replace_state(State s, const std::string& label, std::optional<std:
     selected_.clear();
   }
   history_.commit_whole(engine_.clay(), label, std::move(before));
+  entered();
   dirty_blocks_.assign(engine_.clay().grid.block_count(), 0);
   settle_left_ = 0;
   hover_.reset();

@@ -146,8 +146,15 @@ class Sculpt {
   void set_undo_cap(std::size_t bytes) { history_.set_cap(bytes); }
   const History& history() const { return history_; }
   const std::string& message() const { return message_; }  // what the last undo / redo / edit did
+  // Unsaved: an edit since the save, or undo / redo away from the saved state. Undoing back to
+  // the saved state clears it (not when the save fell within an edit in progress, or when a new
+  // edit after an undo past the save dropped it from the redo list).
   bool dirty() const { return dirty_; }
-  void mark_saved() { dirty_ = false; }
+  void mark_saved() {
+    dirty_ = false;
+    since_save_ = 0;
+    save_reachable_ = !pending_;
+  }
   // Bumped whenever the clay changes outside step() (undo, redo, edits): the mesher must look again.
   std::uint64_t edits() const { return edits_; }
 
@@ -215,6 +222,15 @@ class Sculpt {
   std::vector<std::uint8_t> dirty_blocks_;  // blocks changed by the edit in progress
   std::string message_;
   bool dirty_ = false;
+  // undo entries between the saved state and now (negative: undone past it), and whether the
+  // saved state is still in the history
+  long since_save_ = 0;
+  bool save_reachable_ = true;
+  // a new undo entry (an edit committed)
+  void entered() {
+    if (since_save_ < 0) save_reachable_ = false;  // the saved state was in the redo list it dropped
+    ++since_save_;
+  }
   std::uint64_t edits_ = 0;
 };
 

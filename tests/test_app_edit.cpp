@@ -556,6 +556,50 @@ TEST(AppEditUndo, HundredTwentyEditsBitExactAndSmall) {
   EXPECT_TRUE(same_grids(s.state(), snapshots[120 - left]));
 }
 
+// Issue 16, item 8: "unsaved" clears when undo or redo returns to the saved state, and stays
+// when the saved state can no longer be reached (a new edit after undoing past the save drops
+// it with the redo list).
+TEST(AppEditUndo, UndoBackToTheSavedStateClearsUnsaved) {
+  Sculpt s = default_sculpt();
+  std::string err;
+  int at = 0;
+  auto edit = [&] {  // a paste in a new place each time: one undo entry
+    const std::size_t depth = s.undo_depth();
+    ASSERT_TRUE(s.paste(s.copy({12, 12, 22}, {18, 18, 26}), {4 + 7 * at, 4, 32}, &err)) << err;
+    ++at;
+    s.commit();
+    ASSERT_EQ(s.undo_depth(), depth + 1);
+  };
+  auto undo = [&] { s.apply(cmd(Command::Undo)); };
+  auto redo = [&] { s.apply(cmd(Command::Redo)); };
+  EXPECT_FALSE(s.dirty());
+  edit();
+  EXPECT_TRUE(s.dirty());
+  s.mark_saved();
+  EXPECT_FALSE(s.dirty());
+  edit();
+  EXPECT_TRUE(s.dirty());
+  undo();
+  EXPECT_FALSE(s.dirty()) << "undone back to the saved state";
+  redo();
+  EXPECT_TRUE(s.dirty());
+  undo();
+  undo();
+  EXPECT_TRUE(s.dirty()) << "undone past the saved state";
+  redo();
+  EXPECT_FALSE(s.dirty()) << "redone back to the saved state";
+  // a new edit from the saved state: undoing it returns there
+  edit();
+  undo();
+  EXPECT_FALSE(s.dirty());
+  // a new edit after undoing past the save: the saved state is gone from the history
+  undo();
+  edit();
+  EXPECT_TRUE(s.dirty());
+  undo();
+  EXPECT_TRUE(s.dirty()) << "the saved state was dropped with the redo list";
+}
+
 TEST(AppEditUndo, ReplaceStateIsUndoable) {
   State start;
   Sculpt s = default_sculpt(&start);
