@@ -37,10 +37,17 @@ void Camera::pan(double dx, double dy, double height) {
 
 void Camera::zoom(double wheel) { distance = std::clamp(distance * std::pow(0.9, wheel), 0.5, 1e5); }
 
-void Camera::frame(const glm::dvec3& lo, const glm::dvec3& hi) {
+void Camera::frame(const glm::dvec3& lo, const glm::dvec3& hi, double left, double width, double height) {
   target = 0.5 * (lo + hi);
   const double radius = std::max(0.5 * glm::length(hi - lo), 1.0);
-  distance = radius / std::sin(fov * kDeg / 2.0) * 0.92;
+  const double t = std::tan(fov * kDeg / 2.0);
+  double half = fov * kDeg / 2.0;  // the half-angle the box must fit: the vertical one …
+  const bool panel = left > 0.0 && width > left && height > 0.0;
+  if (panel) half = std::min(half, std::atan(t * (width - left) / height));  // … or the visible width's
+  distance = radius / std::sin(half) * 0.92;
+  // the box's centre at the visible part's centre, left / 2 pixels right of the viewport's:
+  // the target moves as far left at its distance (2 d tan(fov / 2) / height a pixel)
+  if (panel) target -= right() * (0.5 * left * 2.0 * distance * t / height);
 }
 
 Ray Camera::ray(double x, double y, double width, double height) const {

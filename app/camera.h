@@ -31,8 +31,10 @@ struct Camera {
   void orbit(double dx, double dy);                  // 0.4° per pixel
   void pan(double dx, double dy, double height);     // the target follows the cursor
   void zoom(double wheel);                           // one notch ≈ 10 %
-  // Looks at the box [lo, hi] from the current direction so that it fills the view.
-  void frame(const glm::dvec3& lo, const glm::dvec3& hi);
+  // Looks at the box [lo, hi] from the current direction so that it fills the view. With a
+  // viewport (width × height pixels) whose left `left` pixels a side panel covers, it fills
+  // and is centred in the rest.
+  void frame(const glm::dvec3& lo, const glm::dvec3& hi, double left = 0.0, double width = 0.0, double height = 0.0);
 
   // The ray through pixel (x, y) (origin top-left, y down) of a width × height viewport.
   Ray ray(double x, double y, double width, double height) const;

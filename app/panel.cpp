@@ -41,6 +41,8 @@ Panel::Panel(bool replay, Simulation& sim, Controller& ctl, PieceView& view, Fil
       import_grid_(std::max({view.grid.size.x, view.grid.size.y, view.grid.size.z})) {}
 
 void Panel::draw(const Published& pub, int win_w, int win_h, double fps) {
+  win_w_ = win_w;
+  win_h_ = win_h;
   const float menu_h = draw_menu_bar();
   draw_tools(pub, menu_h, win_h);
   draw_status(pub, win_w, win_h, fps);
@@ -157,7 +159,7 @@ void Panel::draw_file_menu() {
 }
 
 void Panel::draw_tools(const Published& pub, float top, int win_h) {
-  const float panel_w = 250.0f, status_h = 28.0f;
+  const float panel_w = kPanelWidth, status_h = 28.0f;
   ImGui::SetNextWindowPos(ImVec2(0, top));
   ImGui::SetNextWindowSize(ImVec2(panel_w, float(win_h) - status_h - top));
   ImGui::Begin("Tools", nullptr, ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
@@ -286,7 +288,7 @@ void Panel::draw_view_and_history(const Published& pub) {
   ImGui::SameLine();
   if (ImGui::Button("Redo")) sim_.submit(command_of(Command::Redo));
   ImGui::SameLine();
-  if (ImGui::Button("Frame")) view_.frame_all(sim_.published(), ctl_.camera);
+  if (ImGui::Button("Frame")) view_.frame_all(sim_.published(), ctl_.camera, kPanelWidth, win_w_, win_h_);
   if (ImGui::Button("Save")) {
     if (!files_.doc_path().empty()) files_.save_to(files_.doc_path());
     else ask_save_ = true;

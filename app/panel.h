@@ -17,6 +17,9 @@
 
 namespace vclay::app {
 
+// The side panel's width (pixels); it covers the left of the 3D view.
+inline constexpr float kPanelWidth = 250.0f;
+
 class Panel {
  public:
   Panel(bool replay, Simulation& sim, Controller& ctl, PieceView& view, FileActions& files);
@@ -38,6 +41,7 @@ class Panel {
   bool wants_frames() const { return ask_save_; }
 
  private:
+  int win_w_ = 0, win_h_ = 0;  // the window, as the last draw() saw it
   float draw_menu_bar();
   void draw_file_menu();
   void draw_tools(const Published& pub, float top, int win_h);

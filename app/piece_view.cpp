@@ -24,7 +24,7 @@ void PieceView::adopt(const State& st, Camera& camera) {
   camera.frame(lo, hi);
 }
 
-void PieceView::frame_all(const Published& p, Camera& camera) const {
+void PieceView::frame_all(const Published& p, Camera& camera, double left, double width, double height) const {
   glm::dvec3 lo(1e300), hi(-1e300);
   if (p.mesh && p.mesh->vertex_count() > 0) {
     for (const glm::vec3& v : p.mesh->positions) {
@@ -35,7 +35,7 @@ void PieceView::frame_all(const Published& p, Camera& camera) const {
     lo = glm::dvec3(0.0);
     hi = extent;
   }
-  camera.frame(lo, hi);
+  camera.frame(lo, hi, left, width, height);
 }
 
 void PieceView::turn_preview(const Published& p) {

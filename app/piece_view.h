@@ -18,7 +18,8 @@ struct PieceView {
   // Another piece: the floor follows its grid and the camera frames its clay.
   void adopt(const State& st, Camera& camera);
   // Frames the published surface (the grid's box when it has none).
-  void frame_all(const Published& p, Camera& camera) const;
+  // (left, width, height: a side panel over the viewport's left, Camera::frame)
+  void frame_all(const Published& p, Camera& camera, double left = 0.0, double width = 0.0, double height = 0.0) const;
   // A rim drag's preview: the clay drawn turned about the turntable's axis.
   void turn_preview(const Published& p);
 };

@@ -231,7 +231,7 @@ void SculptApp::handle(const InputEvent& e, double ray_w, double ray_h) {
     sim_->submit(c, ++command_seq_);
     if (replay_) replay_->sent(c, command_seq_, input_time);
   });
-  if (r.frame) view_.frame_all(sim_->published(), ctl_.camera);
+  if (r.frame) view_.frame_all(sim_->published(), ctl_.camera, kPanelWidth, ray_w, ray_h);
   if (r.toggle_look) view_.view.look = view_.view.look == Look::Studio ? Look::Matcap : Look::Studio;
   if (r.save) {
     if (!files_->doc_path().empty()) files_->save_to(files_->doc_path(), replay_.has_value());

@@ -72,6 +72,38 @@ TEST(AppCamera, FrameAllSeesTheWholeBox) {
   }
 }
 
+// Issue 16, item 8: Frame with the side panel over the view's left (250 of 1280 × 800 pixels)
+// centres the box in the part of the view the panel leaves, and no corner falls under the panel.
+TEST(AppCamera, FrameCentresTheBoxRightOfThePanel) {
+  app::Camera c;
+  const double W = 1280, H = 800, left = 250;
+  const glm::dvec3 lo(0, 0, 0), hi(40, 40, 40), centre = 0.5 * (lo + hi);
+  c.frame(lo, hi, left, W, H);
+  // the pixel the box's centre projects to
+  const double t = std::tan(c.fov * 3.14159265358979 / 360.0);
+  auto pixel = [&](const glm::dvec3& p) {
+    const glm::dvec3 d = p - c.eye();
+    const double z = glm::dot(d, c.forward());
+    return glm::dvec2(0.5 * W * (1.0 + glm::dot(d, c.right()) / z / (t * W / H)), 0.5 * H * (1.0 - glm::dot(d, c.up()) / z / t));
+  };
+  const glm::dvec2 at = pixel(centre);
+  std::printf("framed right of the panel: the box's centre at pixel (%.1f, %.1f), the visible part's centre (%.1f, %.1f)\n", at.x, at.y,
+              left + 0.5 * (W - left), 0.5 * H);
+  EXPECT_NEAR(at.x, left + 0.5 * (W - left), 1.0);
+  EXPECT_NEAR(at.y, 0.5 * H, 1.0);
+  for (int k = 0; k < 8; ++k) {
+    const glm::dvec2 q = pixel(glm::dvec3((k & 1) * 40.0, (k >> 1 & 1) * 40.0, (k >> 2 & 1) * 40.0));
+    EXPECT_GT(q.x, left) << "corner " << k << " under the panel";
+    EXPECT_LT(q.x, W);
+  }
+  // without a panel, as before: the centre at the viewport's centre; with it the camera stands
+  // at least as far (the visible part is narrower), so the box fits as high as before
+  app::Camera d;
+  d.frame(lo, hi);
+  EXPECT_NEAR(glm::length(d.target - centre), 0.0, 1e-12);
+  EXPECT_GE(c.distance, d.distance);
+}
+
 TEST(AppPick, RayMeetsTheBallOnItsSurface) {
   const State s = ball(32, 8.0);
   const app::Ray r{{16, 16, 60}, {0, 0, -1}};
