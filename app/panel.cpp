@@ -163,6 +163,8 @@ void Panel::draw_tools(const Published& pub, float top, int win_h) {
   ImGui::SetNextWindowPos(ImVec2(0, top));
   ImGui::SetNextWindowSize(ImVec2(panel_w, float(win_h) - status_h - top));
   ImGui::Begin("Tools", nullptr, ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
+  // the fields leave room for the longest of their labels ("Turn step"): none is cut off
+  ImGui::PushItemWidth(-(ImGui::CalcTextSize("Turn step").x + ImGui::GetStyle().ItemInnerSpacing.x + 4.0f));
   ToolSettings s = ctl_.settings;
   draw_tool_settings(s);
   draw_symmetry(s);
@@ -171,6 +173,7 @@ void Panel::draw_tools(const Published& pub, float top, int win_h) {
   draw_clip(pub);
   if (!(s == ctl_.settings) && !replay_ && on_settings) on_settings(s);
   draw_view_and_history(pub);
+  ImGui::PopItemWidth();
   ImGui::End();
 }
 
