@@ -15,9 +15,9 @@
 // holds. The void so moves outward to the surface and the clay thins instead of swelling.
 // Projections (projection.cpp, docs/model.md "Layer 2's projection", "The void's projection"):
 // at the start of iteration kVoidProjectionAt of a step's last sub-step the deep void goes to
-// the surface band, which gives the clay, and at the start of iteration kProjectionAfter the excess left, deep in the
-// clay, goes to the surface, each in one Poisson solve; the room distance (and after the void
-// ρ̃) is then taken again.
+// the surface band, which gives the clay, and at the start of iteration kProjectionAfter the
+// excess left, deep in the clay, goes to the surface, each in one Poisson solve; the room
+// distance (and after the void ρ̃) is then taken again.
 // Iterations stop when every cell's excess is ≤ excess_tolerance and the total is
 // ≤ volume_tolerance·mass, when nothing changes, or after volume_iterations; what is left
 // waits for the next step.
@@ -94,19 +94,19 @@ ConserveResult conserve_volume(const Params& p, State& s, Workspace& w, bool las
   const double mass = s.initial_mass + s.added - s.removed;
   bool have_room_distance = false, have_blur = false;
   w.pour.plan.fresh = w.dilation.plan.fresh = true;
+  // a projection: its statistics, and what its change takes again
+  auto project = [&](ProjectionResult (*solve)(const Params&, State&, Workspace&), bool blur_again) {
+    update_active(s, w);
+    const ProjectionResult pr = solve(p, s, w);
+    res.projection_iterations += pr.iterations;
+    res.projection_cells += pr.cells;
+    if (!pr.changed) return;
+    res.changed = true;
+    have_room_distance = false;
+    if (blur_again) have_blur = false;
+    w.pour.plan.fresh = w.dilation.plan.fresh = true;
+  };
   for (int it = 0; it < p.volume_iterations; ++it) {
-    // a projection: its statistics, and what its change takes again
-    auto project = [&](ProjectionResult (*solve)(const Params&, State&, Workspace&), bool blur_again) {
-      update_active(s, w);
-      const ProjectionResult pr = solve(p, s, w);
-      res.projection_iterations += pr.iterations;
-      res.projection_cells += pr.cells;
-      if (!pr.changed) return;
-      res.changed = true;
-      have_room_distance = false;
-      if (blur_again) have_blur = false;
-      w.pour.plan.fresh = w.dilation.plan.fresh = true;
-    };
     // the void deep in the clay goes to the kept band in one solve, once a step (in its last
     // sub-step: a step of many sub-steps does not solve in each), then the room distance and
     // ρ̃ are taken again

@@ -57,11 +57,11 @@ bool draw_void(const Params& p, State& s, Workspace& w) {
         for (int i = r.lo.x; i < r.hi.x; ++i) {
           std::size_t c = g.index(i, j, k);
           w.dilation.draws[c] = 0;
-          double rho = s.density[c];
-          if (cover_of(w, c) > 0.0f || rho < 0.5 || 1.0 - rho <= p.dilation_tolerance) continue;
-          // the surface band keeps its fractions (MODEL.md §5) but within two cells of a deform
-          // tool, where a tool's push or pull thins the clay behind the band (docs/model.md)
-          if (!(w.fields.phi[c] < kDilateBandNearTool) && on_band(g, s, i, j, k)) continue;
+          const double rho = s.density[c];
+          // under-full clay off the kept band (layer2.h: the surface band keeps its fractions,
+          // MODEL.md §5, but within two cells of a deform tool, where a tool's push or pull
+          // thins the clay behind the band, docs/model.md)
+          if (!void_source(p, s, w, i, j, k)) continue;
           if (!may_draw(b, r, i, j, k, c)) continue;
           MirrorSum weights;
           each_active_neighbour(

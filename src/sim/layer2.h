@@ -34,13 +34,14 @@ inline bool kept_band(const State& s, const Workspace& w, int i, int j, int k) {
   return cover_of(w, c) == 0.0f && s.density[c] >= 0.5f && !(w.fields.phi[c] < kDilateBandNearTool) && on_band(s.grid, s, i, j, k);
 }
 
-// A cell the dilation fills (but for its ρ̃ test): clay (½ ≤ ρ < 1 − dilation_tolerance) no tool
-// covers, off the kept band.
+// A cell the dilation fills (but for its ρ̃ test, dilation.cpp): clay (½ ≤ ρ < 1 −
+// dilation_tolerance) no tool covers, off the kept band (the band within kDilateBandNearTool of
+// a deform tool is filled).
 inline bool void_source(const Params& p, const State& s, const Workspace& w, int i, int j, int k) {
   const std::size_t c = s.grid.index(i, j, k);
   const double rho = s.density[c];
   if (cover_of(w, c) > 0.0f || rho < 0.5 || 1.0 - rho <= p.dilation_tolerance) return false;
-  return !(!(w.fields.phi[c] < kDilateBandNearTool) && on_band(s.grid, s, i, j, k));
+  return w.fields.phi[c] < kDilateBandNearTool || !on_band(s.grid, s, i, j, k);
 }
 
 // blur.cpp — ρ̃ over the active blocks and the blocks next to them (the dilation reads a
@@ -83,10 +84,10 @@ inline constexpr int kVoidSolves = 3;
 // The void's sources: a deficit above this (density; a stretch's thin deficit, spread over much
 // of the clay, is the dilation's) …
 inline constexpr double kVoidSource = 0.05;
-// The void is projected once a source's deficit exceeds this (density).
-inline constexpr double kVoidTrigger = 0.1;
 // … and clay this many cells along each axis on either side.
 inline constexpr int kVoidDepth = 3;
+// The void is projected once a source's deficit exceeds this (density).
+inline constexpr double kVoidTrigger = 0.1;
 // The pour's iterations before the projection: excess they carry out is near the surface,
 // and what is left is deep (docs/model.md, "Layer 2's projection").
 inline constexpr int kProjectionAfter = 4;

@@ -102,8 +102,7 @@ ProjectionResult project(const Params& p, State& s, Workspace& w, bool void_mode
   if (src.box.empty()) return res;  // no concentrated excess (void): the pour's (the dilation's)
   if (void_mode && src.max_e <= kVoidTrigger) return res;  // the void is left to build up to kVoidTrigger
   // the excess: the box reaches the room nearest to the deepest source, and projection_margin
-  // beyond; the void: kVoidReach and projection_margin
-  // (the void's box grows, doubling its reach, until every source is joined to the band)
+  // beyond; the void: kVoidReach and projection_margin at first (it grows below)
   double reach = void_mode ? double(kVoidReach) : double(src.depth);
   CellBox box;
   glm::ivec3 n(0);
@@ -115,82 +114,82 @@ ProjectionResult project(const Params& p, State& s, Workspace& w, bool void_mode
     return std::size_t(i - box.lo.x) + std::size_t(n.x) * (std::size_t(j - box.lo.y) + std::size_t(n.y) * std::size_t(k - box.lo.z));
   };
   auto build = [&] {
-  const int m = int(std::ceil(reach + p.projection_margin));
-  box = CellBox{glm::max(src.box.lo - m, glm::ivec3(0)), glm::min(src.box.hi + m, g.size)};
-  n = box.hi - box.lo;
-  pb.size = n;
-  N = std::size_t(n.x) * std::size_t(n.y) * std::size_t(n.z);
-  sy = n.x;
-  sz = long(n.x) * n.y;
-  fit(pb.kind, N, std::uint8_t(kPoissonWall));
-  fit(pb.rhs, N, 0.0f);
-  tbb::parallel_for(box.lo.z, box.hi.z, [&](int k) {
-    for (int j = box.lo.y; j < box.hi.y; ++j)
-      for (int i = box.lo.x; i < box.hi.x; ++i) {
-        const std::size_t c = g.index(i, j, k), u = local(i, j, k);
-        const double rho = s.density[c], cover = cover_of(w, c);
-        const double e = rho - (1.0 - cover);
-        if (void_mode) {  // the clay no tool covers: the kept band gives, the sources take
-          if (cover > 0.0 || rho < 0.5) continue;
-          if (kept_band(s, w, i, j, k)) {
-            pb.kind[u] = kPoissonFixed;
-          } else {
+    const int m = int(std::ceil(reach + p.projection_margin));
+    box = CellBox{glm::max(src.box.lo - m, glm::ivec3(0)), glm::min(src.box.hi + m, g.size)};
+    n = box.hi - box.lo;
+    pb.size = n;
+    N = std::size_t(n.x) * std::size_t(n.y) * std::size_t(n.z);
+    sy = n.x;
+    sz = long(n.x) * n.y;
+    fit(pb.kind, N, std::uint8_t(kPoissonWall));
+    fit(pb.rhs, N, 0.0f);
+    tbb::parallel_for(box.lo.z, box.hi.z, [&](int k) {
+      for (int j = box.lo.y; j < box.hi.y; ++j)
+        for (int i = box.lo.x; i < box.hi.x; ++i) {
+          const std::size_t c = g.index(i, j, k), u = local(i, j, k);
+          const double rho = s.density[c], cover = cover_of(w, c);
+          const double e = rho - (1.0 - cover);
+          if (void_mode) {  // the clay no tool covers: the kept band gives, the sources take
+            if (cover > 0.0 || rho < 0.5) continue;
+            if (kept_band(s, w, i, j, k)) {
+              pb.kind[u] = kPoissonFixed;
+            } else {
+              pb.kind[u] = kPoissonUnknown;
+              pb.rhs[u] = draws_void(p, s, w, i, j, k) ? float(e) : 0.0f;
+            }
+            continue;
+          }
+          // the band's under-full clay (a face neighbour in the air) takes the excess as the
+          // air does: the surface fills from inside before clay goes out into the air
+          bool band = false;
+          if (rho >= 0.5 && cover == 0.0 && e < -p.excess_tolerance)
+            for (int q = 0; q < 6 && !band; ++q) {
+              const int x = i + kFace[q][0], y = j + kFace[q][1], z = k + kFace[q][2];
+              if (x < 0 || y < 0 || z < 0 || x >= g.size.x || y >= g.size.y || z >= g.size.z) continue;
+              const std::size_t nc = g.index(x, y, z);
+              band = s.density[nc] < 0.5f && cover_of(w, nc) == 0.0f;
+            }
+          if (rho >= 0.5 && !band) {
             pb.kind[u] = kPoissonUnknown;
-            pb.rhs[u] = draws_void(p, s, w, i, j, k) ? float(e) : 0.0f;
+            pb.rhs[u] = float(std::max(e, 0.0));
+          } else if (cover == 0.0) {
+            pb.kind[u] = kPoissonFixed;
           }
-          continue;
         }
-        // the band's under-full clay (a face neighbour in the air) takes the excess as the
-        // air does: the surface fills from inside before clay goes out into the air
-        bool band = false;
-        if (rho >= 0.5 && cover == 0.0 && e < -p.excess_tolerance)
-          for (int q = 0; q < 6 && !band; ++q) {
-            const int x = i + kFace[q][0], y = j + kFace[q][1], z = k + kFace[q][2];
-            if (x < 0 || y < 0 || z < 0 || x >= g.size.x || y >= g.size.y || z >= g.size.z) continue;
-            const std::size_t nc = g.index(x, y, z);
-            band = s.density[nc] < 0.5f && cover_of(w, nc) == 0.0f;
-          }
-        if (rho >= 0.5 && !band) {
-          pb.kind[u] = kPoissonUnknown;
-          pb.rhs[u] = float(std::max(e, 0.0));
-        } else if (cover == 0.0) {
-          pb.kind[u] = kPoissonFixed;
-        }
-      }
-  });
+    });
   };
   // clay that no path through the clay joins to the air (the band) holds its excess (void):
   // the pour's (the dilation's)
   std::vector<std::uint32_t>& queue = ps.queue;
   std::vector<std::uint8_t>& joined = ps.joined;
   auto wall_unjoined = [&] {
-  fit(joined, N, std::uint8_t(0));
-  queue.clear();
-  if (queue.capacity() < N) queue.reserve(N + N / 2);  // a cell enters at most once
-  for (std::size_t u = 0; u < N; ++u)
-    if (pb.kind[u] == kPoissonFixed) {
-      joined[u] = 1;  // and each unknown one more than the cell it was reached from: its depth
-      queue.push_back(std::uint32_t(u));
+    fit(joined, N, std::uint8_t(0));
+    queue.clear();
+    if (queue.capacity() < N) queue.reserve(N + N / 2);  // a cell enters at most once
+    for (std::size_t u = 0; u < N; ++u)
+      if (pb.kind[u] == kPoissonFixed) {
+        joined[u] = 1;  // and each unknown one more than the cell it was reached from: its depth
+        queue.push_back(std::uint32_t(u));
+      }
+    for (std::size_t head = 0; head < queue.size(); ++head) {
+      const std::size_t u = queue[head];
+      const int i = int(u % std::size_t(n.x)), j = int(u / std::size_t(n.x) % std::size_t(n.y)), k = int(u / std::size_t(sz));
+      auto visit = [&](bool inside, long o) {
+        if (!inside) return;
+        const std::size_t v = std::size_t(long(u) + o);
+        if (pb.kind[v] != kPoissonUnknown || joined[v]) return;
+        joined[v] = std::uint8_t(std::min(int(joined[u]), 254) + 1);
+        queue.push_back(std::uint32_t(v));
+      };
+      visit(i + 1 < n.x, 1);
+      visit(i > 0, -1);
+      visit(j + 1 < n.y, sy);
+      visit(j > 0, -sy);
+      visit(k + 1 < n.z, sz);
+      visit(k > 0, -sz);
     }
-  for (std::size_t head = 0; head < queue.size(); ++head) {
-    const std::size_t u = queue[head];
-    const int i = int(u % std::size_t(n.x)), j = int(u / std::size_t(n.x) % std::size_t(n.y)), k = int(u / std::size_t(sz));
-    auto visit = [&](bool inside, long o) {
-      if (!inside) return;
-      const std::size_t v = std::size_t(long(u) + o);
-      if (pb.kind[v] != kPoissonUnknown || joined[v]) return;
-      joined[v] = std::uint8_t(std::min(int(joined[u]), 254) + 1);
-      queue.push_back(std::uint32_t(v));
-    };
-    visit(i + 1 < n.x, 1);
-    visit(i > 0, -1);
-    visit(j + 1 < n.y, sy);
-    visit(j > 0, -sy);
-    visit(k + 1 < n.z, sz);
-    visit(k > 0, -sz);
-  }
-  for (std::size_t u = 0; u < N; ++u)
-    if (pb.kind[u] == kPoissonUnknown && !joined[u]) pb.kind[u] = kPoissonWall;
+    for (std::size_t u = 0; u < N; ++u)
+      if (pb.kind[u] == kPoissonUnknown && !joined[u]) pb.kind[u] = kPoissonWall;
   };
   // how many void sources are joined to the band, and the deepest's depth (faces; 255 and more
   // read 254, an unjoined one counts as deeper)
