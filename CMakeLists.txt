@@ -65,6 +65,7 @@ add_library(vclay_core
   src/sim/projection.cpp
   src/sim/tension.cpp
   src/sim/smooth.cpp
+  src/sim/plane_profile.cpp
 )
 target_include_directories(vclay_core PUBLIC include PRIVATE src)
 target_link_libraries(vclay_core PUBLIC glm::glm TBB::tbb)
@@ -114,7 +115,7 @@ target_link_libraries(vclay_export PUBLIC vclay_surface PRIVATE TinyGLTF::TinyGL
 # ---- the reference engine: plain full-grid loops written from MODEL.md, sharing no code with
 # src/sim; the test oracle (tests/reference/test_reference_engine.cpp) and `vclay bench --reference` ----
 add_library(vclay_reference STATIC tests/reference/reference.cpp)
-target_include_directories(vclay_reference PUBLIC ${PROJECT_SOURCE_DIR}/tests)
+target_include_directories(vclay_reference PUBLIC ${PROJECT_SOURCE_DIR}/tests PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(vclay_reference PUBLIC vclay_core)
 set_target_properties(vclay_reference PROPERTIES POSITION_INDEPENDENT_CODE ON)
 

@@ -19,7 +19,7 @@ struct Params {
   double dilation_sigma = 1.0;    // cells: σ of the blur that orients the dilation correction
   double dilation_tolerance = 1e-3;  // density: under-full cells with a smaller deficit are left as they are
   double dilation_margin = 0.02;  // density: a neighbour is "outer" when its blurred density is lower by more
-  double smoothing = 0.2;         // fraction per sub-step: λ, layer 3's surface smoothing where a sub-step
+  double smoothing = 0.1;         // fraction per sub-step: λ, layer 3's surface smoothing where a sub-step
                                   // worked the clay (docs/model.md, "Layer 3"); 0: the paper's layer 3
   int max_substeps = 256;         // sub-steps: the most one step is split into
   bool coarse_layer1 = true;      // layer 1's pseudo-distances and weights on a grid twice as coarse,

@@ -4,10 +4,11 @@
 //
 // ρ̃ is ρ blurred by the Gaussian of σ = dilation_sigma (blur.cpp); its ½ surface is the clay's
 // surface smoothed (the blur-and-threshold of mean curvature flow). A cell's share of that
-// smoothed surface, with the profile coverage gives a plane, is t = clamp(½ + (ρ̃ − ½)/|∇ρ̃|, 0, 1)
-// (|∇ρ̃| by central differences, at least ¼ per cell), and μ = ρ − t is the clay it holds above
-// that profile: positive on a bump, negative in a hollow, 0 on a plane and, up to the grid's
-// aliasing, on a sphere. Through each face between two band cells (below) at least one of
+// smoothed surface, with the profile coverage gives a plane, is t: the coverage of the plane
+// whose blur gives the cell its ρ̃, with its normal along ∇ρ̃ (central differences; the inverse of
+// the plane's blurred coverage, tabulated: plane_profile.h). μ = ρ − t is the clay the cell holds
+// above that profile: positive on a bump, negative in a hollow, 0 on a plane at any sub-cell
+// offset and, up to curvature, on a sphere. Through each face between two band cells (below) at least one of
 // which the sub-step worked, λ·(μ_a − μ_b) flows from a to b
 // (λ = Params::smoothing), at most a sixth of what a holds and of the room b has, so no cell
 // leaves [0, 1]. The flow is antisymmetric by construction, so mass is exact.
@@ -129,6 +130,7 @@ bool smooth_surface(const Params& p, State& s, Workspace& w) {
   }
 
   blur_density(p, s, w);  // ρ̃ over these blocks and the blocks around them
+  sm.profile.build(p.dilation_sigma);
   const long stride[3] = {1, long(g.size.x), long(g.size.x) * g.size.y};
   const std::uint32_t epoch = sm.epoch;
 
@@ -155,8 +157,7 @@ bool smooth_surface(const Params& p, State& s, Workspace& w) {
             const double lo = ijk[a] > 0 ? double(w.blur.density[std::size_t(long(c) - stride[a])]) : 0.0;
             grad[a] = 0.5 * (hi - lo);
           }
-          const double gn = std::sqrt(grad[0] * grad[0] + grad[1] * grad[1] + grad[2] * grad[2]);
-          const double t = std::clamp(0.5 + (double(rb) - 0.5) / std::max(gn, 0.25), 0.0, 1.0);
+          const double t = sm.profile.target(rb, grad);
           const double rho = s.density[c];
           if (!((rho > 0.0 && rho < 1.0) || (t > 0.0 && t < 1.0))) {  // beyond both surfaces' ramps
             sm.band[c] = 0;

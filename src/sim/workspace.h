@@ -27,6 +27,7 @@
 #include "core/region.h"
 #include "core/stencil.h"
 #include "sim/buffers.h"
+#include "sim/plane_profile.h"
 #include "vclay/params.h"
 #include "vclay/poisson.h"
 #include "vclay/state.h"
@@ -383,6 +384,7 @@ struct SmoothScratch {
   std::vector<std::uint8_t> kind;     // per block: mixed, deep clay or void (smooth.cpp)
   std::vector<std::uint32_t> list;    // the blocks being classified
   std::vector<std::uint8_t> scratch;  // dilate_blocks' scratch
+  PlaneProfile profile;               // the band's target profile for this σ (plane_profile.h)
   void reset(const GridSpec& g);
 };
 

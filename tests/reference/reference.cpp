@@ -24,6 +24,7 @@
 #include <glm/geometric.hpp>
 
 #include "vclay/poisson.h"
+#include "sim/plane_profile.h"
 
 namespace vclay::reference {
 
@@ -1047,7 +1048,8 @@ std::vector<float> blurred(const Params& p, const State& s) {
 
 // Where a sub-step worked the clay (worked[c]: a gather changed ρ by more than
 // excess_tolerance), the band relaxes toward the profile of its own smoothed surface: with ρ̃
-// the blurred density, t = clamp(½ + (ρ̃ − ½)/max(|∇ρ̃|, ¼), 0, 1) and μ = ρ − t, λ·(μ_a − μ_b)
+// the blurred density, t the coverage of the plane along ∇ρ̃ whose blur gives the cell ρ̃
+// (PlaneProfile), and μ = ρ − t, λ·(μ_a − μ_b)
 // flows through each face between band cells a → b at a worked cell (at most a sixth of ρ_a
 // and of b's room). Band: 0.01 < ρ̃ < 0.99, no deform tool's cover, the 3×3×3 cube around the
 // cell holds cells on both sides of ½, and ρ or t strictly between 0 and 1.
@@ -1055,6 +1057,8 @@ bool smooth(const Params& p, const ToolFields& tf, const std::vector<char>& work
   if (p.smoothing <= 0.0) return false;
   const Cells g(s.grid);
   const std::vector<float> rb = blurred(p, s);
+  static thread_local PlaneProfile profile;  // the engine's table (tested against the sum itself)
+  profile.build(p.dilation_sigma);
   const long stride[3] = {1, long(g.nx), long(g.nx) * long(g.ny)};
   const int extent[3] = {g.nx, g.ny, g.nz};
   std::vector<char> band(g.count, 0);
@@ -1071,8 +1075,7 @@ bool smooth(const Params& p, const ToolFields& tf, const std::vector<char>& work
       const double lo = x[a] > 0 ? double(rb[std::size_t(long(c) - stride[a])]) : 0.0;
       grad[a] = 0.5 * (hi - lo);
     }
-    const double gn = std::sqrt(grad[0] * grad[0] + grad[1] * grad[1] + grad[2] * grad[2]);
-    const double t = std::clamp(0.5 + (double(rb[c]) - 0.5) / std::max(gn, 0.25), 0.0, 1.0);
+    const double t = profile.target(double(rb[c]), grad);
     const double rho = s.density[c];
     if (!((rho > 0.0 && rho < 1.0) || (t > 0.0 && t < 1.0))) return;
     band[c] = 1;
