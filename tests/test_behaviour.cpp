@@ -250,10 +250,10 @@ TEST(Behaviour, PressTurnedBy45DegreesGivesTheSameShapeTurned) {
 }
 
 // The same of a grab: a sphere pulls 8 cells out of the ball's side while a static grabbing
-// sphere holds its bottom, along x and along (1, 1)/√2. It differs by 6.7 % (session 18, layer
-// 1 on a coarse grid; 8.3 % at full resolution, 13.2 % before session 13's isotropic distance;
-// the issue's bound is 5 %, not met yet): this test keeps the figure from growing
-// (docs/model.md, "Open problems").
+// sphere holds its bottom, along x and along (1, 1)/√2. It differs by 6.3 % (session 21's
+// smoothing target; 6.7 % in session 18, layer 1 on a coarse grid; 8.3 % at full resolution,
+// 13.2 % before session 13's isotropic distance; the issue's bound is 5 %, not met by default
+// yet): this test keeps the figure from growing (docs/model.md, "Open problems").
 TEST(Behaviour, GrabTurnedBy45DegreesGivesNearlyTheSameShapeTurned) {
   auto at = turned_at;
   auto grab = [&](bool t) {
@@ -265,7 +265,8 @@ TEST(Behaviour, GrabTurnedBy45DegreesGivesNearlyTheSameShapeTurned) {
   std::printf("grab turned by 45°: symmetric difference of the ½ solids %.2f %% of the clay's volume\n", 100 * dg);
   EXPECT_LE(dg, 0.075);
   // with layer 1 made incompressible (Params::incompressible, off by default: docs/model.md,
-  // "Incompressible layer 1") the issue's 5 % holds: measured 4.72 %
+  // "Incompressible layer 1") the issue's 5 % holds: measured 4.92 % (4.72 % with session 20's
+  // smoothing)
   const double di = turned_difference(grab(false), grab(true), 60, R"({"incompressible": true})");
   std::printf("the same with an incompressible layer 1: %.2f %%\n", 100 * di);
   EXPECT_LE(di, 0.05);
@@ -428,6 +429,55 @@ TEST(Behaviour, APressOnASmoothBallStaysSmoothAndLocal) {
 
 // The grab ends at 5.84° (session 14; 5.61° in session 13), over the issue's bound (5.01° here): this test keeps the
 // figure from growing until it is met (docs/model.md, "Open problems").
+// The mean angle between the mesh's own vertex normals (area-weighted face normals of the ½
+// surface) and the radius from the clay's centre of mass, over the vertices of the four caps
+// around ±x and ±y (farther than ¾ r from the centre along x or y): where a carry up the z axis
+// moves the surface along itself.
+double side_caps_off_radial(const State& s, double r) {
+  const SurfaceMesh m = extract_surface(s);
+  std::vector<glm::dvec3> n(m.vertex_count(), glm::dvec3(0.0));
+  for (std::size_t t = 0; t < m.triangle_count(); ++t) {
+    const std::uint32_t a = m.indices[3 * t], b = m.indices[3 * t + 1], c = m.indices[3 * t + 2];
+    const glm::dvec3 f = glm::cross(glm::dvec3(m.positions[b] - m.positions[a]), glm::dvec3(m.positions[c] - m.positions[a]));
+    n[a] += f;
+    n[b] += f;
+    n[c] += f;
+  }
+  const glm::dvec3 centre = centre_of_mass(s);
+  double sum = 0.0;
+  int count = 0;
+  for (std::size_t v = 0; v < m.vertex_count(); ++v) {
+    const glm::dvec3 d = glm::dvec3(m.positions[v]) - centre;
+    if (!(std::fabs(d.x) > 0.75 * r || std::fabs(d.y) > 0.75 * r) || glm::length(n[v]) == 0.0) continue;
+    sum += glm::degrees(std::acos(std::clamp(glm::dot(glm::normalize(n[v]), glm::normalize(d)), -1.0, 1.0)));
+    ++count;
+  }
+  return sum / count;
+}
+
+// Issue 14: "a rigid carry of a ball should leave it the ball it was". One grabbing sphere on
+// top of a ball of radius 16 (nothing holds it) lifts the whole ball 6 cells in 60 steps: the
+// same displacement everywhere. Its sides, where the surface slides along itself, rang in
+// concentric rings around the ±x and ±y poles with the smoothing's linear target (3.86° off the
+// radius there, 2.27° at the start; the mean roughness hides it), from the target's error on
+// a plane at a sub-cell offset (docs/model.md, "Layer 3 — surface smoothing"): 2.79° with
+// the plane profile.
+TEST(Behaviour, ARigidCarryLeavesTheBallItWas) {
+  Result<Scene> sc = parse_scene(R"({"grid": {"size": [48, 48, 48]}, "clay": [{"shape": "sphere", "center": [24, 24, 20], "radius": 16}],
+      "tools": [{"name": "hand", "shape": "sphere", "radius": 3.2, "path": [{"step": 0, "pos": [24, 24, 38.2]}, {"step": 60, "pos": [24, 24, 44.2]}]}],
+      "steps": 60})", "carry.json");
+  ASSERT_TRUE(std::holds_alternative<Scene>(sc)) << std::get<InputError>(sc).text();
+  RunRecord rec;
+  const State start = run_scene(std::get<Scene>(sc), rec, 0), end = run_scene(std::get<Scene>(sc), rec);
+  const double before = side_caps_off_radial(start, 16.0), after = side_caps_off_radial(end, 16.0);
+  const double rise = centre_of_mass(end).z - centre_of_mass(start).z;
+  std::printf("rigid carry: lifted %.2f cells; its sides' normals %.2f° → %.2f° off the radius; roughness %.2f° → %.2f°\n", rise,
+              before, after, surface_roughness(start), surface_roughness(end));
+  EXPECT_NEAR(rise, 6.0, 0.5) << "the whole ball is carried";
+  EXPECT_LE(after, before + 1.0) << "its sides ring";
+  EXPECT_EQ(piece_count(end, 27), 1);
+}
+
 TEST(Behaviour, AGrabOnASmoothBallStaysSmooth) {
   // a grabbing sphere of radius 4 half in the ball's side, pulled 6 cells out over 30 steps
   const auto [start, end] = stroke_on_ball(R"({"name": "hand", "shape": "sphere", "radius": 4,
