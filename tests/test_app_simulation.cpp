@@ -2,6 +2,7 @@
 // synchronously (as a replay runs) and on its own thread (as the window runs it), the
 // publication the window draws from, and the thread's idle wait.
 #include <arpa/inet.h>
+#include <algorithm>
 #include <chrono>
 #include <netinet/in.h>
 #include <sys/socket.h>
@@ -209,7 +210,10 @@ TEST(AppSimulation, LiveHandsOverUdpAreTakenAndTheGripIsShown) {
   }
   // then the hand holds its pinch (its last frame, sent on at 10 a second) until a step has
   // drawn the grip: a slow build (a sanitizer's) takes seconds a step, and live hands follow
-  // the wall clock, so a pinch that had already ended would not be seen
+  // the wall clock, so a pinch that had already ended would not be seen. The held frames are
+  // stamped with the wall clock too: stamped 0.1 s apart, a loaded machine's slower loop let
+  // them fall behind it until the receiver took the hands for gone (a TSan run with both cores
+  // busy: 13 steps in 122 s, no grip drawn)
   HandFrame held = pinch.frames.back();
   const auto until = std::chrono::steady_clock::now() + 120s;
   Published last = sim.published();
@@ -218,7 +222,7 @@ TEST(AppSimulation, LiveHandsOverUdpAreTakenAndTheGripIsShown) {
     last = sim.published();
     if (most_grabbing >= 4 && last.hand_frames >= std::int64_t(pinch.frames.size())) break;
     std::this_thread::sleep_for(100ms);
-    held.t += 0.1;
+    held.t = std::max(held.t + 0.05, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     const std::string d = hand_frame_json(held);
     ::sendto(fd, d.data(), d.size(), 0, reinterpret_cast<const sockaddr*>(&to), sizeof to);
   }
