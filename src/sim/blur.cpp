@@ -18,10 +18,7 @@ void blur_density(const Params& p, State& s, Workspace& w) {
   const GridSpec& g = s.grid;
   const int R = int(std::ceil(2.0 * p.dilation_sigma));  // ≤ 8 = kBlock
   std::vector<double>& ker = w.blur.kernel;
-  ker.assign(std::size_t(2 * R + 1), 0.0);
-  double tot = 0.0;
-  for (int r = -R; r <= R; ++r) tot += ker[r + R] = std::exp(-0.5 * r * r / (p.dilation_sigma * p.dilation_sigma));
-  for (double& v : ker) v /= tot;
+  blur_kernel(p.dilation_sigma, ker);
   const long stride[3] = {1, long(g.size.x), long(g.size.x) * g.size.y};
   // quiet[a][b]: pass a's result is zero over block b — no clay within R ≤ kBlock cells along
   // the axes blurred so far (the block and its neighbours along them hold none), so every

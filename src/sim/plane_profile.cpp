@@ -6,14 +6,18 @@
 
 namespace vclay {
 
-namespace {
-// the blur's 1-D kernel, as blur.cpp makes it
-std::vector<double> kernel(double sigma) {
+void blur_kernel(double sigma, std::vector<double>& ker) {
   const int R = int(std::ceil(2.0 * sigma));
-  std::vector<double> ker(std::size_t(2 * R + 1));
+  ker.assign(std::size_t(2 * R + 1), 0.0);
   double tot = 0.0;
   for (int r = -R; r <= R; ++r) tot += ker[std::size_t(r + R)] = std::exp(-0.5 * r * r / (sigma * sigma));
   for (double& v : ker) v /= tot;
+}
+
+namespace {
+std::vector<double> kernel(double sigma) {
+  std::vector<double> ker;
+  blur_kernel(sigma, ker);
   return ker;
 }
 

@@ -19,6 +19,9 @@
 
 namespace vclay {
 
+// The blur's 1-D Gaussian of σ cells, taps at −R … R with R = ⌈2σ⌉, normalised (blur.cpp's ρ̃).
+void blur_kernel(double sigma, std::vector<double>& ker);
+
 class PlaneProfile {
  public:
   static constexpr int kDirections = 17;  // nodes of u and of v
