@@ -253,7 +253,8 @@ TEST(Behaviour, PressTurnedBy45DegreesGivesTheSameShapeTurned) {
 // sphere holds its bottom, along x and along (1, 1)/√2. It differs by 6.3 % (session 21's
 // smoothing target; 6.7 % in session 18, layer 1 on a coarse grid; 8.3 % at full resolution,
 // 13.2 % before session 13's isotropic distance; the bound is 5 %, not met by default
-// yet): this test keeps the figure from growing (docs/model.md, "Open problems").
+// yet): this test keeps the figure from growing (docs/model.md, "Open problems": most of it is
+// the clay's dependence on where the tools sit on the grid, which tools/isotropy.py measures).
 TEST(Behaviour, GrabTurnedBy45DegreesGivesNearlyTheSameShapeTurned) {
   auto at = turned_at;
   auto grab = [&](bool t) {
