@@ -54,7 +54,9 @@ def run(vclay, sc, where, tag):
     with open(path, "w") as f:
         json.dump(sc, f)
     out = os.path.join(where, tag + ".vdb")
-    subprocess.run([vclay, "run", path, "--threads", "1", "--save", out], check=True, capture_output=True)
+    done = subprocess.run([vclay, "run", path, "--threads", "1", "--save", out], capture_output=True, text=True)
+    if done.returncode != 0:
+        sys.exit("isotropy.py: vclay run failed (exit %d): %s" % (done.returncode, done.stderr.strip() or done.stdout.strip()))
     a = np.zeros(SIZE, np.float32)
     vdb.read(out, "density").copyToArray(a, ijk=(0, 0, 0))
     return a
