@@ -170,7 +170,10 @@ TEST(AppSculptReplay, LatencyReportCountsTheStepsAndTheirSubSteps) {
   EXPECT_LE(lat["median"].get<double>(), lat["p90"].get<double>());
   EXPECT_LE(lat["p90"].get<double>(), lat["max"].get<double>());
   const auto& st = r["step_ms"];
-  EXPECT_GT(r["steps"].get<int>(), 10);
+  // the replay runs in real time, so how many steps fit in its 1 s drag depends on the machine:
+  // 20 and more in a release build, exactly 10 once under ASan (CI, 2026-12-24), when this asked
+  // for more than 10
+  EXPECT_GE(r["steps"].get<int>(), 5);
   EXPECT_LE(st["over_100"].get<int>(), r["steps"].get<int>());
   EXPECT_LE(st["median"].get<double>(), st["max"].get<double>());
   EXPECT_GE(st["slowest_substeps"].get<int>(), 0);
