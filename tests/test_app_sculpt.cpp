@@ -1,6 +1,7 @@
 // `vclay sculpt` under a virtual X server (xvfb-run): a recorded Grab drag on the default
 // piece, replayed, changes the clay and conserves its mass; two replays give the same
 // document. Skipped without the application or without xvfb-run.
+#include <cstdio>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -171,8 +172,9 @@ TEST(AppSculptReplay, LatencyReportCountsTheStepsAndTheirSubSteps) {
   EXPECT_LE(lat["p90"].get<double>(), lat["max"].get<double>());
   const auto& st = r["step_ms"];
   // the replay runs in real time, so how many steps fit in its 1 s drag depends on the machine:
-  // 20 and more in a release build, exactly 10 once under ASan (CI, 2026-12-24), when this asked
-  // for more than 10
+  // 12–15 in a release build with CI's ASan stage running beside it, exactly 10 once under ASan
+  // (CI, 2026-12-24), when this asked for more than 10
+  std::printf("latency report: %d steps, median step %.1f ms\n", r["steps"].get<int>(), st["median"].get<double>());
   EXPECT_GE(r["steps"].get<int>(), 5);
   EXPECT_LE(st["over_100"].get<int>(), r["steps"].get<int>());
   EXPECT_LE(st["median"].get<double>(), st["max"].get<double>());
