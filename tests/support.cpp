@@ -91,6 +91,40 @@ double stripe_angle_z(const State& s, int k, double cx, double cy) {
   return std::atan2(sy, sx) * 180.0 / M_PI;
 }
 
+double stripe_boundary_angle_z(const State& s, int k) {
+  const GridSpec& g = s.grid;
+  auto diff = [&](std::size_t c) { return double(s.props[kColour][c]) - double(s.props[kColour + 1][c]); };
+  std::vector<glm::dvec2> mid;
+  glm::dvec2 toward(0.0);
+  for (int j = 0; j < g.size.y; ++j)
+    for (int i = 0; i < g.size.x; ++i) {
+      const std::size_t a = g.index(i, j, k);
+      if (s.density[a] < 0.5f) continue;
+      for (int q = 0; q < 2; ++q) {
+        const int ni = i + (q == 0), nj = j + (q == 1);
+        if (ni >= g.size.x || nj >= g.size.y) continue;
+        const std::size_t b = g.index(ni, nj, k);
+        if (s.density[b] < 0.5f || (diff(a) > 0.0) == (diff(b) > 0.0)) continue;
+        const glm::dvec2 pa(g.centre(i, j, k)), pb(g.centre(ni, nj, k));
+        mid.push_back(0.5 * (pa + pb));
+        toward += diff(a) > 0.0 ? pa - pb : pb - pa;
+      }
+    }
+  glm::dvec2 m(0.0);
+  for (const glm::dvec2& p : mid) m += p / double(mid.size());
+  double sxx = 0.0, syy = 0.0, sxy = 0.0;
+  for (const glm::dvec2& p : mid) {
+    sxx += (p.x - m.x) * (p.x - m.x);
+    syy += (p.y - m.y) * (p.y - m.y);
+    sxy += (p.x - m.x) * (p.y - m.y);
+  }
+  // the line's direction: the covariance's principal axis; the normal is perpendicular to it
+  const double along = 0.5 * std::atan2(2.0 * sxy, sxx - syy);
+  glm::dvec2 n(-std::sin(along), std::cos(along));
+  if (glm::dot(n, toward) < 0.0) n = -n;
+  return std::atan2(n.y, n.x) * 180.0 / M_PI;
+}
+
 void paint_halves_x(State& s, int from_i) {
   for (int k = 0; k < s.grid.size.z; ++k)
     for (int j = 0; j < s.grid.size.y; ++j)

@@ -51,6 +51,12 @@ double stripe_angle(const State& s, int i, double y0, double z0);
 // The angle (degrees about +z through (cx, cy)) of the red-minus-green contrast in the
 // horizontal slice of cells k; and the paint it reads: red for cells i ≥ from_i, green below.
 double stripe_angle_z(const State& s, int k, double cx, double cy);
+// The angle (degrees, about +z) of the boundary between the two colours of paint_halves_x in slice
+// k: the normal, toward the first colour, of the line fitted (total least squares) through the
+// midpoints of the face-neighbour pairs of clay cells (ρ ≥ ½) whose colours differ; 0 for the
+// painted boundary (the plane x = from_i). Unlike stripe_angle_z it reads the boundary alone, not
+// the outline of the slice's clay, which in a slice of a few cells turns the dipole by itself.
+double stripe_boundary_angle_z(const State& s, int k);
 void paint_halves_x(State& s, int from_i);
 // ½-crossing radii from `centre` along `n` directions (Fibonacci sphere), world units.
 std::vector<double> crossing_radii(const State& s, const glm::dvec3& centre, int n);

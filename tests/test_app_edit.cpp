@@ -115,11 +115,20 @@ TEST(AppEditTwist, TurnsTheGrabbedClayAboutTheSurfaceNormal) {
   s.apply(cmd(Command::End));
   settle(s, 5);
   const double top = test::stripe_angle_z(s.state(), top_k, kC, kC), low = test::stripe_angle_z(s.state(), 6, kC, kC);
-  std::printf("twist 60°: stripe angle at z=%d %.1f° → %.1f°, at z=6 (on the base) %.1f°\n", top_k, before, top, low);
+  const double base0 = test::stripe_boundary_angle_z(st, 6), base = test::stripe_boundary_angle_z(s.state(), 6),
+               above = test::stripe_boundary_angle_z(s.state(), 7);
+  std::printf("twist 60°: stripe angle at z=%d %.1f° → %.1f°, at z=6 (on the base) %.1f°; the colours' boundary at z=6 %.1f° → %.1f°, at z=7 %.1f°\n",
+              top_k, before, top, low, base0, base, above);
   EXPECT_NEAR(before, 0.0, 1.0);
-  // Counter-clockwise seen from above: +z. The top turns with the tool, the base holds the bottom.
+  EXPECT_NEAR(base0, 0.0, 1e-9);
+  // Counter-clockwise seen from above: +z. The top turns with the tool, the base holds the
+  // bottom: its stripe's boundary stays where it was painted. (z = 6 is the slice of the ball
+  // on the base, a patch of about twenty cells: the colour dipole of stripe_angle_z turns there
+  // with the patch's outline, by 21.6° where the boundary itself turned 8.9° (session 23; the
+  // dipole read 7.2° with the superbee transport), so the boundary is what is measured.)
   EXPECT_GT(top - before, 40.0);
-  EXPECT_LT(std::abs(low), 0.3 * (top - before));
+  EXPECT_LT(std::abs(base), 0.3 * (top - before));
+  EXPECT_LT(std::abs(above), 0.3 * (top - before));
   EXPECT_NEAR(total_mass(s.state()), total_mass(st), 1e-5 * total_mass(st));
 }
 

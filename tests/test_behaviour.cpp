@@ -201,10 +201,15 @@ TEST(Behaviour, FourToolsDrawFourArmsFromAFullBody) {
 // Issue 14, isotropy: a scene turned by 45° about z (clay and tools) gives the same shape
 // turned, within 5 % of the clay's volume (the symmetric difference of the ½ solids). The
 // clay is a ball, so that only the tools turn on the grid.
-double turned_difference(const std::string& tools_axis, const std::string& tools_turned, int steps, const std::string& params = "{}") {
+// (axis: where the ball's axis, about which the second run turns, crosses z = 0; the tools' own
+// positions are given with it)
+double turned_difference(const std::string& tools_axis, const std::string& tools_turned, int steps, const std::string& params = "{}",
+                         glm::dvec2 axis = {24.0, 24.0}) {
   auto scene = [&](const std::string& tools) {
+    char centre[64];
+    std::snprintf(centre, sizeof centre, "[%.6f, %.6f, 20]", axis.x, axis.y);
     const std::string text = R"({"grid": {"size": [48, 48, 40], "cell": 1.0},
-      "clay": [{"shape": "sphere", "center": [24, 24, 20], "radius": 10}],
+      "clay": [{"shape": "sphere", "center": )" + std::string(centre) + R"(, "radius": 10}],
       "tools": [)" + tools + R"(], "steps": )" + std::to_string(steps) + R"(, "params": )" + params + "}";
     Result<Scene> r = parse_scene(text, "turned.json");
     EXPECT_TRUE(std::holds_alternative<Scene>(r)) << std::get<InputError>(r).text();
@@ -217,8 +222,8 @@ double turned_difference(const std::string& tools_axis, const std::string& tools
   for (int k = 0; k < a.grid.size.z; ++k)
     for (int j = 0; j < a.grid.size.y; ++j)
       for (int i = 0; i < a.grid.size.x; ++i) {
-        const glm::dvec3 p = a.grid.centre(i, j, k), d = p - glm::dvec3(24.0, 24.0, 20.0);
-        const glm::dvec3 q = glm::dvec3(24.0 + c45 * d.x - s45 * d.y, 24.0 + s45 * d.x + c45 * d.y, p.z);
+        const glm::dvec3 p = a.grid.centre(i, j, k), d = p - glm::dvec3(axis, 20.0);
+        const glm::dvec3 q = glm::dvec3(axis.x + c45 * d.x - s45 * d.y, axis.y + s45 * d.x + c45 * d.y, p.z);
         const bool in_a = a.density[a.grid.index(i, j, k)] >= 0.5f, in_b = sample_density(b, q) >= 0.5;
         inside += in_a;
         differ += in_a != in_b;
@@ -226,12 +231,12 @@ double turned_difference(const std::string& tools_axis, const std::string& tools
   return double(differ) / double(inside);
 }
 
-// A point r cells from the ball's axis (24, 24) at height z, along x or, turned, along
-// (1, 1)/√2, as a JSON array.
-std::string turned_at(double r, double z, bool turned) {
+// A point r cells from the ball's axis (24, 24, or `axis`) at height z, along x or, turned,
+// along (1, 1)/√2, as a JSON array.
+std::string turned_at(double r, double z, bool turned, glm::dvec2 axis = {24.0, 24.0}) {
   const double c = turned ? std::cos(M_PI / 4) : 1.0, s = turned ? std::sin(M_PI / 4) : 0.0;
   char buf[96];
-  std::snprintf(buf, sizeof buf, "[%.6f, %.6f, %.6f]", 24.0 + c * r, 24.0 + s * r, z);
+  std::snprintf(buf, sizeof buf, "[%.6f, %.6f, %.6f]", axis.x + c * r, axis.y + s * r, z);
   return std::string(buf);
 }
 
@@ -239,7 +244,7 @@ TEST(Behaviour, PressTurnedBy45DegreesGivesTheSameShapeTurned) {
   // along −x, and along (−1, −1)/√2 (the same distances from the ball's centre). (The issue
   // asks the same of a grab; a sphere pulled out of the ball while another holds its bottom
   // still differs by 6.7 % of the volume turned: docs/model.md, "Open problems".)
-  auto at = turned_at;
+  auto at = [](double r, double z, bool t) { return turned_at(r, z, t); };
   auto press = [&](bool t) {
     return R"({"name": "finger", "shape": "sphere", "radius": 4, "grab": false, "path": [{"step": 0, "pos": )" + at(14.5, 20, t) +
            R"(}, {"step": 40, "pos": )" + at(8.0, 20, t) + "}]}";
@@ -250,27 +255,25 @@ TEST(Behaviour, PressTurnedBy45DegreesGivesTheSameShapeTurned) {
 }
 
 // The same of a grab: a sphere pulls 8 cells out of the ball's side while a static grabbing
-// sphere holds its bottom, along x and along (1, 1)/√2. It differs by 6.3 % (session 21's
-// smoothing target; 6.7 % in session 18, layer 1 on a coarse grid; 8.3 % at full resolution,
-// 13.2 % before session 13's isotropic distance; the issue's bound is 5 %, not met by default
-// yet): this test keeps the figure from growing (docs/model.md, "Open problems": most of it is
-// the clay's dependence on where the tools sit on the grid, which tools/isotropy.py measures).
+// sphere holds its bottom, along x and along (1, 1)/√2, with the scene where the issue's test
+// puts it and moved by (0.4, 0.35) of a cell (the worst of four sub-cell placements measured,
+// docs/model.md: a placement on the grid is no lucky one). Measured 4.08 % and 4.53 % (session
+// 23: transport by the surface's plane, the incompressible layer 1 and the grip's contact);
+// 6.3 % and 8.1 % before, with the superbee transport and a compressible layer 1.
 TEST(Behaviour, GrabTurnedBy45DegreesGivesNearlyTheSameShapeTurned) {
-  auto at = turned_at;
-  auto grab = [&](bool t) {
-    return R"({"name": "holder", "shape": "sphere", "radius": 4, "path": [{"step": 0, "pos": [24, 24, 11]}]},
-              {"name": "puller", "shape": "sphere", "radius": 3, "path": [{"step": 0, "pos": )" + at(9.0, 20, t) +
-           R"(}, {"step": 40, "pos": )" + at(17.0, 20, t) + "}]}";
-  };
-  const double dg = turned_difference(grab(false), grab(true), 60);
-  std::printf("grab turned by 45°: symmetric difference of the ½ solids %.2f %% of the clay's volume\n", 100 * dg);
-  EXPECT_LE(dg, 0.075);
-  // with layer 1 made incompressible (Params::incompressible, off by default: docs/model.md,
-  // "Incompressible layer 1") the issue's 5 % holds: measured 4.92 % (4.72 % with session 20's
-  // smoothing)
-  const double di = turned_difference(grab(false), grab(true), 60, R"({"incompressible": true})");
-  std::printf("the same with an incompressible layer 1: %.2f %%\n", 100 * di);
-  EXPECT_LE(di, 0.05);
+  for (const glm::dvec2 axis : {glm::dvec2(24.0, 24.0), glm::dvec2(24.4, 24.35)}) {
+    auto grab = [&](bool t) {
+      char holder[64];
+      std::snprintf(holder, sizeof holder, "[%.6f, %.6f, 11]", axis.x, axis.y);
+      return R"({"name": "holder", "shape": "sphere", "radius": 4, "path": [{"step": 0, "pos": )" + std::string(holder) + R"(}]},
+                {"name": "puller", "shape": "sphere", "radius": 3, "path": [{"step": 0, "pos": )" + turned_at(9.0, 20, t, axis) +
+             R"(}, {"step": 40, "pos": )" + turned_at(17.0, 20, t, axis) + "}]}";
+    };
+    const double dg = turned_difference(grab(false), grab(true), 60, "{}", axis);
+    std::printf("grab turned by 45° about (%.2f, %.2f): symmetric difference of the ½ solids %.2f %% of the clay's volume\n", axis.x,
+                axis.y, 100 * dg);
+    EXPECT_LE(dg, 0.05);
+  }
 }
 
 TEST(Behaviour, SingleCellInjectionGrowsABall) {

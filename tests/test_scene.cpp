@@ -301,8 +301,6 @@ const BadScene kBadScenes[] = {
     {"smoothing above the explicit scheme's limit", "{" + kGrid + R"(, "params": {"smoothing": 0.3}})", "params.smoothing",
      "expected a fraction in [0, 0.25], got 0.3"},
     {"param of the wrong type", "{" + kGrid + R"(, "params": {"dilation": 1}})", "params.dilation", "expected true or false, got 1"},
-    {"incompressible without the coarse layer 1", "{" + kGrid + R"(, "params": {"coarse_layer1": false, "incompressible": true}})",
-     "params.incompressible", "expected false while coarse_layer1 is false"},
     {"grid too large", R"({"grid": {"size": [8, 600, 8]}})", "grid.size[1]", "grid too large: 600 cells on an axis (at most 512 per axis"},
     {"grid size zero", R"({"grid": {"size": [8, 0, 8]}})", "grid.size[1]", "expected an integer ≥ 1, got 0"},
     {"cell not positive", R"({"grid": {"size": [8, 8, 8], "cell": 0}})", "grid.cell", "expected a positive number, got 0"},

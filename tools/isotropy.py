@@ -10,9 +10,12 @@ of the two ½ solids as a share of the clay's volume, as tests/test_behaviour.cp
 first run's cell centres against the second's density, trilinear, at the same place).
 
     tools/isotropy.py [--vclay build/release/vclay] [--steps 60] [--params '{"smoothing": 0.1}']
-                      [--turn] [--shift DX DY]
+                      [--turn] [--shift DX DY] [--placements]
 
-With neither --turn nor --shift it prints the turned run and three translations.
+With neither --turn nor --shift it prints the turned run and three translations. With
+--placements it prints the turned difference with the whole scene placed at four sub-cell
+offsets on the grid (each run turned about its own axis), and their mean: the figure at one
+placement depends on where the scene sits on the grid (docs/model.md, "Open problems").
 """
 import argparse
 import json
@@ -79,12 +82,17 @@ def trilinear(a, x, y, z):
     return out
 
 
-def difference(a, b, turn, shift):
-    """The share of a's ½ solid (cell centres) that b, turned or moved back, does not share."""
+PLACEMENTS = [(0.0, 0.0), (0.25, 0.1), (0.4, 0.35), (0.1, 0.45)]
+
+
+def difference(a, b, turn, shift, about=(0.0, 0.0)):
+    """The share of a's ½ solid (cell centres) that b, turned (about the axis moved by `about`)
+    or moved back, does not share."""
     I, J, K = np.meshgrid(*(np.arange(n) + 0.5 for n in SIZE), indexing="ij")
-    dx, dy = I - AXIS[0], J - AXIS[1]
+    ax, ay = AXIS[0] + about[0], AXIS[1] + about[1]
+    dx, dy = I - ax, J - ay
     c, s = (math.cos(math.pi / 4), math.sin(math.pi / 4)) if turn else (1.0, 0.0)
-    qx, qy = AXIS[0] + c * dx - s * dy + shift[0], AXIS[1] + s * dx + c * dy + shift[1]
+    qx, qy = ax + c * dx - s * dy + shift[0], ay + s * dx + c * dy + shift[1]
     ina, inb = a >= 0.5, trilinear(b, qx, qy, K) >= 0.5
     return (ina != inb).sum() / ina.sum()
 
@@ -96,8 +104,20 @@ def main():
     ap.add_argument("--params", default="{}", help="the scenes' params, JSON")
     ap.add_argument("--turn", action="store_true", help="the second run turned by 45°")
     ap.add_argument("--shift", type=float, nargs=2, metavar=("DX", "DY"), help="the second run moved by (DX, DY, 0) cells")
+    ap.add_argument("--placements", action="store_true", help="the turned run at four sub-cell placements of the scene")
     args = ap.parse_args()
     params = json.loads(args.params)
+    if args.placements:
+        with tempfile.TemporaryDirectory() as where:
+            figures = []
+            for o in PLACEMENTS:
+                a = run(args.vclay, scene(False, o, args.steps, params), where, "base")
+                b = run(args.vclay, scene(True, o, args.steps, params), where, "other")
+                figures.append(100 * difference(a, b, True, (0.0, 0.0), o))
+                print("placed at +(%g, %g): turned by 45°, symmetric difference of the ½ solids %.2f %% of the clay's volume"
+                      % (o[0], o[1], figures[-1]), flush=True)
+            print("mean %.2f %%, largest %.2f %%" % (np.mean(figures), max(figures)))
+        return 0
     cases = []
     if args.turn or args.shift:
         cases.append((args.turn, tuple(args.shift) if args.shift else (0.0, 0.0)))

@@ -21,12 +21,15 @@ struct Params {
   double dilation_margin = 0.02;  // density: a neighbour is "outer" when its blurred density is lower by more
   double smoothing = 0.1;         // fraction per sub-step: λ, layer 3's surface smoothing where a sub-step
                                   // worked the clay (docs/model.md, "Layer 3"); 0: the paper's layer 3
+  bool plic_transport = true;     // layer 1's transport carries a surface cell's clay as the part of it behind
+                                  // a plane (PLIC; docs/model.md, "Transport: the surface's plane"); false: superbee
   int max_substeps = 256;         // sub-steps: the most one step is split into
   bool coarse_layer1 = true;      // layer 1's pseudo-distances and weights on a grid twice as coarse,
                                   // its displacement interpolated (docs/model.md, "Layer 1 on a coarse grid")
-  bool incompressible = false;    // …and that displacement made divergence-free inside the clay by one Poisson
+  bool incompressible = true;     // …and that displacement made divergence-free inside the clay by one Poisson
                                   // solve, so stretched clay thins instead of diluting (docs/model.md,
-                                  // "Incompressible layer 1"; off by default: see there why); needs coarse_layer1
+                                  // "Incompressible layer 1"); it runs on layer 1's coarse grid: no effect
+                                  // while coarse_layer1 is false
 
   bool operator==(const Params&) const = default;
 };

@@ -31,8 +31,6 @@ std::optional<std::string> validate(const Params& p) {
     return "smoothing: expected a fraction in [0, 0.25]";
   if (p.max_substeps < 1 || p.max_substeps > 4096)
     return "max_substeps: expected an integer in [1, 4096]";
-  if (p.incompressible && !p.coarse_layer1)
-    return "incompressible: expected false while coarse_layer1 is false (the projection runs on layer 1's coarse grid)";
   return std::nullopt;
 }
 

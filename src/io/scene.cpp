@@ -304,6 +304,7 @@ constexpr ParamField kParamFields[] = {
     {"dilation_tolerance", &Params::dilation_tolerance},
     {"dilation_margin", &Params::dilation_margin},
     {"smoothing", &Params::smoothing},
+    {"plic_transport", &Params::plic_transport},
     {"max_substeps", &Params::max_substeps},
     {"coarse_layer1", &Params::coarse_layer1},
     {"incompressible", &Params::incompressible},

@@ -14,7 +14,7 @@ namespace vclay {
 // ρ̃ over the active blocks: separable Gaussian. Each pass reads the previous one within
 // R cells, so the x pass covers the active blocks grown by three, the y pass by two, the z pass
 // by one (the dilation reads ρ̃ at the neighbours of active cells).
-void blur_density(const Params& p, State& s, Workspace& w) {
+void blur_density(const Params& p, State& s, Workspace& w, const std::vector<std::uint8_t>* also) {
   const GridSpec& g = s.grid;
   const int R = int(std::ceil(2.0 * p.dilation_sigma));  // ≤ 8 = kBlock
   std::vector<double>& ker = w.blur.kernel;
@@ -27,7 +27,7 @@ void blur_density(const Params& p, State& s, Workspace& w) {
   const std::size_t nblk = g.block_count();
   std::vector<std::uint8_t>* quiet = w.blur.quiet;
   quiet[0].resize(nblk);
-  for (std::size_t b = 0; b < nblk; ++b) quiet[0][b] = !w.blocks.occupied.flag[b];
+  for (std::size_t b = 0; b < nblk; ++b) quiet[0][b] = !w.blocks.occupied.flag[b] && !(also && (*also)[b]);
   const std::size_t bstride[3] = {1, std::size_t(nbk.x), std::size_t(nbk.x) * std::size_t(nbk.y)};
   for (int a = 0; a < 3; ++a) {
     quiet[a + 1] = quiet[a];

@@ -24,6 +24,7 @@
 #include <tbb/parallel_for.h>
 
 #include "sim/gather.h"
+#include "sim/layer2.h"
 #include "sim/stages.h"
 #include "vclay/poisson.h"
 
@@ -42,6 +43,10 @@ struct CoarseLayer1 {
   std::vector<float> phi;
   std::vector<std::uint8_t> seen;
   std::vector<std::uint32_t> queue;
+  // the displacement before the projection over its box (raw_lo … raw_hi, coarse cells; empty
+  // when there was none): the surface band's cells mix it (coarse_displacement_field)
+  std::vector<glm::vec3> raw;
+  glm::ivec3 raw_lo{0}, raw_hi{0};
 };
 
 namespace {
@@ -156,6 +161,13 @@ void project_displacement(const Params& p, CoarseLayer1& co) {
       }
   });
   co.solver.solve(pb, co.phi, kIncompressibleResidual, kIncompressibleIterations);
+  co.raw.resize(N);
+  co.raw_lo = lo;
+  co.raw_hi = hi;
+  layers([&](int k) {
+    for (int j = lo.y; j < hi.y; ++j)
+      for (int i = lo.x; i < hi.x; ++i) co.raw[box(i, j, k)] = cw.layer1.disp[cg.index(i, j, k)];
+  });
   // δ − ∇φ (the solve's φ is 0 at fixed cells and walls; a wall's is the cell's own)
   auto phi_at = [&](int i, int j, int k, float own) {
     if (i < lo.x || j < lo.y || k < lo.z || i >= hi.x || j >= hi.y || k >= hi.z) return own;
@@ -260,6 +272,7 @@ void coarse_pseudo_distances(const Params& p, const SubStep& sub, State& s, Work
   std::fill(co.ws.blocks.wake.begin(), co.ws.blocks.wake.end(), 0);
   pseudo_distances(p, co.sub, cs, co.ws);
   displacement_field(p, co.sub, cs, co.ws);
+  co.raw_lo = co.raw_hi = glm::ivec3(0);
   if (p.incompressible) project_displacement(p, co);
   // the fine blocks under the coarse blocks the tools reached wake (as pseudo_distances wakes them)
   const glm::ivec3 fb = g.blocks();
@@ -308,6 +321,12 @@ void coarse_displacement_field(const Params& p, const SubStep& sub, State& s, Wo
               wlo[a] = (ix[a] % 2 == 0) ? 0.25 : 0.75;
             }
             double wsum = 0.0;
+            // the surface band (and the clay outside it) moves with layer 1's displacement as it
+            // was before the projection: the projection's correction, interpolated from coarse
+            // cells that straddle the surface, would move a still surface by fractions of a cell
+            // back and forth, and each move out leaves a film (docs/model.md, "Incompressible layer 1")
+            const bool band = s.density[c] < 0.5f || on_band(g, s, i, j, k);
+            const glm::ivec3 rn = co.raw_hi - co.raw_lo;
             for (int dk = 0; dk < 2; ++dk)
               for (int dj = 0; dj < 2; ++dj)
                 for (int di = 0; di < 2; ++di) {
@@ -316,7 +335,12 @@ void coarse_displacement_field(const Params& p, const SubStep& sub, State& s, Wo
                   const std::size_t cc = cg.index(I, J, K);
                   if (!cw.layer1.reached[cc]) continue;
                   const double wt = (di ? 1.0 - wlo[0] : wlo[0]) * (dj ? 1.0 - wlo[1] : wlo[1]) * (dk ? 1.0 - wlo[2] : wlo[2]);
-                  delta += wt * glm::dvec3(cw.layer1.disp[cc]);
+                  const bool in_raw = band && I >= co.raw_lo.x && J >= co.raw_lo.y && K >= co.raw_lo.z && I < co.raw_hi.x &&
+                                      J < co.raw_hi.y && K < co.raw_hi.z;
+                  const glm::vec3 d = in_raw ? co.raw[std::size_t(I - co.raw_lo.x) +
+                                                      std::size_t(rn.x) * (std::size_t(J - co.raw_lo.y) + std::size_t(rn.y) * std::size_t(K - co.raw_lo.z))]
+                                             : glm::vec3(cw.layer1.disp[cc]);
+                  delta += wt * glm::dvec3(d);
                   wsum += wt;
                 }
             if (wsum <= 0.0) continue;  // no coarse cell around it is reached

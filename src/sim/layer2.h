@@ -45,8 +45,10 @@ inline bool void_source(const Params& p, const State& s, const Workspace& w, int
 }
 
 // blur.cpp — ρ̃ over the active blocks and the blocks next to them (the dilation reads a
-// cell's 26 neighbours): a separable Gaussian of σ = dilation_sigma.
-void blur_density(const Params& p, State& s, Workspace& w);
+// cell's 26 neighbours): a separable Gaussian of σ = dilation_sigma. The blocks flagged in
+// `also` (per block) are read as holding clay even where the schedule has none there (layer 3's
+// grip contact raises ρ in cells of them, smooth.cpp).
+void blur_density(const Params& p, State& s, Workspace& w, const std::vector<std::uint8_t>* also = nullptr);
 
 // pour.cpp — pass 1 of pouring: each donor's excess, mode and normaliser, and the excess
 // statistics (largest cell excess, total). Pass 2: the gather. Returns whether any cell changed.

@@ -46,6 +46,8 @@ void PlanSet::reset(std::size_t blocks) {
 void ToolFieldScratch::reset(std::size_t n) {
   phi.reset(n);
   boxes.clear();
+  grab_phi.reset(n);
+  grab_boxes.clear();
   static_phi.reset(n);
   static_key.clear();
   static_boxes.clear();

@@ -19,6 +19,12 @@
 // Clay at rest, and clay whose tools have stopped, is never smoothed, so it keeps its shape
 // (MODEL.md §5) and comes to rest as before: like real clay, it yields where it is worked.
 //
+// The grip's contact: the clay a moving grabbing tool holds is no free surface, so ρ̃ is the blur
+// of the clay and those tools together — ρ plus the tool's contact cover clamp(kGripContact − Φ,
+// 0, 1), at most 1. Their union's smoothed surface runs over the tool, and the clay that joins
+// the tool is a neck (a hollow), not a bump: the smoothing fills it instead of drawing the clay
+// off the tool (four tools' arms follow their tools; docs/model.md, "The grip's contact").
+//
 // Band cells: 0.01 < ρ̃ < 0.99, outside every deform tool, touching the surface (cells on both
 // sides of ½ in the 3×3×3 cube around the cell), and inside the ramp of one of the two surfaces
 // (0 < ρ < 1 or 0 < t < 1). The last condition keeps the band as thick as it is: a convex band's
@@ -75,6 +81,27 @@ void classify_blocks(const State& s, Workspace& w, const std::vector<std::uint8_
     sm.kind[b] = deep ? kDeep : none ? kVoid : kMixed;
   });
 }
+// ρ̃ of the clay with the moving grabbing tools' contact cover added (the header's "grip's
+// contact"): ρ is raised in those cells for the blur and put back after it, bit for bit, and
+// their blocks count as holding clay (the blur skips blocks that hold none).
+void blur_with_contact(const Params& p, State& s, Workspace& w) {
+  const GridSpec& g = s.grid;
+  SmoothScratch& sm = w.smooth;
+  sm.contact.clear();
+  sm.contact_block.assign(g.block_count(), 0);
+  for (const CellBox& b : w.fields.grab_boxes)
+    for (int k = b.lo.z; k < b.hi.z; ++k)
+      for (int j = b.lo.y; j < b.hi.y; ++j)
+        for (int i = b.lo.x; i < b.hi.x; ++i) {
+          const std::size_t c = g.index(i, j, k);
+          if (!(w.fields.grab_phi[c] < kGripContact)) continue;
+          sm.contact.emplace_back(std::uint32_t(c), s.density[c]);  // (a cell of two boxes: its own ρ twice)
+          sm.contact_block[g.block_of(i, j, k)] = 1;
+        }
+  for (const auto& [c, rho] : sm.contact) s.density[c] = std::min(1.0f, rho + std::clamp(kGripContact - w.fields.grab_phi[c], 0.0f, 1.0f));
+  blur_density(p, s, w, sm.contact.empty() ? nullptr : &sm.contact_block);
+  for (auto it = sm.contact.rbegin(); it != sm.contact.rend(); ++it) s.density[it->first] = it->second;
+}
 }  // namespace
 
 void begin_work_record(const Params& p, bool works, Workspace& w) {
@@ -129,7 +156,8 @@ bool smooth_surface(const Params& p, State& s, Workspace& w) {
     return false;
   }
 
-  blur_density(p, s, w);  // ρ̃ over these blocks and the blocks around them
+  // ρ̃ over these blocks and the blocks around them, of the clay and the grip's contact
+  blur_with_contact(p, s, w);
   sm.profile.build(p.dilation_sigma);
   const long stride[3] = {1, long(g.size.x), long(g.size.x) * g.size.y};
   const std::uint32_t epoch = sm.epoch;

@@ -1,7 +1,8 @@
 // The deform tools' fields at a sub-step's end pose: Φ, the smallest signed distance to them
 // (cells), from which cover = clamp(½ − Φ, 0, 1) and layer 2's capacity 1 − cover; layer 3
-// reads the cover too. Reads: the deform tools' end poses. Writes: phi, static_phi and the
-// boxes where they were written.
+// reads the cover too, and the moving grabbing tools' own Φ (grab_phi: the clay they hold is not
+// smoothed). Reads: the deform tools' end poses. Writes: phi, static_phi, grab_phi and the boxes
+// where they were written.
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -27,10 +28,12 @@ void update_tool_fields(const Params& p, const SubStep& sub, State& s, Workspace
         for (int i = box.lo.x; i < box.hi.x; ++i) fn(g.index(i, j, k), i, j, k);
     });
   };
-  auto take_in = [&](LazyInfFloats& field, const ToolFrame& f, const CellBox& box) {
+  // (into `also` as well, when given: a moving grabbing tool's Φ goes into phi and grab_phi)
+  auto take_in = [&](LazyInfFloats& field, const ToolFrame& f, const CellBox& box, LazyInfFloats* also = nullptr) {
     each_cell(box, [&](std::size_t c, int i, int j, int k) {
-      double d = tool_sdf(*f.tool, f.end, g.centre(i, j, k)) / g.cell;
-      field.set(c, std::min(field[c], float(d)));
+      const float d = float(tool_sdf(*f.tool, f.end, g.centre(i, j, k)) / g.cell);
+      field.set(c, std::min(field[c], d));
+      if (also) also->set(c, std::min((*also)[c], d));
     });
   };
   std::vector<Placement>& key = w.fields.static_now;
@@ -59,10 +62,13 @@ void update_tool_fields(const Params& p, const SubStep& sub, State& s, Workspace
     for (const CellBox& b : w.fields.boxes) each_cell(b, [&](std::size_t c, int, int, int) { w.fields.phi.set(c, w.fields.static_phi[c]); });
     w.fields.boxes.clear();
   }
+  for (const CellBox& b : w.fields.grab_boxes) each_cell(b, [&](std::size_t c, int, int, int) { w.fields.grab_phi.set(c, kInf); });
+  w.fields.grab_boxes.clear();
   for (const ToolFrame* f : moving) {
     CellBox box = cells_near_tool(g, *f->tool, f->end, 2.0);
     w.fields.boxes.push_back(box);
-    take_in(w.fields.phi, *f, box);
+    if (f->tool->grab) w.fields.grab_boxes.push_back(box);
+    take_in(w.fields.phi, *f, box, f->tool->grab ? &w.fields.grab_phi : nullptr);
   }
 }
 

@@ -2,10 +2,13 @@
 //
 // On the face between cells a and b the displacement is u = ½(δ_a + δ_b), or the clay side's
 // δ alone when the other cell is empty. The flux is u·n times the face density: MODEL.md's
-// donor cell takes the upwind cell's ρ; vclay takes a flux-limited Lax–Wendroff value between
-// the upwind and downwind cells' (superbee), so that a moving surface stays sharp and smooth
-// instead of being smeared and re-sharpened into steps (docs/model.md, "Toward smooth,
-// isotropic layers"). Each donor is limited so that it never gives more than it holds;
+// donor cell takes the upwind cell's ρ. vclay takes, from a donor in the surface band, the clay
+// of the slab next to the face, u thick, with the donor's clay the part of it behind a plane
+// (PLIC, plic.h; Params::plic_transport), so that a surface moving along itself or along its
+// normal keeps its sub-cell position and shape (docs/model.md, "Transport: the surface's
+// plane"); elsewhere, and with plic_transport off, a flux-limited Lax–Wendroff value between
+// the upwind and downwind cells' (superbee), so that a moving front stays sharp instead of
+// being smeared (docs/model.md, "Toward smooth, isotropic layers"). Each donor is limited so that it never gives more than it holds;
 // properties travel with their clay (eq. 4, by property mass ρν). Each cell gathers from its
 // own six faces, so the pass is deterministic. The grid boundary is a wall: no flux crosses
 // it. Clay enters an empty cell only from a cell inside the surface (ρ ≥ ½): the front
@@ -15,6 +18,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "sim/plic.h"
 #include "sim/stages.h"
 
 namespace vclay {
@@ -57,14 +61,42 @@ inline double face_density(const State& s, std::size_t d, std::size_t a, long up
   return rd + 0.5 * std::max(0.0, 1.0 - std::abs(u)) * phi * jump;
 }
 
-// The flux through face q of cell c toward neighbour n for outward displacement u (> 0: c
-// gives; < 0: n gives), before the donor's limiter.
-inline double face_flux(const State& s, const GridSpec& g, std::size_t c, std::size_t n, const int ijk[3], int q,
-                        const long stride[3], double u) {
+// The plane of the clay in cell ijk (plic.h's fit_plane over its 3 × 3 × 3 neighbourhood,
+// densities clamped to 1, 0 beyond the grid), or false where it is not a surface cell.
+inline bool cell_plane(const State& s, const GridSpec& g, const int ijk[3], CellPlane& P) {
+  const std::size_t c = g.index(ijk[0], ijk[1], ijk[2]);
+  const float rho = s.density[c];
+  if (!(rho > 0.0f && rho < 1.0f)) return false;  // (fit_plane's own first test, without the gather)
+  float r[3][3][3];
+  const bool inner = ijk[0] > 0 && ijk[1] > 0 && ijk[2] > 0 && ijk[0] + 1 < g.size.x && ijk[1] + 1 < g.size.y &&
+                     ijk[2] + 1 < g.size.z;
+  const long sy = long(g.size.x), sz = long(g.size.x) * g.size.y;
+  for (int dk = -1; dk <= 1; ++dk)
+    for (int dj = -1; dj <= 1; ++dj)
+      for (int di = -1; di <= 1; ++di) {
+        float v = 0.0f;
+        if (inner || g.inside(ijk[0] + di, ijk[1] + dj, ijk[2] + dk)) v = s.density[std::size_t(long(c) + di + dj * sy + dk * sz)];
+        r[dk + 1][dj + 1][di + 1] = std::min(v, 1.0f);
+      }
+  return fit_plane(r, P);
+}
+
+// The clay through face q of cell c toward neighbour n for outward displacement u (> 0: c
+// gives; < 0: n gives), before the donor's limiter: a surface donor's slab next to the face
+// (own: c's plane, when c has one; n's is fitted here), else the superbee face density times |u|.
+inline double face_flux(const Params& p, const State& s, const GridSpec& g, std::size_t c, std::size_t n, const int ijk[3], int q,
+                        const long stride[3], double u, const CellPlane* own) {
   const int a = q / 2, d = kFace[q][a];
   if (u > 0.0) {  // donor c, upwind of it the cell on c's other side
+    if (own) return slab_clay(*own, a, d, std::min(u, 1.0));
     const int m = ijk[a] - d;
     return face_density(s, c, n, -d * stride[a], m >= 0 && m < g.size[a], u) * u;
+  }
+  if (p.plic_transport) {
+    int x[3] = {ijk[0], ijk[1], ijk[2]};
+    x[a] += d;
+    CellPlane P;
+    if (cell_plane(s, g, x, P)) return slab_clay(P, a, -d, std::min(-u, 1.0));
   }
   const int m = ijk[a] + 2 * d;  // donor n, upwind of it the cell beyond n
   return face_density(s, n, c, d * stride[a], m >= 0 && m < g.size[a], u) * -u;
@@ -118,6 +150,8 @@ bool transport(const Params& p, State& s, Workspace& w) {
           const double rho = s.density[c];
           if (rho > 0.0) {
             const int ijk[3] = {i, j, k};
+            CellPlane plane;
+            const CellPlane* own = p.plic_transport && cell_plane(s, g, ijk, plane) ? &plane : nullptr;
             double outs[6] = {};
             for (int q = 0; q < 6; ++q) {
               int a = q / 2, d = kFace[q][a];
@@ -126,7 +160,7 @@ bool transport(const Params& p, State& s, Workspace& w) {
               if (!face_active(g, w, ijk, a, m)) { spill |= reached[c] != 0; continue; }
               const std::size_t n = std::size_t(long(c) + d * stride[a]);
               const double u = face_out(s, w, empty, c, n, q);
-              if (u > 0.0) outs[q] = face_flux(s, g, c, n, ijk, q, stride, u);
+              if (u > 0.0) outs[q] = face_flux(p, s, g, c, n, ijk, q, stride, u, own);
             }
             out = mirror_sum6(outs);
           }
@@ -153,6 +187,8 @@ bool transport(const Params& p, State& s, Workspace& w) {
         [&](int i, int j, int k, std::size_t c, InflowOf<6>& in) {
           double outs[6] = {};
           const int ijk[3] = {i, j, k};
+          CellPlane plane;
+          const CellPlane* own = p.plic_transport && cell_plane(s, g, ijk, plane) ? &plane : nullptr;
           for (int q = 0; q < 6; ++q) {
             int a = q / 2, d = kFace[q][a];
             int m = ijk[a] + d;
@@ -160,9 +196,9 @@ bool transport(const Params& p, State& s, Workspace& w) {
             std::size_t n = std::size_t(long(c) + d * stride[a]);
             double u = face_out(s, w, empty, c, n, q);
             if (u > 0.0) {
-              outs[q] = face_flux(s, g, c, n, ijk, q, stride, u) * double(w.plan.limiter[c]);
+              outs[q] = face_flux(p, s, g, c, n, ijk, q, stride, u, own) * double(w.plan.limiter[c]);
             } else if (u < 0.0) {
-              double f = face_flux(s, g, c, n, ijk, q, stride, u) * double(w.plan.limiter[n]);
+              double f = face_flux(p, s, g, c, n, ijk, q, stride, u, own) * double(w.plan.limiter[n]);
               if (f <= 0.0) continue;
               in.add(q, f, n);
             }

@@ -36,6 +36,10 @@
 namespace vclay {
 
 inline constexpr float kInf = std::numeric_limits<float>::infinity();
+// cells: for layer 3 a moving grabbing tool counts as clay out to this far beyond its surface
+// (cover clamp(kGripContact − Φ, 0, 1)): the clay in contact with it is no free surface
+// (smooth.cpp; docs/model.md, "The grip's contact")
+inline constexpr float kGripContact = 1.0f;
 
 // A tool during one sub-step: its poses at the sub-step's start and end.
 struct ToolFrame {
@@ -164,6 +168,10 @@ struct GatherPlan {
 struct ToolFieldScratch {
   LazyInfFloats phi;                 // smallest signed distance to a deform tool (cells), +inf far away
   std::vector<CellBox> boxes;        // boxes where the moving tools wrote phi (reset next time)
+  // Φ of the moving grabbing tools alone: layer 3 takes the clay and these tools together as
+  // the body whose surface it smooths (smooth.cpp)
+  LazyInfFloats grab_phi;
+  std::vector<CellBox> grab_boxes;   // where the moving grabbing tools wrote grab_phi (reset next time)
   // Φ of the tools that did not move in the sub-step (a base, pins), kept while they stay:
   // only the moving tools' boxes are recomputed each sub-step
   LazyInfFloats static_phi;
@@ -385,6 +393,10 @@ struct SmoothScratch {
   std::vector<std::uint32_t> list;    // the blocks being classified
   std::vector<std::uint8_t> scratch;  // dilate_blocks' scratch
   PlaneProfile profile;               // the band's target profile for this σ (plane_profile.h)
+  // the grip's contact (smooth.cpp): the cells whose ρ the blur reads with a moving grabbing
+  // tool's contact cover added, their own ρ, and the blocks they lie in (their memory is kept)
+  std::vector<std::pair<std::uint32_t, float>> contact;
+  std::vector<std::uint8_t> contact_block;
   void reset(const GridSpec& g);
 };
 

@@ -25,6 +25,7 @@
 
 #include "vclay/poisson.h"
 #include "sim/plane_profile.h"
+#include "sim/plic.h"
 
 namespace vclay::reference {
 
@@ -758,6 +759,7 @@ Displacement coarse_displacement(const Params& p, const Sub& ss, const State& s)
     });
   }
   Displacement coarse = displacement(p, ss, cs, &extra);
+  const Displacement raw = coarse;  // before the projection: what the surface band mixes
   if (p.incompressible) incompressible(p, cs, coarse);
   Displacement out;
   for (int a = 0; a < 3; ++a) out.d[a].assign(g.count, 0.0f);
@@ -778,6 +780,16 @@ Displacement coarse_displacement(const Params& p, const Sub& ss, const State& s)
       // the cell's centre in coarse cells (coarse centres at whole numbers): the corners
       // around it weigh 1 − |x − corner| along each axis (¾ and ¼, exact in a double)
       const glm::dvec3 xc = (glm::dvec3(i, j, k) + 0.5) / 2.0 - 0.5;
+      // the surface band (a face neighbour below ½, or the cell itself) mixes the displacement
+      // as it was before the projection
+      bool band = s.density[c] < 0.5f;
+      for (int a = 0; a < 3 && !band; ++a)
+        for (int d = -1; d <= 1; d += 2) {
+          glm::ivec3 n(i, j, k);
+          n[a] += d;
+          band = band || (g.inside(n.x, n.y, n.z) && s.density[g.at(n.x, n.y, n.z)] < 0.5f);
+        }
+      const Displacement& from = band ? raw : coarse;
       const glm::ivec3 base(glm::floor(xc));
       double wsum = 0.0;
       for (int dk = 0; dk < 2; ++dk)
@@ -789,7 +801,7 @@ Displacement coarse_displacement(const Params& p, const Sub& ss, const State& s)
             if (!coarse.reached[cc]) continue;
             const glm::dvec3 f = 1.0 - glm::abs(xc - glm::dvec3(at));
             const double wt = f.x * f.y * f.z;
-            delta += wt * glm::dvec3(coarse.d[0][cc], coarse.d[1][cc], coarse.d[2][cc]);
+            delta += wt * glm::dvec3(from.d[0][cc], from.d[1][cc], from.d[2][cc]);
             wsum += wt;
           }
       if (wsum <= 0.0) return;
@@ -836,9 +848,30 @@ bool layer1(const Params& p, const Sub& ss, State& s, std::vector<char>& fed, Ne
         fn(std::size_t(long(c) + side * stride[axis]), axis, double(side), x[axis]);
       }
   };
-  // the clay carried through a face from donor d to acceptor a by displacement |u|: the
-  // superbee-limited Lax–Wendroff face density (upwind of d the cell beyond it, if any), times |u|
+  // the clay carried through a face from donor d to acceptor a by displacement |u|: a surface
+  // donor's slab next to the face (plic_transport), else the superbee-limited Lax–Wendroff face
+  // density (upwind of d the cell beyond it, if any), times |u|
+  // a surface cell's plane (the engine's plic.h, fitted to its 3 × 3 × 3 neighbourhood,
+  // densities clamped to 1, 0 beyond the grid)
+  auto plane_of = [&](std::size_t d, CellPlane& P) {
+    const float rho = s.density[d];
+    if (!(rho > 0.0f && rho < 1.0f)) return false;
+    const int x[3] = {int(d % std::size_t(g.nx)), int((d / std::size_t(g.nx)) % std::size_t(g.ny)),
+                      int(d / (std::size_t(g.nx) * std::size_t(g.ny)))};
+    float r[3][3][3];
+    for (int dk = -1; dk <= 1; ++dk)
+      for (int dj = -1; dj <= 1; ++dj)
+        for (int di = -1; di <= 1; ++di) {
+          const int y[3] = {x[0] + di, x[1] + dj, x[2] + dk};
+          bool in = true;
+          for (int q = 0; q < 3; ++q) in = in && y[q] >= 0 && y[q] < extent[q];
+          r[dk + 1][dj + 1][di + 1] = in ? std::min(s.density[std::size_t(y[0] + stride[1] * y[1] + stride[2] * y[2])], 1.0f) : 0.0f;
+        }
+    return fit_plane(r, P);
+  };
   auto flux = [&](std::size_t d, std::size_t a, int axis, int coord_d, int toward_a, double u) {
+    CellPlane P;
+    if (p.plic_transport && plane_of(d, P)) return slab_clay(P, axis, toward_a, std::min(std::abs(u), 1.0));
     const double rd = s.density[d], ra = s.density[a], jump = ra - rd;
     const int up = coord_d - toward_a;
     double rf = rd;
@@ -897,6 +930,7 @@ bool layer1(const Params& p, const Sub& ss, State& s, std::vector<char>& fed, Ne
 struct ToolFields {
   std::vector<float> phi;    // smallest signed distance to a deform tool (cells), +∞ with none
   std::vector<float> cover;  // the largest coverage, clamp(½ − Φ, 0, 1): capacity is 1 − cover
+  std::vector<float> held;   // the smallest to a moving grabbing tool: layer 3 takes it and the clay as one body
 };
 
 ToolFields tool_fields(const Sub& ss, const State& s) {
@@ -904,9 +938,13 @@ ToolFields tool_fields(const Sub& ss, const State& s) {
   ToolFields tf;
   tf.phi.assign(g.count, kInfinity);
   tf.cover.assign(g.count, 0.0f);
+  tf.held.assign(g.count, kInfinity);
   each_cell(g, [&](int i, int j, int k, std::size_t c) {
-    for (const Frame& f : ss.deform)
-      tf.phi[c] = std::min(tf.phi[c], float(tool_sdf(*f.tool, f.end, g.centre(i, j, k)) / g.h));
+    for (const Frame& f : ss.deform) {
+      const float d = float(tool_sdf(*f.tool, f.end, g.centre(i, j, k)) / g.h);
+      tf.phi[c] = std::min(tf.phi[c], d);
+      if (f.moving && f.tool->grab) tf.held[c] = std::min(tf.held[c], d);
+    }
     tf.cover[c] = float(std::clamp(0.5 - double(tf.phi[c]), 0.0, 1.0));
   });
   return tf;
@@ -1056,7 +1094,12 @@ std::vector<float> blurred(const Params& p, const State& s) {
 bool smooth(const Params& p, const ToolFields& tf, const std::vector<char>& worked, State& s, Next& next) {
   if (p.smoothing <= 0.0) return false;
   const Cells g(s.grid);
-  const std::vector<float> rb = blurred(p, s);
+  // ρ̃ of the clay and the moving grabbing tools together: ρ plus the tool's contact cover
+  // clamp(1 − Φ, 0, 1), at most 1 (the engine's kGripContact)
+  State with_contact = s;
+  for (std::size_t c = 0; c < g.count; ++c)
+    if (tf.held[c] < 1.0f) with_contact.density[c] = std::min(1.0f, s.density[c] + std::clamp(1.0f - tf.held[c], 0.0f, 1.0f));
+  const std::vector<float> rb = blurred(p, with_contact);
   static thread_local PlaneProfile profile;  // the engine's table (tested against the sum itself)
   profile.build(p.dilation_sigma);
   const long stride[3] = {1, long(g.nx), long(g.nx) * long(g.ny)};
