@@ -83,24 +83,43 @@ inline bool cell_plane(const State& s, const GridSpec& g, const int ijk[3], Cell
 
 // The clay through face q of cell c toward neighbour n for outward displacement u (> 0: c
 // gives; < 0: n gives), before the donor's limiter: a surface donor's slab next to the face
-// (own: c's plane, when c has one; n's is fitted here), else the superbee face density times |u|.
-inline double face_flux(const Params& p, const State& s, const GridSpec& g, std::size_t c, std::size_t n, const int ijk[3], int q,
-                        const long stride[3], double u, const CellPlane* own) {
+// (the donor's plane: own for c, other for n, when it has one), else the superbee face density
+// times |u|.
+inline double face_flux(const State& s, const GridSpec& g, std::size_t c, std::size_t n, const int ijk[3], int q, const long stride[3],
+                        double u, const CellPlane* own, const CellPlane* other) {
   const int a = q / 2, d = kFace[q][a];
   if (u > 0.0) {  // donor c, upwind of it the cell on c's other side
     if (own) return slab_clay(*own, a, d, std::min(u, 1.0));
     const int m = ijk[a] - d;
     return face_density(s, c, n, -d * stride[a], m >= 0 && m < g.size[a], u) * u;
   }
-  if (p.plic_transport) {
-    int x[3] = {ijk[0], ijk[1], ijk[2]};
-    x[a] += d;
-    CellPlane P;
-    if (cell_plane(s, g, x, P)) return slab_clay(P, a, -d, std::min(-u, 1.0));
-  }
+  if (other) return slab_clay(*other, a, -d, std::min(-u, 1.0));
   const int m = ijk[a] + 2 * d;  // donor n, upwind of it the cell beyond n
   return face_density(s, n, c, d * stride[a], m >= 0 && m < g.size[a], u) * -u;
 }
+
+// The planes of a block's cells and of the cells next to it (a 10 × 10 × 10 box around an
+// 8 × 8 × 8 block), each fitted the first time a face reads it: the gather reads a cell's plane
+// for each of its faces that clay crosses out of it, about four times a sub-step.
+class PlaneCache {
+ public:
+  PlaneCache(const Params& p, const State& s, const GridSpec& g, const BlockRange& r) : on_(p.plic_transport), s_(s), g_(g), lo_(r.lo - 1) {}
+  const CellPlane* at(const int x[3]) {
+    if (!on_) return nullptr;
+    const std::size_t k = std::size_t(x[0] - lo_.x) + 10 * (std::size_t(x[1] - lo_.y) + 10 * std::size_t(x[2] - lo_.z));
+    if (state_[k] == kUnknown) state_[k] = cell_plane(s_, g_, x, planes_[k]) ? kPlane : kNone;
+    return state_[k] == kPlane ? &planes_[k] : nullptr;
+  }
+
+ private:
+  enum : std::uint8_t { kUnknown = 0, kNone = 1, kPlane = 2 };
+  bool on_;
+  const State& s_;
+  const GridSpec& g_;
+  glm::ivec3 lo_;
+  std::uint8_t state_[1000] = {};
+  CellPlane planes_[1000];
+};
 
 // Whether the face neighbour of cell ijk, at coordinate m along axis a, is in an active block
 // (the cell's own block, which is, when m stays in it).
@@ -160,7 +179,7 @@ bool transport(const Params& p, State& s, Workspace& w) {
               if (!face_active(g, w, ijk, a, m)) { spill |= reached[c] != 0; continue; }
               const std::size_t n = std::size_t(long(c) + d * stride[a]);
               const double u = face_out(s, w, empty, c, n, q);
-              if (u > 0.0) outs[q] = face_flux(p, s, g, c, n, ijk, q, stride, u, own);
+              if (u > 0.0) outs[q] = face_flux(s, g, c, n, ijk, q, stride, u, own, nullptr);
             }
             out = mirror_sum6(outs);
           }
@@ -182,13 +201,13 @@ bool transport(const Params& p, State& s, Workspace& w) {
         for (int j = r.lo.y; j < r.hi.y; ++j) std::fill_n(&w.transport.fed[g.index(r.lo.x, j, k)], r.hi.x - r.lo.x, std::uint8_t(0));
       return false;
     }
+    PlaneCache planes(p, s, g, r);
     return gather_block<6>(
         s, w, b, r, [](int, int, int) { return true; },
         [&](int i, int j, int k, std::size_t c, InflowOf<6>& in) {
           double outs[6] = {};
           const int ijk[3] = {i, j, k};
-          CellPlane plane;
-          const CellPlane* own = p.plic_transport && cell_plane(s, g, ijk, plane) ? &plane : nullptr;
+          const CellPlane* own = planes.at(ijk);
           for (int q = 0; q < 6; ++q) {
             int a = q / 2, d = kFace[q][a];
             int m = ijk[a] + d;
@@ -196,9 +215,11 @@ bool transport(const Params& p, State& s, Workspace& w) {
             std::size_t n = std::size_t(long(c) + d * stride[a]);
             double u = face_out(s, w, empty, c, n, q);
             if (u > 0.0) {
-              outs[q] = face_flux(p, s, g, c, n, ijk, q, stride, u, own) * double(w.plan.limiter[c]);
+              outs[q] = face_flux(s, g, c, n, ijk, q, stride, u, own, nullptr) * double(w.plan.limiter[c]);
             } else if (u < 0.0) {
-              double f = face_flux(p, s, g, c, n, ijk, q, stride, u, own) * double(w.plan.limiter[n]);
+              int x[3] = {i, j, k};
+              x[a] = m;
+              double f = face_flux(s, g, c, n, ijk, q, stride, u, own, planes.at(x)) * double(w.plan.limiter[n]);
               if (f <= 0.0) continue;
               in.add(q, f, n);
             }
