@@ -22,7 +22,7 @@ struct Params {
   double smoothing = 0.1;         // fraction per sub-step: λ, layer 3's surface smoothing where a sub-step
                                   // worked the clay (docs/model.md, "Layer 3"); 0: the paper's layer 3
   bool plic_transport = true;     // layer 1's transport carries a surface cell's clay as the part of it behind
-                                  // a plane (PLIC; docs/model.md, "Transport: the surface's plane"); false: superbee
+                                  // a plane (PLIC; docs/model.md, "Transport by the surface's plane"); false: superbee
   int max_substeps = 256;         // sub-steps: the most one step is split into
   bool coarse_layer1 = true;      // layer 1's pseudo-distances and weights on a grid twice as coarse,
                                   // its displacement interpolated (docs/model.md, "Layer 1 on a coarse grid")

@@ -1,4 +1,4 @@
-// Layer 1's transport, geometric face values (docs/model.md, "Transport: the surface's plane").
+// Layer 1's transport, geometric face values (docs/model.md, "Transport by the surface's plane").
 //
 // A cell of the surface band holds its clay as the part of the cell behind a plane (PLIC,
 // Youngs 1982): the plane's normal from the neighbourhood's gradient, its offset such that the

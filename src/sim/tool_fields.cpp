@@ -1,7 +1,7 @@
 // The deform tools' fields at a sub-step's end pose: Φ, the smallest signed distance to them
 // (cells), from which cover = clamp(½ − Φ, 0, 1) and layer 2's capacity 1 − cover; layer 3
-// reads the cover too, and the moving grabbing tools' own Φ (grab_phi: the clay they hold is not
-// smoothed). Reads: the deform tools' end poses. Writes: phi, static_phi, grab_phi and the boxes
+// reads the cover too, and the moving grabbing tools' own Φ (grab_phi: layer 3 smooths the clay
+// and these tools together, the grip's contact). Reads: the deform tools' end poses. Writes: phi, static_phi, grab_phi and the boxes
 // where they were written.
 #include <algorithm>
 #include <bit>

@@ -5,7 +5,7 @@
 // donor cell takes the upwind cell's ρ. vclay takes, from a donor in the surface band, the clay
 // of the slab next to the face, u thick, with the donor's clay the part of it behind a plane
 // (PLIC, plic.h; Params::plic_transport), so that a surface moving along itself or along its
-// normal keeps its sub-cell position and shape (docs/model.md, "Transport: the surface's
+// normal keeps its sub-cell position and shape (docs/model.md, "Transport by the surface's
 // plane"); elsewhere, and with plic_transport off, a flux-limited Lax–Wendroff value between
 // the upwind and downwind cells' (superbee), so that a moving front stays sharp instead of
 // being smeared (docs/model.md, "Toward smooth, isotropic layers"). Each donor is limited so that it never gives more than it holds;
