@@ -38,16 +38,21 @@ for path, ref, self_test in zip(sys.argv[1::3], sys.argv[2::3], sys.argv[3::3]):
         out["self_intersecting"] = bool(m.is_self_intersecting())
         out["watertight"] = bool(m.is_watertight())
     if ref != "-":
-        # readers may reorder vertices (Open3D's OBJ reader does): compare sorted by position
+        # readers may reorder vertices (Open3D's OBJ reader does), and a parser that rounds in
+        # the last bit can swap two vertices that a sort by position would order: each vertex
+        # read is compared with the reference vertex nearest to it
         want = np.fromfile(ref, dtype=np.float32).reshape(-1, 6).astype(np.float64)
         got = np.hstack([np.asarray(m.vertices), np.asarray(m.vertex_colors)])
         if got.shape == want.shape:
-            want = want[np.lexsort(want[:, 2::-1].T)]
-            got = got[np.lexsort(got[:, 2::-1].T)]
-            out["position_error"] = float(np.abs(got[:, :3] - want[:, :3]).max())
-            out["colour_error"] = float(np.abs(got[:, 3:] - want[:, 3:]).max())
+            cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(want[:, :3]))
+            tree = o3d.geometry.KDTreeFlann(cloud)
+            nearest = np.array([tree.search_knn_vector_3d(v, 1)[1][0] for v in got[:, :3]])
+            out["matched_once"] = bool(len(np.unique(nearest)) == len(nearest))
+            out["position_error"] = float(np.abs(got[:, :3] - want[nearest, :3]).max())
+            out["colour_error"] = float(np.abs(got[:, 3:] - want[nearest, 3:]).max())
         else:
             out["position_error"] = out["colour_error"] = 1e9
+            out["matched_once"] = False
     print(json.dumps(out), flush=True)
 )";
 
@@ -133,6 +138,7 @@ TEST(ExportOpen3D, EveryFormatReadsBackWatertightWithItsCountsAndColours) {
       EXPECT_EQ(o["merged_vertices"], meshes[q]->vertex_count());
     } else {
       EXPECT_EQ(o["vertices"], meshes[q]->vertex_count());
+      EXPECT_TRUE(o["matched_once"]);  // every vertex read is a different one of the mesh's
       EXPECT_LE(o["position_error"].get<double>(), 1e-5);  // Open3D's OBJ parser rounds in the last bit
       EXPECT_LE(o["colour_error"].get<double>(), 1e-6);
     }

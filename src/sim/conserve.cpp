@@ -117,7 +117,7 @@ ConserveResult conserve_volume(const Params& p, State& s, Workspace& w, bool las
     update_active(s, w);
     if (!have_room_distance) { room_distance(p, s, w); have_room_distance = true; }
     double max_e, total;
-    plan_pour(s, w, max_e, total);
+    plan_pour(p, s, w, max_e, total);
     bool settled = max_e <= p.excess_tolerance && total <= p.volume_tolerance * std::max(mass, 1.0);
     bool changed = false;
     if (!settled) {
@@ -138,7 +138,7 @@ ConserveResult conserve_volume(const Params& p, State& s, Workspace& w, bool las
   }
   update_active(s, w);
   double max_e;
-  plan_pour(s, w, max_e, res.excess_left);
+  plan_pour(p, s, w, max_e, res.excess_left);
   return res;
 }
 

@@ -52,7 +52,7 @@ void blur_density(const Params& p, State& s, Workspace& w, const std::vector<std
 
 // pour.cpp — pass 1 of pouring: each donor's excess, mode and normaliser, and the excess
 // statistics (largest cell excess, total). Pass 2: the gather. Returns whether any cell changed.
-void plan_pour(State& s, Workspace& w, double& max_e, double& total);
+void plan_pour(const Params& p, State& s, Workspace& w, double& max_e, double& total);
 bool pour_excess(State& s, Workspace& w);
 
 // projection.cpp — the sub-step's excess carried to the free surface by one Poisson solve

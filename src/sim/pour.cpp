@@ -57,7 +57,7 @@ using PourMode = std::integral_constant<std::uint8_t, M>;
 }  // namespace
 
 // Pass 1 of pouring: each donor's excess, mode and normaliser, and the excess statistics.
-void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
+void plan_pour(const Params& p, State& s, Workspace& w, double& max_e, double& total) {
   const GridSpec& g = s.grid;
   const Neighbour* nb = neighbours26();
   plan_visit(g, w, w.pour.plan);
@@ -75,6 +75,9 @@ void plan_pour(State& s, Workspace& w, double& max_e, double& total) {
           if (e <= kGiveFloor) continue;  // a trace of excess (a solve's residual) is no giver
           mx = std::max(mx, e);
           sum += e;
+          // excess within the tolerance is settled: it gives nothing (the incompressible layer
+          // 1's transport leaves such traces in every cell its field moves)
+          if (e <= p.excess_tolerance) continue;
           // excess in tool cells pours away from the tools; other excess fills the room around
           // it — inside the surface first, then the densest cells outside it, so that it does
           // not spread the fog tension has just gathered — and what the room cannot take heads

@@ -1250,6 +1250,7 @@ struct Conserve {
       if (e <= 1e-6) return;  // a trace of excess is no giver (the engine's kGiveFloor)
       max_excess = std::max(max_excess, e);
       total += e;
+      if (e <= p.excess_tolerance) return;  // within the tolerance: settled, no giver
       // excess in a tool's cells pours away from the tools; other excess first fills the
       // room around it (inside the surface, else the densest outside cells first)
       double wsum = 0.0, room_sum = 0.0;
