@@ -106,6 +106,7 @@ void Workspace::prepare(const State& s) {
   fields.reset(n);
   layer1.reset();  // allocated when first needed (prepare_layer1)
   transport.fed.reset(0);
+  for (auto& f : transport.flux) f.reset(0);
   tension.mode.reset(n);
   room.reset(n);
   blur.reset(n);
@@ -119,6 +120,7 @@ void Workspace::prepare_layer1(const State& s) {
   if (layer1.ready(n)) return;
   layer1.allocate(n);
   transport.fed.reset(n);
+  for (auto& f : transport.flux) f.reset(n);
 }
 
 void wake_all(const State& s, Workspace& w) {

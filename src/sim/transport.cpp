@@ -151,8 +151,48 @@ bool transport(const Params& p, State& s, Workspace& w) {
   const long stride[3] = {1, long(g.size.x), long(g.size.x) * g.size.y};
   update_active(s, w);
   const LazyArray<std::uint8_t>& reached = w.layer1.reached;
+  const glm::ivec3 nb = w.blocks.nblocks;
+  const long bstride[3] = {1, long(nb.x), long(nb.x) * nb.y};
+  LazyArray<double>* flux = w.transport.flux;
 
-  // pass 1: each cell's limiter, so that it never gives more than it holds
+  // pass 1: each face's flux, once, before any limiter: face (c, c + e_a) in flux[a][c], > 0
+  // where c gives, < 0 where c + e_a gives (the upper faces of each active block's cells; a
+  // block's lower faces are its lower neighbour's upper faces, or, where that is not active,
+  // carry nothing). Each donor's plane is fitted once per block (PlaneCache).
+  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
+    const glm::ivec3 bx = block_coords(nb, b);
+    bool carries[3];  // whether the upper faces along axis a can carry clay: the block or the one across holds some
+    for (int a = 0; a < 3; ++a) {
+      const bool inside = bx[a] + 1 < nb[a];
+      const std::size_t across = std::size_t(long(b) + bstride[a]);
+      carries[a] = w.blocks.occupied.flag[b] || (inside && w.blocks.active.flag[across] && w.blocks.occupied.flag[across]);
+    }
+    PlaneCache planes(p, s, g, r);
+    for (int k = r.lo.z; k < r.hi.z; ++k)
+      for (int j = r.lo.y; j < r.hi.y; ++j)
+        for (int i = r.lo.x; i < r.hi.x; ++i) {
+          const std::size_t c = g.index(i, j, k);
+          const int ijk[3] = {i, j, k};
+          for (int a = 0; a < 3; ++a) {
+            double f = 0.0;
+            const int m = ijk[a] + 1;
+            if (carries[a] && m < g.size[a] && face_active(g, w, ijk, a, m)) {
+              const std::size_t n = std::size_t(long(c) + stride[a]);
+              const double u = face_out(s, w, empty, c, n, 2 * a);
+              if (u > 0.0) {
+                f = face_flux(s, g, c, n, ijk, 2 * a, stride, u, planes.at(ijk), nullptr);
+              } else if (u < 0.0) {
+                int x[3] = {i, j, k};
+                x[a] = m;
+                f = -face_flux(s, g, c, n, ijk, 2 * a, stride, u, nullptr, planes.at(x));
+              }
+            }
+            flux[a][c] = f;
+          }
+        }
+  });
+
+  // pass 2: each cell's limiter, so that it never gives more than it holds
   for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
     bool spill = false;
     if (!w.blocks.occupied.flag[b]) {  // no clay: no cell gives anything
@@ -169,17 +209,14 @@ bool transport(const Params& p, State& s, Workspace& w) {
           const double rho = s.density[c];
           if (rho > 0.0) {
             const int ijk[3] = {i, j, k};
-            CellPlane plane;
-            const CellPlane* own = p.plic_transport && cell_plane(s, g, ijk, plane) ? &plane : nullptr;
             double outs[6] = {};
             for (int q = 0; q < 6; ++q) {
               int a = q / 2, d = kFace[q][a];
               int m = ijk[a] + d;
               if (m < 0 || m >= g.size[a]) continue;
               if (!face_active(g, w, ijk, a, m)) { spill |= reached[c] != 0; continue; }
-              const std::size_t n = std::size_t(long(c) + d * stride[a]);
-              const double u = face_out(s, w, empty, c, n, q);
-              if (u > 0.0) outs[q] = face_flux(s, g, c, n, ijk, q, stride, u, own, nullptr);
+              const double f = d > 0 ? flux[a][c] : -flux[a][std::size_t(long(c) - stride[a])];
+              if (f > 0.0) outs[q] = f;
             }
             out = mirror_sum6(outs);
           }
@@ -193,7 +230,7 @@ bool transport(const Params& p, State& s, Workspace& w) {
     w.blocks.spill[b] = spill;
   });
 
-  // pass 2: gather — new content = old − outflows + inflows
+  // pass 3: gather — new content = old − outflows + inflows
   wake_spilled(g, w);  // for the next pass; this one keeps its active set
   return gather_commit(s, w, [&](std::size_t b, BlockRange r) {
     if (empty_with_faces(w, b)) {  // no flux: unchanged, and nothing fed
@@ -201,27 +238,23 @@ bool transport(const Params& p, State& s, Workspace& w) {
         for (int j = r.lo.y; j < r.hi.y; ++j) std::fill_n(&w.transport.fed[g.index(r.lo.x, j, k)], r.hi.x - r.lo.x, std::uint8_t(0));
       return false;
     }
-    PlaneCache planes(p, s, g, r);
     return gather_block<6>(
         s, w, b, r, [](int, int, int) { return true; },
         [&](int i, int j, int k, std::size_t c, InflowOf<6>& in) {
           double outs[6] = {};
           const int ijk[3] = {i, j, k};
-          const CellPlane* own = planes.at(ijk);
           for (int q = 0; q < 6; ++q) {
             int a = q / 2, d = kFace[q][a];
             int m = ijk[a] + d;
             if (m < 0 || m >= g.size[a] || !face_active(g, w, ijk, a, m)) continue;
-            std::size_t n = std::size_t(long(c) + d * stride[a]);
-            double u = face_out(s, w, empty, c, n, q);
-            if (u > 0.0) {
-              outs[q] = face_flux(s, g, c, n, ijk, q, stride, u, own, nullptr) * double(w.plan.limiter[c]);
-            } else if (u < 0.0) {
-              int x[3] = {i, j, k};
-              x[a] = m;
-              double f = face_flux(s, g, c, n, ijk, q, stride, u, own, planes.at(x)) * double(w.plan.limiter[n]);
-              if (f <= 0.0) continue;
-              in.add(q, f, n);
+            const std::size_t n = std::size_t(long(c) + d * stride[a]);
+            const double f = d > 0 ? flux[a][c] : -flux[a][n];  // > 0: c gives
+            if (f > 0.0) {
+              outs[q] = f * double(w.plan.limiter[c]);
+            } else if (f < 0.0) {
+              const double in_f = -f * double(w.plan.limiter[n]);
+              if (in_f <= 0.0) continue;
+              in.add(q, in_f, n);
             }
           }
           const double out = mirror_sum6(outs);

@@ -287,6 +287,9 @@ struct TransportScratch {
   // kFed: more flowed in than out this sub-step (the advancing front)
   static constexpr std::uint8_t kFed = 1;
   LazyArray<std::uint8_t> fed;
+  // per cell and axis a, the clay through face (c, c + e_a) this sub-step before the limiters:
+  // > 0 where c gives, < 0 where c + e_a gives (written for the active blocks' cells)
+  LazyArray<double> flux[3];
 };
 
 // ---- tension.cpp: layer 3 ----
