@@ -34,16 +34,25 @@ using Level = PoissonSolver::Level;
 
 std::size_t cells(glm::ivec3 n) { return std::size_t(n.x) * std::size_t(n.y) * std::size_t(n.z); }
 
-// Run fn(k) for every interior z-layer k of level L, in parallel.
+// Levels with fewer cells than this run their loops on one thread: a parallel loop's start
+// costs more than such a level's whole sweep (the coarsest level sweeps 24 times a V-cycle).
+constexpr std::size_t kParallelCells = std::size_t(1) << 15;
+
+// Run fn(k) for every interior z-layer k of level L, in parallel where L is large enough.
 template <class Fn>
 void each_layer(const Level& L, Fn&& fn) {
+  if (cells(L.n) < kParallelCells) {
+    for (int k = 1; k < L.n.z - 1; ++k) fn(k);
+    return;
+  }
   tbb::parallel_for(1, L.n.z - 1, [&](int k) { fn(k); });
 }
 
 constexpr float kOmega = 0.8f;
 
 // One damped Jacobi sweep: each unknown moves toward (b / scale + Σ x_n) / degree (walls and
-// fixed cells hold x = 0); L.r holds the new values until the sweep ends.
+// fixed cells hold x = 0). The new values go into L.r, which then becomes L.x: both hold 0 at
+// every cell that is not an unknown (vcycle clears them; apply writes 0 there).
 void sweep(Level& L) {
   const long sx = 1, sy = L.n.x, sz = long(L.n.x) * L.n.y;
   const float inv_scale = 1.0f / L.scale;
@@ -59,13 +68,7 @@ void sweep(Level& L) {
       }
     }
   });
-  each_layer(L, [&](int k) {
-    for (int j = 1; j < L.n.y - 1; ++j) {
-      std::size_t u = std::size_t(1 + sy * j + sz * k);
-      for (int i = 1; i < L.n.x - 1; ++i, ++u)
-        if (L.kind[u] == kPoissonUnknown) L.x[u] = L.r[u];
-    }
-  });
+  L.x.swap(L.r);
 }
 
 // The coarse index of each fine index along an axis of n cells, pairing from both ends toward
@@ -175,6 +178,7 @@ void PoissonSolver::build_levels(const PoissonProblem& pb) {
 void PoissonSolver::vcycle(std::size_t l) {
   Level& L = levels_[l];
   std::fill(L.x.begin(), L.x.end(), 0.0f);
+  std::fill(L.r.begin(), L.r.end(), 0.0f);
   if (l + 1 == count_) {  // the coarsest level
     for (int s = 0; s < 24; ++s) sweep(L);
     return;

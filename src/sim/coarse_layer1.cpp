@@ -43,6 +43,7 @@ struct CoarseLayer1 {
   std::vector<float> phi;
   std::vector<std::uint8_t> seen;
   std::vector<std::uint32_t> queue;
+  std::vector<std::uint8_t> owned;  // the cells tools own, over the projection's box grown by one
   // the displacement before the projection over its box (raw_lo … raw_hi, coarse cells; empty
   // when there was none): the surface band's cells mix it (coarse_displacement_field)
   std::vector<glm::vec3> raw;
@@ -106,16 +107,30 @@ void project_displacement(const Params& p, CoarseLayer1& co) {
     return std::size_t(i - lo.x) + std::size_t(n.x) * (std::size_t(j - lo.y) + std::size_t(n.y) * std::size_t(k - lo.z));
   };
   auto layers = [&](auto&& fn) { tbb::parallel_for(lo.z, hi.z, [&](int k) { fn(k); }); };
+  // (the cells a tool owns, marked once over the box grown by one: a full cell is next to a tool
+  // where one of its 26 neighbours is marked, three rows of three marks)
+  std::vector<std::uint8_t>& owned = co.owned;
+  const glm::ivec3 on = n + 2;  // the box grown by one: owned(i, j, k) at (i − lo + 1)
+  owned.assign(std::size_t(on.x) * std::size_t(on.y) * std::size_t(on.z), 0);
+  auto owned_box = [&](int i, int j, int k) -> std::uint8_t& {
+    return owned[std::size_t(i - lo.x + 1) + std::size_t(on.x) * (std::size_t(j - lo.y + 1) + std::size_t(on.y) * std::size_t(k - lo.z + 1))];
+  };
+  tbb::parallel_for(lo.z - 1, hi.z + 1, [&](int k) {
+    for (int j = lo.y - 1; j < hi.y + 1; ++j)
+      for (int i = lo.x - 1; i < hi.x + 1; ++i)
+        if (cg.inside(i, j, k) && owned_at(i, j, k)) owned_box(i, j, k) = 1;
+  });
   layers([&](int k) {
     for (int j = lo.y; j < hi.y; ++j)
       for (int i = lo.x; i < hi.x; ++i) {
         const std::size_t u = box(i, j, k);
         if (!full_at(i, j, k)) { pb.kind[u] = kPoissonFixed; continue; }
         bool near_tool = false;
-        for (int dk = -1; dk <= 1; ++dk)
-          for (int dj = -1; dj <= 1; ++dj)
-            for (int di = -1; di <= 1; ++di)
-              near_tool |= cg.inside(i + di, j + dj, k + dk) && owned_at(i + di, j + dj, k + dk);
+        for (int dk = -1; dk <= 1 && !near_tool; ++dk)
+          for (int dj = -1; dj <= 1 && !near_tool; ++dj) {
+            const std::uint8_t* row = &owned_box(i - 1, j + dj, k + dk);
+            near_tool = (row[0] | row[1] | row[2]) != 0;
+          }
         pb.kind[u] = near_tool ? kPoissonWall : kPoissonUnknown;
       }
   });

@@ -139,7 +139,11 @@ void plan_pour(const Params& p, State& s, Workspace& w, double& max_e, double& t
     w.pour.givers[b] = givers;
     w.blocks.max[b] = mx;
     w.blocks.sum[b] = sum;
-    w.blocks.changed[b] = w.pour.plan.work[b] = sum > 0.0;
+    // (a block whose excess is all traces has no work: its plan stays empty until a block by
+    // it changes)
+    bool any = false;
+    for (std::uint64_t word : givers) any |= word != 0;
+    w.blocks.changed[b] = w.pour.plan.work[b] = any;
     w.blocks.spill[b] = spill;
   });
   max_e = max_active(w);

@@ -106,7 +106,7 @@ void Workspace::prepare(const State& s) {
   fields.reset(n);
   layer1.reset();  // allocated when first needed (prepare_layer1)
   transport.fed.reset(0);
-  for (auto& f : transport.flux) f.reset(0);
+  transport.flux.reset(0);
   tension.mode.reset(n);
   room.reset(n);
   blur.reset(n);
@@ -120,7 +120,7 @@ void Workspace::prepare_layer1(const State& s) {
   if (layer1.ready(n)) return;
   layer1.allocate(n);
   transport.fed.reset(n);
-  for (auto& f : transport.flux) f.reset(n);
+  transport.flux.reset(s.grid.block_count() * kBlockCells * 3);
 }
 
 void wake_all(const State& s, Workspace& w) {

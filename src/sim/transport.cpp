@@ -153,9 +153,20 @@ bool transport(const Params& p, State& s, Workspace& w) {
   const LazyArray<std::uint8_t>& reached = w.layer1.reached;
   const glm::ivec3 nb = w.blocks.nblocks;
   const long bstride[3] = {1, long(nb.x), long(nb.x) * nb.y};
-  LazyArray<double>* flux = w.transport.flux;
+  double* const flux_data = w.transport.flux.data();
+  // face (c, c + e_a) of cell c, the cell at `local` in block b: stored block by block, a
+  // block's cells and axes together
+  auto flux = [&](std::size_t b, std::size_t local, int a) -> double& { return flux_data[(b * kBlockCells + local) * 3 + std::size_t(a)]; };
+  // the lower face on axis a of the cell at `local` in block b, whose coordinate along a is x:
+  // the upper face of the cell below it, in this block or in the one below
+  constexpr std::size_t kLocal[3] = {1, kBlock, kBlock * kBlock};
+  auto lower_flux = [&](std::size_t b, std::size_t local, int a, int x) {
+    if (x % kBlock != 0) return flux(b, local - kLocal[a], a);
+    return flux(std::size_t(long(b) - bstride[a]), local + (kBlock - 1) * kLocal[a], a);
+  };
+  auto local_of = [](int i, int j, int k) { return std::size_t(i % kBlock + kBlock * (j % kBlock + kBlock * (k % kBlock))); };
 
-  // pass 1: each face's flux, once, before any limiter: face (c, c + e_a) in flux[a][c], > 0
+  // pass 1: each face's flux, once, before any limiter: face (c, c + e_a) in flux(c, a), > 0
   // where c gives, < 0 where c + e_a gives (the upper faces of each active block's cells; a
   // block's lower faces are its lower neighbour's upper faces, or, where that is not active,
   // carry nothing). Each donor's plane is fitted once per block (PlaneCache).
@@ -187,7 +198,7 @@ bool transport(const Params& p, State& s, Workspace& w) {
                 f = -face_flux(s, g, c, n, ijk, 2 * a, stride, u, nullptr, planes.at(x));
               }
             }
-            flux[a][c] = f;
+            flux(b, local_of(i, j, k), a) = f;
           }
         }
   });
@@ -215,7 +226,7 @@ bool transport(const Params& p, State& s, Workspace& w) {
               int m = ijk[a] + d;
               if (m < 0 || m >= g.size[a]) continue;
               if (!face_active(g, w, ijk, a, m)) { spill |= reached[c] != 0; continue; }
-              const double f = d > 0 ? flux[a][c] : -flux[a][std::size_t(long(c) - stride[a])];
+              const double f = d > 0 ? flux(b, local_of(i, j, k), a) : -lower_flux(b, local_of(i, j, k), a, ijk[a]);
               if (f > 0.0) outs[q] = f;
             }
             out = mirror_sum6(outs);
@@ -248,7 +259,7 @@ bool transport(const Params& p, State& s, Workspace& w) {
             int m = ijk[a] + d;
             if (m < 0 || m >= g.size[a] || !face_active(g, w, ijk, a, m)) continue;
             const std::size_t n = std::size_t(long(c) + d * stride[a]);
-            const double f = d > 0 ? flux[a][c] : -flux[a][n];  // > 0: c gives
+            const double f = d > 0 ? flux(b, local_of(i, j, k), a) : -lower_flux(b, local_of(i, j, k), a, ijk[a]);  // > 0: c gives
             if (f > 0.0) {
               outs[q] = f * double(w.plan.limiter[c]);
             } else if (f < 0.0) {

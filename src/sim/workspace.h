@@ -288,8 +288,10 @@ struct TransportScratch {
   static constexpr std::uint8_t kFed = 1;
   LazyArray<std::uint8_t> fed;
   // per cell and axis a, the clay through face (c, c + e_a) this sub-step before the limiters:
-  // > 0 where c gives, < 0 where c + e_a gives (written for the active blocks' cells)
-  LazyArray<double> flux[3];
+  // > 0 where c gives, < 0 where c + e_a gives (written for the active blocks' cells); stored
+  // block by block (a block's 512 cells × 3 axes together), so that only the active blocks'
+  // pages are ever resident
+  LazyArray<double> flux;
 };
 
 // ---- tension.cpp: layer 3 ----
