@@ -57,8 +57,10 @@ struct CubeCut {
     return std::clamp(lower(a, da), 0.0, 1.0);
   }
   // the offset a (normalised) whose volume below is v ∈ (0, 1): Newton's method kept inside a
-  // shrinking bracket (bisecting where a step leaves it), from the corner's a³/(6m₀m₁m₂); a
-  // fixed rule and count, so that the result is a function of (m, v) alone
+  // shrinking bracket (bisecting where a step leaves it), from the corner's a³/(6m₀m₁m₂), until
+  // a step no longer moves a (about five steps; a converged step is tested before the bracket,
+  // which a step of zero would leave); a fixed rule, so that the result is a function of (m, v)
+  // alone
   double offset(double v) const {
     const bool upper = v > 0.5;
     const double w = upper ? 1.0 - v : v;
@@ -70,8 +72,9 @@ struct CubeCut {
       if (f < 0.0) lo = a;
       else hi = a;
       double next = da > 0.0 ? a - f / da : 0.5 * (lo + hi);
+      if (f == 0.0 || next == a) break;  // converged: Newton's step no longer moves a
       if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
-      if (next == a || hi - lo < 1e-15) break;
+      if (hi - lo < 1e-15) break;
       a = next;
     }
     return upper ? 1.0 - a : a;

@@ -45,7 +45,7 @@ void mark_owners(const SubStep& sub, const State& s, Workspace& w);
 // With Params::incompressible the coarse displacement is then made divergence-free inside the
 // clay (docs/model.md, "Incompressible layer 1"): one Poisson solve to this residual (coarse
 // cells a sub-step) in at most this many iterations.
-inline constexpr double kIncompressibleResidual = 1e-6;
+inline constexpr double kIncompressibleResidual = 1e-5;
 inline constexpr int kIncompressibleIterations = 50;
 void coarse_pseudo_distances(const Params& p, const SubStep& sub, State& s, Workspace& w);
 void coarse_displacement_field(const Params& p, const SubStep& sub, State& s, Workspace& w);

@@ -701,7 +701,7 @@ void incompressible(const Params& p, const State& cs, Displacement& d) {
   });
   std::vector<float> phi;
   PoissonSolver solver;
-  solver.solve(pb, phi, 1e-6, 50);  // the engine's kIncompressibleResidual, kIncompressibleIterations
+  solver.solve(pb, phi, 1e-5, 50);  // the engine's kIncompressibleResidual, kIncompressibleIterations
   auto phi_or = [&](int i, int j, int k, float own) {
     if (!in_box(i, j, k) || pb.kind[box(i, j, k)] == kPoissonWall) return own;
     return phi[box(i, j, k)];
