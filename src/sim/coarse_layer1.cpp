@@ -311,7 +311,30 @@ void coarse_displacement_field(const Params& p, const SubStep& sub, State& s, Wo
   const GridSpec& cg = co.state.grid;
   const Workspace& cw = co.ws;
   update_active(s, w);  // (the fine owners were marked by coarse_pseudo_distances)
-  for_active_blocks(g, w, [&](std::size_t, BlockRange r) {
+  const glm::ivec3 rn = co.raw_hi - co.raw_lo;
+  // the coarse cells a block's cells mix: along each axis from lo/2 − 1 to (hi − 1)/2 + 1, at
+  // most 6 (fetched once per block: each is read by up to 27 cells)
+  struct Corner {
+    glm::vec3 disp, band;  // the projected displacement, and the one the surface band mixes
+    bool reached;
+  };
+  constexpr int kSpan = kBlock / 2 + 2;
+  for_active_blocks(g, w, [&](std::size_t b, BlockRange r) {
+    const glm::ivec3 c0 = r.lo / 2 - 1, cn = (r.hi - 1) / 2 + 2 - c0;
+    Corner corners[kSpan * kSpan * kSpan];
+    auto corner = [&](int I, int J, int K) -> Corner& { return corners[(I - c0.x) + kSpan * ((J - c0.y) + kSpan * (K - c0.z))]; };
+    if (w.blocks.occupied.flag[b])
+      for (int K = c0.z; K < c0.z + cn.z; ++K)
+        for (int J = c0.y; J < c0.y + cn.y; ++J)
+          for (int I = c0.x; I < c0.x + cn.x; ++I) {
+            Corner& q = corner(I, J, K);
+            q.reached = cg.inside(I, J, K) && cw.layer1.reached[cg.index(I, J, K)];
+            if (!q.reached) continue;
+            q.disp = glm::vec3(cw.layer1.disp[cg.index(I, J, K)]);
+            const bool in_raw = I >= co.raw_lo.x && J >= co.raw_lo.y && K >= co.raw_lo.z && I < co.raw_hi.x && J < co.raw_hi.y && K < co.raw_hi.z;
+            q.band = in_raw ? co.raw[std::size_t(I - co.raw_lo.x) + std::size_t(rn.x) * (std::size_t(J - co.raw_lo.y) + std::size_t(rn.y) * std::size_t(K - co.raw_lo.z))]
+                            : q.disp;
+          }
     for (int k = r.lo.z; k < r.hi.z; ++k)
       for (int j = r.lo.y; j < r.hi.y; ++j)
         for (int i = r.lo.x; i < r.hi.x; ++i) {
@@ -341,21 +364,13 @@ void coarse_displacement_field(const Params& p, const SubStep& sub, State& s, Wo
             // cells that straddle the surface, would move a still surface by fractions of a cell
             // back and forth, and each move out leaves a film (docs/model.md, "Incompressible layer 1")
             const bool band = s.density[c] < 0.5f || on_band(g, s, i, j, k);
-            const glm::ivec3 rn = co.raw_hi - co.raw_lo;
             for (int dk = 0; dk < 2; ++dk)
               for (int dj = 0; dj < 2; ++dj)
                 for (int di = 0; di < 2; ++di) {
-                  const int I = lo[0] + di, J = lo[1] + dj, K = lo[2] + dk;
-                  if (!cg.inside(I, J, K)) continue;
-                  const std::size_t cc = cg.index(I, J, K);
-                  if (!cw.layer1.reached[cc]) continue;
+                  const Corner& q = corner(lo[0] + di, lo[1] + dj, lo[2] + dk);
+                  if (!q.reached) continue;
                   const double wt = (di ? 1.0 - wlo[0] : wlo[0]) * (dj ? 1.0 - wlo[1] : wlo[1]) * (dk ? 1.0 - wlo[2] : wlo[2]);
-                  const bool in_raw = band && I >= co.raw_lo.x && J >= co.raw_lo.y && K >= co.raw_lo.z && I < co.raw_hi.x &&
-                                      J < co.raw_hi.y && K < co.raw_hi.z;
-                  const glm::vec3 d = in_raw ? co.raw[std::size_t(I - co.raw_lo.x) +
-                                                      std::size_t(rn.x) * (std::size_t(J - co.raw_lo.y) + std::size_t(rn.y) * std::size_t(K - co.raw_lo.z))]
-                                             : glm::vec3(cw.layer1.disp[cc]);
-                  delta += wt * glm::dvec3(d);
+                  delta += wt * glm::dvec3(band ? q.band : q.disp);
                   wsum += wt;
                 }
             if (wsum <= 0.0) continue;  // no coarse cell around it is reached

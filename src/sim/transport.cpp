@@ -153,16 +153,16 @@ bool transport(const Params& p, State& s, Workspace& w) {
   const LazyArray<std::uint8_t>& reached = w.layer1.reached;
   const glm::ivec3 nb = w.blocks.nblocks;
   const long bstride[3] = {1, long(nb.x), long(nb.x) * nb.y};
-  double* const flux_data = w.transport.flux.data();
+  float* const flux_data = w.transport.flux.data();
   // face (c, c + e_a) of cell c, the cell at `local` in block b: stored block by block, a
   // block's cells and axes together
-  auto flux = [&](std::size_t b, std::size_t local, int a) -> double& { return flux_data[(b * kBlockCells + local) * 3 + std::size_t(a)]; };
+  auto flux = [&](std::size_t b, std::size_t local, int a) -> float& { return flux_data[(b * kBlockCells + local) * 3 + std::size_t(a)]; };
   // the lower face on axis a of the cell at `local` in block b, whose coordinate along a is x:
   // the upper face of the cell below it, in this block or in the one below
   constexpr std::size_t kLocal[3] = {1, kBlock, kBlock * kBlock};
   auto lower_flux = [&](std::size_t b, std::size_t local, int a, int x) {
-    if (x % kBlock != 0) return flux(b, local - kLocal[a], a);
-    return flux(std::size_t(long(b) - bstride[a]), local + (kBlock - 1) * kLocal[a], a);
+    if (x % kBlock != 0) return double(flux(b, local - kLocal[a], a));
+    return double(flux(std::size_t(long(b) - bstride[a]), local + (kBlock - 1) * kLocal[a], a));
   };
   auto local_of = [](int i, int j, int k) { return std::size_t(i % kBlock + kBlock * (j % kBlock + kBlock * (k % kBlock))); };
 
@@ -198,7 +198,7 @@ bool transport(const Params& p, State& s, Workspace& w) {
                 f = -face_flux(s, g, c, n, ijk, 2 * a, stride, u, nullptr, planes.at(x));
               }
             }
-            flux(b, local_of(i, j, k), a) = f;
+            flux(b, local_of(i, j, k), a) = float(f);
           }
         }
   });
@@ -226,7 +226,7 @@ bool transport(const Params& p, State& s, Workspace& w) {
               int m = ijk[a] + d;
               if (m < 0 || m >= g.size[a]) continue;
               if (!face_active(g, w, ijk, a, m)) { spill |= reached[c] != 0; continue; }
-              const double f = d > 0 ? flux(b, local_of(i, j, k), a) : -lower_flux(b, local_of(i, j, k), a, ijk[a]);
+              const double f = d > 0 ? double(flux(b, local_of(i, j, k), a)) : -lower_flux(b, local_of(i, j, k), a, ijk[a]);
               if (f > 0.0) outs[q] = f;
             }
             out = mirror_sum6(outs);
@@ -259,7 +259,7 @@ bool transport(const Params& p, State& s, Workspace& w) {
             int m = ijk[a] + d;
             if (m < 0 || m >= g.size[a] || !face_active(g, w, ijk, a, m)) continue;
             const std::size_t n = std::size_t(long(c) + d * stride[a]);
-            const double f = d > 0 ? flux(b, local_of(i, j, k), a) : -lower_flux(b, local_of(i, j, k), a, ijk[a]);  // > 0: c gives
+            const double f = d > 0 ? double(flux(b, local_of(i, j, k), a)) : -lower_flux(b, local_of(i, j, k), a, ijk[a]);  // > 0: c gives
             if (f > 0.0) {
               outs[q] = f * double(w.plan.limiter[c]);
             } else if (f < 0.0) {

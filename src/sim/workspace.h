@@ -290,8 +290,8 @@ struct TransportScratch {
   // per cell and axis a, the clay through face (c, c + e_a) this sub-step before the limiters:
   // > 0 where c gives, < 0 where c + e_a gives (written for the active blocks' cells); stored
   // block by block (a block's 512 cells × 3 axes together), so that only the active blocks'
-  // pages are ever resident
-  LazyArray<double> flux;
+  // pages are ever resident; in single precision, the same value for both sides of the face
+  LazyArray<float> flux;
 };
 
 // ---- tension.cpp: layer 3 ----

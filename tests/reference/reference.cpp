@@ -869,7 +869,7 @@ bool layer1(const Params& p, const Sub& ss, State& s, std::vector<char>& fed, Ne
         }
     return fit_plane(r, P);
   };
-  auto flux = [&](std::size_t d, std::size_t a, int axis, int coord_d, int toward_a, double u) {
+  auto flux_of = [&](std::size_t d, std::size_t a, int axis, int coord_d, int toward_a, double u) {
     CellPlane P;
     if (p.plic_transport && plane_of(d, P)) return slab_clay(P, axis, toward_a, std::min(std::abs(u), 1.0));
     const double rd = s.density[d], ra = s.density[a], jump = ra - rd;
@@ -882,6 +882,8 @@ bool layer1(const Params& p, const Sub& ss, State& s, std::vector<char>& fed, Ne
     }
     return rf * std::abs(u);
   };
+  // (each face's flux in single precision, as the engine stores it)
+  auto flux = [&](std::size_t d, std::size_t a, int axis, int coord_d, int toward_a, double u) { return double(float(flux_of(d, a, axis, coord_d, toward_a, u))); };
   // the limiter: no cell gives more than it holds
   std::vector<float> limiter(g.count, 1.0f);
   each_cell(g, [&](int i, int j, int kk, std::size_t c) {
