@@ -48,6 +48,7 @@ class PoissonSolver {
     std::vector<std::uint8_t> degree;
     std::vector<float> x, b, r;
     float scale = 1.0f;              // the operator's factor at this level: 4^−level
+    std::vector<int> span_lo, span_hi;  // per row (j + n.y·k): its first unknown and one past its last
     // toward the next coarser level, per axis: each cell's coarse cell, each coarse cell's
     // one or two cells (−1: none)
     std::vector<int> parent[3], children[3];

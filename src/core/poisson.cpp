@@ -48,6 +48,30 @@ void each_layer(const Level& L, Fn&& fn) {
   tbb::parallel_for(1, L.n.z - 1, [&](int k) { fn(k); });
 }
 
+// The cells of row (j, k) of level L from its first unknown to one past its last (empty where
+// it has none): the loops over unknowns skip the rest of the row.
+struct Span {
+  int lo, hi;
+};
+Span span(const Level& L, int j, int k) {
+  const std::size_t r = std::size_t(j) + std::size_t(L.n.y) * std::size_t(k);
+  return {L.span_lo[r], L.span_hi[r]};
+}
+
+// Run fn(begin, end) over the cells of every row's span of level L (indices into its arrays),
+// the layers in parallel as each_layer runs them.
+template <class Fn>
+void each_span(const Level& L, Fn&& fn) {
+  const std::size_t sy = std::size_t(L.n.x), sz = sy * std::size_t(L.n.y);
+  each_layer(L, [&](int k) {
+    for (int j = 1; j < L.n.y - 1; ++j) {
+      const Span row = span(L, j, k);
+      const std::size_t base = sy * std::size_t(j) + sz * std::size_t(k);
+      if (row.lo < row.hi) fn(base + std::size_t(row.lo), base + std::size_t(row.hi));
+    }
+  });
+}
+
 constexpr float kOmega = 0.8f;
 
 // One damped Jacobi sweep: each unknown moves toward (b / scale + Σ x_n) / degree (walls and
@@ -58,8 +82,9 @@ void sweep(Level& L) {
   const float inv_scale = 1.0f / L.scale;
   each_layer(L, [&](int k) {
     for (int j = 1; j < L.n.y - 1; ++j) {
-      long c = 1 + sy * j + sz * k;
-      for (int i = 1; i < L.n.x - 1; ++i, ++c) {
+      const Span row = span(L, j, k);
+      long c = row.lo + sy * j + sz * k;
+      for (int i = row.lo; i < row.hi; ++i, ++c) {
         const std::size_t u = std::size_t(c);
         if (L.kind[u] != kPoissonUnknown) continue;
         const float s = ((L.x[u + sx] + L.x[u - sx]) + (L.x[u + sy] + L.x[u - sy])) + (L.x[u + sz] + L.x[u - sz]);
@@ -86,18 +111,17 @@ int pair_up(int n, std::vector<int>& parent) {
   return nc;
 }
 
-// out = scale · A x at the unknowns (0 elsewhere); with `minus` set, out = b − scale · A x.
+// out = scale · A x at the unknowns (0 elsewhere: out is only ever written there); with b set,
+// out = b − scale · A x.
 void apply(const Level& L, const std::vector<float>& x, const std::vector<float>* b, std::vector<float>& out) {
   const long sx = 1, sy = L.n.x, sz = long(L.n.x) * L.n.y;
   each_layer(L, [&](int k) {
     for (int j = 1; j < L.n.y - 1; ++j) {
-      long c = 1 + sy * j + sz * k;
-      for (int i = 1; i < L.n.x - 1; ++i, ++c) {
+      const Span row = span(L, j, k);
+      long c = row.lo + sy * j + sz * k;
+      for (int i = row.lo; i < row.hi; ++i, ++c) {
         const std::size_t u = std::size_t(c);
-        if (L.kind[u] != kPoissonUnknown) {
-          out[u] = 0.0f;
-          continue;
-        }
+        if (L.kind[u] != kPoissonUnknown) continue;
         const float s = ((x[u + sx] + x[u - sx]) + (x[u + sy] + x[u - sy])) + (x[u + sz] + x[u - sz]);
         const float ax = L.scale * (float(L.degree[u]) * x[u] - s);
         out[u] = b ? (*b)[u] - ax : ax;
@@ -159,6 +183,20 @@ void PoissonSolver::build_levels(const PoissonProblem& pb) {
           L.degree[c] = std::uint8_t(d);
           if (d == 0) L.kind[c] = kPoissonWall;  // isolated: nothing flows (cannot happen on level 0)
         }
+    fit(L.span_lo, std::size_t(L.n.y) * std::size_t(L.n.z), 0);
+    fit(L.span_hi, std::size_t(L.n.y) * std::size_t(L.n.z), 0);
+    for (int k = 1; k < L.n.z - 1; ++k)
+      for (int j = 1; j < L.n.y - 1; ++j) {
+        int lo = L.n.x, hi = 0;
+        for (int i = 1; i < L.n.x - 1; ++i)
+          if (L.kind[std::size_t(i + sy * j + sz * k)] == kPoissonUnknown) {
+            lo = std::min(lo, i);
+            hi = i + 1;
+          }
+        const std::size_t r = std::size_t(j) + std::size_t(L.n.y) * std::size_t(k);
+        L.span_lo[r] = hi > 0 ? lo : 1;
+        L.span_hi[r] = hi > 0 ? hi : 1;
+      }
     ++count;
     const bool coarsest = !any || std::min({inner.x, inner.y, inner.z}) <= 2 || cells(inner) <= 512 || count == 10;
     if (coarsest) break;
@@ -177,8 +215,11 @@ void PoissonSolver::build_levels(const PoissonProblem& pb) {
 
 void PoissonSolver::vcycle(std::size_t l) {
   Level& L = levels_[l];
-  std::fill(L.x.begin(), L.x.end(), 0.0f);
-  std::fill(L.r.begin(), L.r.end(), 0.0f);
+  // (only an unknown, in its row's span, is ever written: the rest of both stays 0)
+  each_span(L, [&](std::size_t u, std::size_t e) {
+    std::fill(L.x.begin() + long(u), L.x.begin() + long(e), 0.0f);
+    std::fill(L.r.begin() + long(u), L.r.begin() + long(e), 0.0f);
+  });
   if (l + 1 == count_) {  // the coarsest level
     for (int s = 0; s < 24; ++s) sweep(L);
     return;
@@ -194,12 +235,10 @@ void PoissonSolver::vcycle(std::size_t l) {
     const int* ck = &L.children[2][std::size_t(K - 1) * 2];
     for (int J = 1; J < C.n.y - 1; ++J) {
       const int* cj = &L.children[1][std::size_t(J - 1) * 2];
-      for (int I = 1; I < C.n.x - 1; ++I) {
+      const Span row = span(C, J, K);
+      for (int I = row.lo; I < row.hi; ++I) {
         const std::size_t u = std::size_t(I + cy * J + cz * K);
-        if (C.kind[u] != kPoissonUnknown) {
-          C.b[u] = 0.0f;
-          continue;
-        }
+        if (C.kind[u] != kPoissonUnknown) continue;  // (its b stays 0)
         const int* ci = &L.children[0][std::size_t(I - 1) * 2];
         auto at = [&](int a, int b, int c) {
           return (a < 0 || b < 0 || c < 0) ? 0.0f : L.r[std::size_t(1 + a + fy * (1 + b) + fz * (1 + c))];
@@ -216,7 +255,8 @@ void PoissonSolver::vcycle(std::size_t l) {
     const long pk = 1 + L.parent[2][std::size_t(k - 1)];
     for (int j = 1; j < L.n.y - 1; ++j) {
       const long pj = 1 + L.parent[1][std::size_t(j - 1)];
-      for (int i = 1; i < L.n.x - 1; ++i) {
+      const Span row = span(L, j, k);
+      for (int i = row.lo; i < row.hi; ++i) {
         const std::size_t u = std::size_t(i + fy * j + fz * k);
         if (L.kind[u] != kPoissonUnknown) continue;
         L.x[u] += C.x[std::size_t(1 + L.parent[0][std::size_t(i - 1)] + cy * pj + cz * pk)];
@@ -257,8 +297,14 @@ PoissonStats PoissonSolver::solve(const PoissonProblem& pb, std::vector<float>& 
     const int nx = F.n.x - 2, ny = F.n.y - 2, nz = F.n.z - 2;
     auto row = [&](int j, int k) {
       const std::size_t u0 = std::size_t(1 + sy * (j + 1) + sz * (k + 1));
+      // (only the pairs with a cell in the row's span: the others add 0 to a sum, and to a
+      // maximum of magnitudes, exactly)
+      const Span sp = span(F, j + 1, k + 1);
       double t = 0.0;
-      for (int i = 0; i < nx / 2; ++i) t = add(t, add(cell(u0 + std::size_t(i)), cell(u0 + std::size_t(nx - 1 - i))));
+      if (sp.lo >= sp.hi) return t;
+      const int first = sp.lo - 1, last = sp.hi - 2;  // the span in row coordinates 0 … nx − 1
+      const int from = std::min(first, nx - 1 - last), to = std::min(nx / 2, std::max(last, nx - 1 - first) + 1);
+      for (int i = from; i < to; ++i) t = add(t, add(cell(u0 + std::size_t(i)), cell(u0 + std::size_t(nx - 1 - i))));
       if (nx % 2) t = add(t, cell(u0 + std::size_t(nx / 2)));
       return t;
     };
@@ -275,7 +321,7 @@ PoissonStats PoissonSolver::solve(const PoissonProblem& pb, std::vector<float>& 
   };
   auto rmax = [&] { return reduce([&](std::size_t u) { return std::fabs(double(r_[u])); }, true); };
   auto precondition = [&] {
-    F.b = r_;
+    each_span(F, [&](std::size_t u, std::size_t e) { std::copy(r_.begin() + long(u), r_.begin() + long(e), F.b.begin() + long(u)); });
     vcycle(0);
     z_.swap(F.x);  // the next V-cycle starts from zeros in F.x
   };
@@ -291,8 +337,7 @@ PoissonStats PoissonSolver::solve(const PoissonProblem& pb, std::vector<float>& 
       const double pq = reduce([&](std::size_t u) { return double(p_[u]) * double(q_[u]); }, false);
       if (!(pq > 0.0)) break;
       const float alpha = float(rz / pq);
-      each_layer(F, [&](int k) {
-        std::size_t u = std::size_t(sz * k), e = u + std::size_t(sz);
+      each_span(F, [&](std::size_t u, std::size_t e) {
         for (; u < e; ++u) {
           xs[u] += alpha * p_[u];
           r_[u] -= alpha * q_[u];
@@ -308,8 +353,7 @@ PoissonStats PoissonSolver::solve(const PoissonProblem& pb, std::vector<float>& 
       const double rz_new = reduce([&](std::size_t u) { return double(r_[u]) * double(z_[u]); }, false);
       const float beta = float(rz_new / rz);
       rz = rz_new;
-      each_layer(F, [&](int k) {
-        std::size_t u = std::size_t(sz * k), e = u + std::size_t(sz);
+      each_span(F, [&](std::size_t u, std::size_t e) {
         for (; u < e; ++u) p_[u] = z_[u] + beta * p_[u];
       });
     }
