@@ -257,9 +257,10 @@ TEST(Behaviour, PressTurnedBy45DegreesGivesTheSameShapeTurned) {
 // The same of a grab: a sphere pulls 8 cells out of the ball's side while a static grabbing
 // sphere holds its bottom, along x and along (1, 1)/√2, with the scene where the test
 // puts it and moved by (0.4, 0.35) of a cell (the worst of four sub-cell placements measured,
-// docs/model.md: a placement on the grid is no lucky one). Measured 4.08 % and 4.53 % (session
-// 23: transport by the surface's plane, the incompressible layer 1 and the grip's contact);
-// 6.3 % and 8.1 % before, with the superbee transport and a compressible layer 1.
+// docs/model.md: a placement on the grid is no lucky one). Measured 4.43 % and 4.57 % (session
+// 24; 4.08 % and 4.53 % in session 23, which brought transport by the surface's plane, the
+// incompressible layer 1 and the grip's contact); 6.3 % and 8.1 % before, with the superbee
+// transport and a compressible layer 1.
 TEST(Behaviour, GrabTurnedBy45DegreesGivesNearlyTheSameShapeTurned) {
   for (const glm::dvec2 axis : {glm::dvec2(24.0, 24.0), glm::dvec2(24.4, 24.35)}) {
     auto grab = [&](bool t) {
