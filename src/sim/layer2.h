@@ -96,8 +96,9 @@ inline constexpr int kProjectionAfter = 4;
 // The projection's box holds the cells with more excess than this (density): excess the pour
 // has spread thinner is left to it.
 inline constexpr double kProjectionSource = 0.01;
-// The projection solves to this residual (density), and the pour leaves excess at most this
-// (the solve's residual) where it is: a trace, not a giver.
+// The projection solves to this residual (density), and the pour's statistics leave out excess
+// at most this (the solve's residual). (What the pour gives is excess above excess_tolerance:
+// less is left where it is, a trace, not a giver; docs/model.md, "Layer 2's traces".)
 inline constexpr double kGiveFloor = 1e-6;
 
 // dilation.cpp — one dilation iteration. Returns whether any cell changed.

@@ -72,7 +72,7 @@ void plan_pour(const Params& p, State& s, Workspace& w, double& max_e, double& t
           std::size_t c = g.index(i, j, k);
           double e = double(s.density[c]) - (1.0 - double(cover_of(w, c)));
           w.pour.mode[c] = kNone;
-          if (e <= kGiveFloor) continue;  // a trace of excess (a solve's residual) is no giver
+          if (e <= kGiveFloor) continue;  // a solve's residual: not even counted
           mx = std::max(mx, e);
           sum += e;
           // excess within the tolerance is settled: it gives nothing (the incompressible layer

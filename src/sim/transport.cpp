@@ -14,7 +14,7 @@
 // it. Clay enters an empty cell only from a cell inside the surface (ρ ≥ ½): the front
 // advances in whole cells (docs/model.md).
 //
-// Reads: ρ, ν, layer1.disp, layer1.reached. Writes: ρ, ν, plan.limiter, transport.fed.
+// Reads: ρ, ν, layer1.disp, layer1.reached. Writes: transport.flux, plan.limiter, ρ, ν, transport.fed.
 #include <algorithm>
 #include <cmath>
 
@@ -99,8 +99,9 @@ inline double face_flux(const State& s, const GridSpec& g, std::size_t c, std::s
 }
 
 // The planes of a block's cells and of the cells next to it (a 10 × 10 × 10 box around an
-// 8 × 8 × 8 block), each fitted the first time a face reads it: the gather reads a cell's plane
-// for each of its faces that clay crosses out of it, about four times a sub-step.
+// 8 × 8 × 8 block), each fitted the first time a face reads it: pass 1 reads a cell's plane for
+// each of its faces that clay crosses out of it, and a plane next to the block for the faces
+// between them.
 class PlaneCache {
  public:
   PlaneCache(const Params& p, const State& s, const GridSpec& g, const BlockRange& r) : on_(p.plic_transport), s_(s), g_(g), lo_(r.lo - 1) {}
