@@ -76,7 +76,8 @@ constexpr float kOmega = 0.8f;
 
 // One damped Jacobi sweep: each unknown moves toward (b / scale + Σ x_n) / degree (walls and
 // fixed cells hold x = 0). The new values go into L.r, which then becomes L.x: both hold 0 at
-// every cell that is not an unknown (vcycle clears them; apply writes 0 there).
+// every cell that is not an unknown (only unknowns are ever written; fit and vcycle's clears
+// leave 0 everywhere else).
 void sweep(Level& L) {
   const long sx = 1, sy = L.n.x, sz = long(L.n.x) * L.n.y;
   const float inv_scale = 1.0f / L.scale;
