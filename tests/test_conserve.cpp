@@ -1,6 +1,7 @@
 // Layer 2, volume conservation (src/sim/conserve.cpp), on tiny grids with exact values.
 #include <gtest/gtest.h>
 #include <algorithm>
+#include <cstdio>
 #include <random>
 #include <glm/geometric.hpp>
 
@@ -27,6 +28,33 @@ TEST(Conserve, ExcessPoursWithTheIsotropicStencil) {
   EXPECT_FLOAT_EQ(s.density[g.index(2, 1, 1)], float(0.5 * 14 / 128));
   EXPECT_FLOAT_EQ(s.density[g.index(2, 2, 1)], float(0.5 * 3 / 128));
   EXPECT_FLOAT_EQ(s.density[g.index(2, 2, 2)], float(0.5 * 1 / 128));
+}
+
+// Excess within excess_tolerance is settled (docs/model.md, "Layer 2's traces"): a trace
+// stays where it is, the same excess above the tolerance pours.
+TEST(Conserve, ExcessWithinTheToleranceStaysWhereItIs) {
+  Params p;
+  p.dilation = false;
+  p.projection = false;
+  for (double e : {0.5 * p.excess_tolerance, 3.0 * p.excess_tolerance}) {
+    GridSpec g;
+    g.size = {5, 5, 5};
+    State s = make_state(g);
+    s.density[g.index(2, 2, 2)] = float(1.0 + e);
+    Workspace w;
+    ready(s, w);
+    const ConserveResult r = conserve_volume(p, s, w);
+    const double left = double(s.density[g.index(2, 2, 2)]) - 1.0;
+    std::printf("excess %.2g: %d givers, %.3g left in the cell\n", e, int(r.givers), left);
+    if (e <= p.excess_tolerance) {
+      EXPECT_EQ(r.givers, 0);
+      EXPECT_NEAR(left, e, 1e-7);  // float storage of 1 + e
+    } else {
+      EXPECT_EQ(r.givers, 1);
+      EXPECT_LE(left, 1e-7);  // it gives all its excess
+      EXPECT_GT(double(s.density[g.index(3, 2, 2)]), 1e-6);  // to its neighbours
+    }
+  }
 }
 
 TEST(Conserve, LayerTwoCountsItsGiversAndDrawers) {

@@ -166,6 +166,12 @@ bool transport(const Params& p, State& s, Workspace& w) {
     return double(flux(std::size_t(long(b) - bstride[a]), local + (kBlock - 1) * kLocal[a], a));
   };
   auto local_of = [](int i, int j, int k) { return std::size_t(i % kBlock + kBlock * (j % kBlock + kBlock * (k % kBlock))); };
+  // the clay through face q of the cell at `local` in block b (its coordinates ijk) before the
+  // limiters, > 0 where the cell gives: the limiter and the gather both read this
+  auto out_through = [&](std::size_t b, std::size_t local, const int ijk[3], int q) {
+    const int a = q / 2;
+    return kFace[q][a] > 0 ? double(flux(b, local, a)) : -lower_flux(b, local, a, ijk[a]);
+  };
 
   // pass 1: each face's flux, once, before any limiter: face (c, c + e_a) in flux(c, a), > 0
   // where c gives, < 0 where c + e_a gives (the upper faces of each active block's cells; a
@@ -221,13 +227,14 @@ bool transport(const Params& p, State& s, Workspace& w) {
           const double rho = s.density[c];
           if (rho > 0.0) {
             const int ijk[3] = {i, j, k};
+            const std::size_t local = local_of(i, j, k);
             double outs[6] = {};
             for (int q = 0; q < 6; ++q) {
               int a = q / 2, d = kFace[q][a];
               int m = ijk[a] + d;
               if (m < 0 || m >= g.size[a]) continue;
               if (!face_active(g, w, ijk, a, m)) { spill |= reached[c] != 0; continue; }
-              const double f = d > 0 ? double(flux(b, local_of(i, j, k), a)) : -lower_flux(b, local_of(i, j, k), a, ijk[a]);
+              const double f = out_through(b, local, ijk, q);
               if (f > 0.0) outs[q] = f;
             }
             out = mirror_sum6(outs);
@@ -255,12 +262,13 @@ bool transport(const Params& p, State& s, Workspace& w) {
         [&](int i, int j, int k, std::size_t c, InflowOf<6>& in) {
           double outs[6] = {};
           const int ijk[3] = {i, j, k};
+          const std::size_t local = local_of(i, j, k);
           for (int q = 0; q < 6; ++q) {
             int a = q / 2, d = kFace[q][a];
             int m = ijk[a] + d;
             if (m < 0 || m >= g.size[a] || !face_active(g, w, ijk, a, m)) continue;
             const std::size_t n = std::size_t(long(c) + d * stride[a]);
-            const double f = d > 0 ? double(flux(b, local_of(i, j, k), a)) : -lower_flux(b, local_of(i, j, k), a, ijk[a]);  // > 0: c gives
+            const double f = out_through(b, local, ijk, q);  // > 0: c gives
             if (f > 0.0) {
               outs[q] = f * double(w.plan.limiter[c]);
             } else if (f < 0.0) {

@@ -1249,7 +1249,7 @@ struct Conserve {
     max_excess = total = 0.0;
     each_cell(g, [&](int i, int j, int k, std::size_t c) {
       const double e = double(s.density[c]) - (1.0 - double(tf.cover[c]));
-      if (e <= 1e-6) return;  // a trace of excess is no giver (the engine's kGiveFloor)
+      if (e <= 1e-6) return;  // a solve's residual, not even counted (the engine's kGiveFloor)
       max_excess = std::max(max_excess, e);
       total += e;
       if (e <= p.excess_tolerance) return;  // within the tolerance: settled, no giver
